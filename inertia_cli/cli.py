@@ -1,0 +1,145 @@
+"""The ``inertia`` command line: parse options, call :mod:`inertia_cli.api`, render, exit.
+
+This module holds no science and imports no numpy at start-up (``inertia --help`` stays
+fast): each command imports the API and renderers it needs inside its body. Commands are
+thin (about 15 lines): convert display-unit options to SI, call one API function, hand the
+result to :mod:`inertia_cli.report`, return an exit code. Errors are mapped to the exit codes
+of :class:`inertia_cli.errors.ExitCode` by :func:`main`.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+import warnings
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+try:  # typer >= 0.22 vendors its own copy of click
+    from typer._click import exceptions as _click_exc
+except ImportError:  # pragma: no cover - older typer uses click itself
+    from click import exceptions as _click_exc  # type: ignore[no-redef]
+
+from . import __version__
+from .errors import ExitCode, InertiaError, InertiaWarning
+
+app = typer.Typer(
+    name="inertia",
+    help=(
+        "Inertial-sensor test bench tool: ingest static recordings, Allan deviation and PSD, "
+        "IEEE 952 noise-model fit and synthesis, platform-INS alignment prediction and "
+        "sensor-lot qualification."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+# Shared option types --------------------------------------------------------------------
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no notes on stderr.")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Overwrite existing output files.")]
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(f"inertia {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version_callback, is_eager=True, help="Show the version and exit.")
+    ] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show a traceback on internal errors.")] = False,
+) -> None:
+    """Inertial-sensor noise analysis and platform-INS alignment prediction."""
+
+
+def _echo(text: str) -> None:
+    """Write ``text`` to stdout (no extra newline if it ends with one)."""
+    sys.stdout.write(text if text.endswith("\n") else text + "\n")
+
+
+# =========================================================================================
+# ingest / info (issue 2)
+# =========================================================================================
+
+
+# =========================================================================================
+# allan (issue 3)
+# =========================================================================================
+
+
+# =========================================================================================
+# fit / synth (issue 4)
+# =========================================================================================
+
+
+# =========================================================================================
+# align / reproduce (issue 5)
+# =========================================================================================
+
+
+# =========================================================================================
+# predict / qualify / report (issue 6)
+# =========================================================================================
+
+
+# =========================================================================================
+# entry point
+# =========================================================================================
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
+    if issubclass(category, InertiaWarning):
+        sys.stderr.write(f"inertia: warning: {message}\n")
+    else:  # pragma: no cover - third-party warnings keep their usual form
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """Run the ``inertia`` command with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in args
+    old_show = warnings.showwarning
+    warnings.showwarning = _show_warning
+    try:
+        rv = app(args=args, prog_name="inertia", standalone_mode=False)
+        return int(rv) if isinstance(rv, int) else int(ExitCode.OK)
+    except typer.Exit as exc:
+        return int(exc.exit_code)
+    except (typer.Abort, KeyboardInterrupt):
+        sys.stderr.write("inertia: interrupted\n")
+        return int(ExitCode.INTERRUPTED)
+    except _click_exc.NoArgsIsHelpError as exc:
+        exc.show()
+        return int(ExitCode.OK)
+    except _click_exc.ClickException as exc:
+        exc.show()
+        return int(exc.exit_code)
+    except InertiaError as exc:
+        if debug:
+            traceback.print_exc()
+        sys.stderr.write(f"inertia: error: {exc}\n")
+        return int(exc.exit_code)
+    except Exception:  # noqa: BLE001 - anything else is a bug: EX_SOFTWARE
+        if debug:
+            traceback.print_exc()
+        else:
+            exc_type, exc_val, _ = sys.exc_info()
+            sys.stderr.write(
+                f"inertia: internal error ({exc_type.__name__ if exc_type else '?'}: {exc_val}); "
+                "rerun with --debug and report it\n"
+            )
+        return int(ExitCode.INTERNAL)
+    finally:
+        warnings.showwarning = old_show
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

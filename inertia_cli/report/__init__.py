@@ -1,0 +1,1 @@
+"""Rendering of results (text, JSON, plots, HTML). Renders only, never computes."""
