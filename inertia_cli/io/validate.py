@@ -1,0 +1,372 @@
+"""Streaming validation of recordings: every check runs chunk by chunk in O(chunk) memory.
+
+The readers feed each parsed chunk (time in s, channels in SI) to a :class:`StreamChecker`;
+:meth:`StreamChecker.finish` runs the whole-record checks and returns the statistics used by
+the summary. The rules and their thresholds are documented in ``docs/data-format.md``
+("Validation"); the constants below are the single source of those numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..constants import G0_M_S2
+from ..errors import InertiaWarning, InputDataError, InsufficientDataError, UnitError
+from ..model import ACCEL_CHANNELS, GYRO_CHANNELS, Gap, channel_kind
+from ..units import ACCEL_INPUT_UNITS, GYRO_INPUT_UNITS
+from .columns import UnitSpec
+
+__all__ = [
+    "MIN_SAMPLES",
+    "GAP_FACTOR",
+    "ChannelStats",
+    "CheckResult",
+    "StreamChecker",
+]
+
+#: Fewest samples a recording may have: below this no analysis of the tool is meaningful
+#: (an Allan deviation needs several clusters at its shortest tau, a fit several taus).
+MIN_SAMPLES: int = 100
+#: An interval longer than GAP_FACTOR nominal sample intervals is a gap.
+GAP_FACTOR: float = 1.5
+#: Clipping: at least this many samples at the extreme value...
+CLIP_MIN_COUNT: int = 10
+#: ...and at least this fraction of all samples...
+CLIP_MIN_FRACTION: float = 1e-4
+#: ...and more than CLIP_RATIO times as many samples at the extreme as at the next value
+#: inside it (a quantized but unclipped signal has its rarest levels at the extremes).
+CLIP_RATIO: float = 2.0
+#: Full accelerometer triad at rest: the mean vector's magnitude must be within this relative
+#: tolerance of 1 g (local gravity 9.78-9.83 m/s^2 plus bias and scale-factor errors).
+ACCEL_G_RTOL: float = 0.10
+#: One or two accelerometer axes see only a projection of gravity: the magnitude of their mean
+#: vector may be anything from 0 to 1 g, so only this upper bound [g] is checked.
+PARTIAL_ACCEL_MAX_G: float = 1.0 + ACCEL_G_RTOL
+#: Plausible RMS level of the gyro rate vector at rest [rad/s] (Earth rate 7.3e-5 rad/s,
+#: navigation-grade noise from ~1e-7 rad/s, MEMS biases up to ~1 rad/s).
+GYRO_LEVEL_RANGE_RAD_S: tuple[float, float] = (1e-8, 1.0)
+#: The number of offending rows quoted in an error message.
+_N_QUOTED = 5
+
+
+@dataclass
+class ChannelStats:
+    """Running statistics of one channel (SI), mergeable chunk by chunk."""
+
+    n: int = 0
+    shift: float = 0.0
+    s1: float = 0.0
+    s2: float = 0.0
+    top: list[tuple[float, int]] = field(default_factory=list)  # two largest distinct values, counts
+    bottom: list[tuple[float, int]] = field(default_factory=list)  # two smallest
+    nonfinite: int = 0
+    bad_rows: list[int] = field(default_factory=list)
+
+    def update(self, a: NDArray[np.float64], row0: int) -> None:
+        finite = np.isfinite(a)
+        if not finite.all():
+            bad = np.flatnonzero(~finite)
+            self.nonfinite += int(bad.size)
+            room = _N_QUOTED - len(self.bad_rows)
+            if room > 0:
+                self.bad_rows.extend(int(row0 + i) for i in bad[:room])
+            a = a[finite]
+        if a.size == 0:
+            return
+        if self.n == 0:
+            self.shift = float(a[0])
+        d = a - self.shift
+        self.n += int(a.size)
+        self.s1 += float(d.sum())
+        self.s2 += float(np.dot(d, d))
+        self.top = _merge_extremes(self.top, _extremes(a, largest=True), largest=True)
+        self.bottom = _merge_extremes(self.bottom, _extremes(a, largest=False), largest=False)
+
+    @property
+    def mean(self) -> float:
+        return self.shift + self.s1 / self.n if self.n else math.nan
+
+    @property
+    def std(self) -> float:
+        """Sample standard deviation (ddof=1)."""
+        if self.n < 2:
+            return math.nan
+        var = (self.s2 - self.s1 * self.s1 / self.n) / (self.n - 1)
+        return math.sqrt(max(var, 0.0))
+
+    @property
+    def min(self) -> float:
+        return self.bottom[0][0] if self.bottom else math.nan
+
+    @property
+    def max(self) -> float:
+        return self.top[0][0] if self.top else math.nan
+
+
+def _extremes(a: NDArray[np.float64], *, largest: bool) -> list[tuple[float, int]]:
+    v1 = a.max() if largest else a.min()
+    at1 = a == v1
+    c1 = int(np.count_nonzero(at1))
+    out = [(float(v1), c1)]
+    if c1 < a.size:
+        rest = a[~at1]
+        v2 = rest.max() if largest else rest.min()
+        out.append((float(v2), int(np.count_nonzero(rest == v2))))
+    return out
+
+
+def _merge_extremes(
+    a: list[tuple[float, int]], b: list[tuple[float, int]], *, largest: bool
+) -> list[tuple[float, int]]:
+    counts: dict[float, int] = {}
+    for v, c in a + b:
+        counts[v] = counts.get(v, 0) + c
+    keys = sorted(counts, reverse=largest)[:2]
+    return [(k, counts[k]) for k in keys]
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """What the checks measured, for the summary."""
+
+    n_samples: int
+    sample_rate_hz: float
+    t0_s: float
+    t_last_s: float
+    gaps: tuple[Gap, ...]
+    jitter_rms_s: float
+    jitter_max_s: float
+    channels: Mapping[str, ChannelStats]
+
+
+class StreamChecker:
+    """Check a recording chunk by chunk; raise our errors with file, row, value, expectation.
+
+    Parameters
+    ----------
+    source : str
+        File name used in messages.
+    units : mapping channel -> UnitSpec
+        The declared input unit of each channel (for the unit-plausibility hints).
+    sample_rate_hz : float [Hz]
+        Nominal sample rate.
+    row_name : callable
+        Turns a 0-based sample index into a location for messages (``"line 12"``).
+    allow_gaps : bool
+        Keep gaps (returned in :attr:`CheckResult.gaps`) instead of refusing the file.
+    """
+
+    def __init__(
+        self,
+        source: str,
+        units: Mapping[str, UnitSpec],
+        sample_rate_hz: float,
+        *,
+        row_name: Callable[[int], str],
+        allow_gaps: bool = False,
+    ) -> None:
+        self.source = source
+        self.units = dict(units)
+        self.fs = float(sample_rate_hz)
+        self.dt_nominal = 1.0 / self.fs
+        self.row_name = row_name
+        self.allow_gaps = allow_gaps
+        self.stats = {name: ChannelStats() for name in units}
+        self.time_stats = ChannelStats()
+        self.n = 0
+        self.t0 = math.nan
+        self.t_last = math.nan
+        self.gaps: list[Gap] = []
+        self._jit_n = 0
+        self._jit_s2 = 0.0
+        self._jit_max = 0.0
+
+    def update(self, time_s: NDArray[np.float64], channels: Mapping[str, NDArray[np.float64]]) -> None:
+        """Check one chunk (``time_s`` (k,) [s], channels (k,) SI) following the previous ones."""
+        row0 = self.n
+        k = int(time_s.size)
+        if k == 0:
+            return
+        self.time_stats.update(time_s, row0)
+        for name, a in channels.items():
+            self.stats[name].update(a, row0)
+        if self.n == 0:
+            self.t0 = float(time_s[0])
+            prev = time_s
+            dt = np.diff(time_s)
+            first = 1
+        else:
+            prev = np.concatenate(([self.t_last], time_s))
+            dt = np.diff(prev)
+            first = 0
+        self.n += k
+        self.t_last = float(time_s[-1])
+        if dt.size == 0:
+            return
+        bad = dt <= 0
+        if bad.any():
+            i = int(np.argmax(bad))
+            j = row0 + i + first  # index of the offending sample
+            t_prev, t_here = float(prev[i]), float(prev[i + 1])
+            what = "a duplicate timestamp" if t_here == t_prev else "a timestamp earlier than the previous one"
+            raise InputDataError(
+                f"{self.source}: {self.row_name(j)}: time_s={t_here!r} is {what} "
+                f"(previous sample at {t_prev!r}); expected strictly increasing time"
+            )
+        gap = dt > GAP_FACTOR * self.dt_nominal
+        if gap.any():
+            for i in np.flatnonzero(gap):
+                self.gaps.append(Gap(int(row0 + i + first), float(prev[i]), float(dt[i])))
+            dt = dt[~gap]
+        dev = dt[np.isfinite(dt)] - self.dt_nominal
+        if dev.size:
+            self._jit_n += int(dev.size)
+            self._jit_s2 += float(np.dot(dev, dev))
+            self._jit_max = max(self._jit_max, float(np.abs(dev).max()))
+
+    # --- whole-record checks ------------------------------------------------------------
+    def finish(self) -> CheckResult:
+        """Run the whole-record checks in order and return the statistics."""
+        self._check_finite()
+        if self.n < MIN_SAMPLES:
+            raise InsufficientDataError(
+                f"{self.source}: {self.n} samples; at least {MIN_SAMPLES} are needed for any analysis"
+            )
+        self._check_gaps()
+        for name, st in self.stats.items():
+            self._check_stuck(name, st)
+            self._check_clipped(name, st)
+        self._check_accel_units()
+        self._check_gyro_units()
+        jit_rms = math.sqrt(self._jit_s2 / self._jit_n) if self._jit_n else 0.0
+        return CheckResult(
+            n_samples=self.n,
+            sample_rate_hz=self.fs,
+            t0_s=self.t0,
+            t_last_s=self.t_last,
+            gaps=tuple(self.gaps),
+            jitter_rms_s=jit_rms,
+            jitter_max_s=self._jit_max,
+            channels=dict(self.stats),
+        )
+
+    def _check_finite(self) -> None:
+        for name, st in [("time_s", self.time_stats), *self.stats.items()]:
+            if st.nonfinite:
+                rows = ", ".join(self.row_name(r) for r in st.bad_rows)
+                raise InputDataError(
+                    f"{self.source}: {name} has {st.nonfinite} NaN, Inf or empty value(s) "
+                    f"(first at {rows}); expected finite numbers"
+                )
+
+    def _check_gaps(self) -> None:
+        if not self.gaps or self.allow_gaps:
+            return
+        g = self.gaps[0]
+        total = sum(x.duration_s for x in self.gaps)
+        raise InputDataError(
+            f"{self.source}: {len(self.gaps)} gap(s) in the time axis longer than {GAP_FACTOR} sample "
+            f"intervals ({GAP_FACTOR * self.dt_nominal:.6g} s at {self.fs:.6g} Hz); first at "
+            f"{self.row_name(g.index)}: {g.duration_s:.6g} s after t={g.start_s!r} s (total {total:.6g} s); "
+            "use --allow-gaps to keep them marked"
+        )
+
+    def _check_stuck(self, name: str, st: ChannelStats) -> None:
+        if st.min == st.max:
+            raise InputDataError(
+                f"{self.source}: channel {name} is constant at {st.min!r} {_si(name)} for all {st.n} "
+                "samples (stuck sensor or empty column); expected a live sensor signal"
+            )
+
+    def _check_clipped(self, name: str, st: ChannelStats) -> None:
+        need = max(CLIP_MIN_COUNT, CLIP_MIN_FRACTION * st.n)
+        for side, ext in (("maximum", st.top), ("minimum", st.bottom)):
+            count = ext[0][1]
+            inner = ext[1][1] if len(ext) > 1 else 0
+            if count >= need and count > CLIP_RATIO * inner:
+                raise InputDataError(
+                    f"{self.source}: channel {name} looks clipped: {count} samples "
+                    f"({100 * count / st.n:.3g} %) sit at its {side} {ext[0][0]!r} {_si(name)} (only {inner} at "
+                    f"the next value {ext[1][0] if len(ext) > 1 else float('nan')!r}); expected an "
+                    "unsaturated sensor signal"
+                )
+
+    def _declared(self, names: Sequence[str]) -> UnitSpec | None:
+        specs = {self.units[n] for n in names}
+        return specs.pop() if len(specs) == 1 else None
+
+    def _check_accel_units(self) -> None:
+        names = [n for n in ACCEL_CHANNELS if n in self.stats]
+        if not names:
+            return
+        mag = math.sqrt(sum(self.stats[n].mean ** 2 for n in names))  # [m/s^2]
+        ratio = mag / G0_M_S2
+        full = len(names) == 3
+        ok = abs(ratio - 1.0) <= ACCEL_G_RTOL if full else ratio <= PARTIAL_ACCEL_MAX_G
+        if ok:
+            return
+        spec = self._declared(names)
+        hint = ""
+        if spec is not None:
+            raw = mag / spec.factor / (self.fs if spec.is_increment else 1.0)
+            for cand, (f, inc) in ACCEL_INPUT_UNITS.items():
+                if cand == spec.name:
+                    continue
+                g_cand = raw * f * (self.fs if inc else 1.0) / G0_M_S2
+                if abs(g_cand - 1.0) <= ACCEL_G_RTOL:
+                    hint = f"; it looks like {_unit_words(cand, inc)} (--accel-unit {cand})"
+                    break
+        declared = spec.name if spec else "the declared units"
+        expect = (
+            f"expected about 1 g = {G0_M_S2} m/s^2 for a triad at rest"
+            if full
+            else f"expected at most {PARTIAL_ACCEL_MAX_G} g for {len(names)} axis/axes at rest"
+        )
+        raise UnitError(
+            f"{self.source}: mean accelerometer magnitude ({', '.join(names)}) is {mag:.6g} m/s^2 "
+            f"= {ratio:.4g} g when read as {declared}; {expect}{hint}"
+        )
+
+    def _check_gyro_units(self) -> None:
+        names = [n for n in GYRO_CHANNELS if n in self.stats]
+        if not names:
+            return
+        level = math.sqrt(sum(self.stats[n].mean ** 2 + self.stats[n].std ** 2 for n in names))
+        lo, hi = GYRO_LEVEL_RANGE_RAD_S
+        if lo <= level <= hi:
+            return
+        spec = self._declared(names)
+        hint = ""
+        if spec is not None and level > 0:
+            raw = level / spec.factor / (self.fs if spec.is_increment else 1.0)
+            best: tuple[float, str, bool] | None = None
+            for cand, (f, inc) in GYRO_INPUT_UNITS.items():
+                lv = raw * f * (self.fs if inc else 1.0)
+                if cand == spec.name or not (lo <= lv <= hi):
+                    continue
+                score = abs(math.log10(lv) - math.log10(1e-4))  # closest to Earth-rate scale
+                if best is None or score < best[0]:
+                    best = (score, cand, inc)
+            if best is not None:
+                hint = f"; it looks like {_unit_words(best[1], best[2])} (--gyro-unit {best[1]})"
+        declared = spec.name if spec else "the declared units"
+        warnings.warn(
+            f"{self.source}: gyro rate level (RMS of {', '.join(names)}) is {level:.3g} rad/s when read as "
+            f"{declared}, implausible for a sensor at rest (expected {lo:g} to {hi:g} rad/s){hint}",
+            InertiaWarning,
+            stacklevel=3,
+        )
+
+
+def _si(name: str) -> str:
+    return "rad/s" if channel_kind(name) == "gyro" else "m/s^2"
+
+
+def _unit_words(unit: str, is_increment: bool) -> str:
+    return f"increments in {unit} per sample" if is_increment else unit

@@ -1,0 +1,94 @@
+"""Round trips: writer -> reader is the identity (values, time, rate, metadata) for every format."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from inertia_cli.errors import OutputError
+from inertia_cli.io import open_recording_writer, read_recording, write_hdf5
+from inertia_cli.model import Recording, RecordingMeta
+
+
+def _recording(rng: np.random.Generator, n: int = 1500, fs: float = 100.0) -> Recording:
+    ch = {
+        "gyro_x": 1e-4 * rng.standard_normal(n) + 3e-5,
+        "gyro_z": 1e-4 * rng.standard_normal(n) + 5.6e-5,
+        "accel_x": 1e-3 * rng.standard_normal(n),
+        "accel_y": 1e-3 * rng.standard_normal(n),
+        "accel_z": 9.80665 + 1e-3 * rng.standard_normal(n),
+    }
+    meta = RecordingMeta(
+        sensor_id="SN-7", lot="L1", serial="0007", source="bench.csv",
+        input_units={"gyro_x": "deg/h"}, attributes={"operator": "kp", "temp_c": 21.5},
+    )
+    return Recording.from_uniform(ch, fs, t0_s=12.5, meta=meta)
+
+
+def _assert_same(a: Recording, b: Recording) -> None:
+    assert a.channel_names == b.channel_names
+    assert np.array_equal(a.time_s, b.time_s)
+    for n in a.channel_names:
+        assert np.array_equal(a.channels[n], b.channels[n]), n
+    assert a.sample_rate_hz == b.sample_rate_hz
+    assert a.meta == b.meta
+    assert a.gaps == b.gaps
+
+
+@pytest.mark.parametrize("suffix", [".h5", ".csv", ".csv.gz"])
+def test_streaming_writer_round_trip_is_exact(tmp_path: Path, rng: np.random.Generator, suffix: str) -> None:
+    rec = _recording(rng)
+    out = tmp_path / f"rec{suffix}"
+    with open_recording_writer(out, rec.channel_names, rec.sample_rate_hz, meta=rec.meta) as w:
+        for s in range(0, rec.n_samples, 400):  # uneven chunks across the file
+            w.append(rec.time_s[s : s + 400], {n: a[s : s + 400] for n, a in rec.channels.items()})
+    assert w.n_samples == rec.n_samples
+    back = read_recording(out, chunk_rows=333)
+    _assert_same(rec, back)
+
+
+def test_write_hdf5_canonical_layout(tmp_path: Path, rng: np.random.Generator) -> None:
+    rec = _recording(rng)
+    out = write_hdf5(rec, tmp_path / "r.h5")
+    with h5py.File(out, "r") as f:
+        g = f["imu"]
+        assert g.attrs["format"] == "inertia.recording/1"
+        assert g.attrs["sample_rate_hz"] == 100.0
+        assert g.attrs["sensor_id"] == "SN-7"
+        assert sorted(g.keys()) == sorted(["time_s", *rec.channel_names])
+        for n in rec.channel_names:
+            assert g[n].dtype == np.float64 and g[n].compression == "gzip" and g[n].chunks is not None
+            assert g[n].attrs["unit"] == ("rad/s" if n.startswith("gyro") else "m/s^2")
+        assert g["time_s"].attrs["unit"] == "s"
+    _assert_same(rec, read_recording(out))
+
+
+def test_uniform_time_when_append_gets_none(tmp_path: Path) -> None:
+    out = tmp_path / "u.h5"
+    x = np.sin(np.arange(500) * 0.1)
+    with open_recording_writer(out, ["gyro_y"], 50.0) as w:
+        w.append(None, {"gyro_y": x[:200] * 1e-4})
+        w.append(None, {"gyro_y": x[200:] * 1e-4})
+    back = read_recording(out)
+    assert np.array_equal(back.time_s, np.arange(500) / 50.0)
+
+
+def test_writer_refuses_existing_file_and_leaves_nothing_on_failure(tmp_path: Path, rng: np.random.Generator) -> None:
+    rec = _recording(rng)
+    out = tmp_path / "r.h5"
+    write_hdf5(rec, out)
+    before = out.read_bytes()
+    with pytest.raises(OutputError, match="--force"):
+        write_hdf5(rec, out)
+    assert out.read_bytes() == before
+    with pytest.raises(RuntimeError):
+        with open_recording_writer(out, ["gyro_x"], 100.0, force=True) as w:
+            w.append(np.arange(10) / 100.0, {"gyro_x": np.zeros(10)})
+            raise RuntimeError("interrupted")
+    assert out.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.h5"]
+    write_hdf5(rec, out, force=True)  # --force overwrites
+    assert read_recording(out).n_samples == rec.n_samples
