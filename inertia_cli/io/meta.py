@@ -35,7 +35,8 @@ def meta_to_attrs(meta: RecordingMeta) -> dict[str, str]:
     return out
 
 
-def attrattr_text(v: Any) -> str:
+def attr_text(v: Any) -> str:
+    """An attribute value (str, bytes or numpy scalar) as text."""
     if isinstance(v, bytes):
         return v.decode("utf-8", errors="replace")
     if hasattr(v, "item"):  # numpy scalar
