@@ -69,6 +69,77 @@ def _echo(text: str) -> None:
 # ingest / info (issue 2)
 # =========================================================================================
 
+ColumnsOpt = Annotated[
+    Optional[list[str]],
+    typer.Option("--columns", help="CSV column names for channels, e.g. gyro_x=GyroX,time_s=Time (repeatable)."),
+]
+GyroUnitOpt = Annotated[
+    Optional[str],
+    typer.Option("--gyro-unit", help="Gyro unit if the header has none: rad/s deg/s deg/h, or increments rad deg arcsec."),
+]
+AccelUnitOpt = Annotated[
+    Optional[str],
+    typer.Option("--accel-unit", help="Accelerometer unit if the header has none: m/s^2 g mg ug, or increments m/s."),
+]
+RateOpt = Annotated[Optional[float], typer.Option("--rate", help="Sample rate [Hz]; required without a time column.")]
+DatasetOpt = Annotated[
+    Optional[list[str]],
+    typer.Option("--dataset", help="HDF5 dataset for a channel, e.g. gyro_x=/data/gx (repeatable)."),
+]
+AllowGapsOpt = Annotated[bool, typer.Option("--allow-gaps", help="Keep sampling gaps (marked) instead of refusing.")]
+
+
+def _joined(values: Optional[list[str]]) -> Optional[str]:
+    return ",".join(values) if values else None
+
+
+@app.command("ingest")
+def ingest_cmd(
+    input: Annotated[Path, typer.Argument(help="Recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output file (.h5 canonical layout, or .csv).")],
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
+    allow_gaps: AllowGapsOpt = False,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Validate a recording and convert it to the canonical HDF5 layout (SI units); print a summary."""
+    from .api import ingest
+    from .report.json import dumps_json
+    from .report.recording_text import render_ingest
+
+    res = ingest(input, output, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit,
+                 rate_hz=rate, datasets=_joined(dataset), allow_gaps=allow_gaps, force=force, quiet=quiet)
+    _echo(dumps_json(res) if json_ else render_ingest(res))
+    return 0
+
+
+@app.command("info")
+def info_cmd(
+    input: Annotated[Path, typer.Argument(help="Recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
+    allow_gaps: AllowGapsOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Validate a recording and print its summary (samples, rate, gaps, jitter, channel statistics)."""
+    from .api import info
+    from .report.json import dumps_json
+    from .report.recording_text import render_summary
+
+    res = info(input, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit,
+               rate_hz=rate, datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
+    _echo(dumps_json(res) if json_ else render_summary(res))
+    return 0
+
 
 # =========================================================================================
 # allan (issue 3)
