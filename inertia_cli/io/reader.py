@@ -160,6 +160,7 @@ class RecordingStream:
             self.sample_rate_hz,
             row_name=src.row_name,
             allow_gaps=allow_gaps or src.gap_count > 0,
+            time_measured=src.time_factor is not None,
         )
         self._progress = Progress(src.total_rows, f"reading {self.path.name}", quiet=quiet)
         self._factors = {

@@ -160,6 +160,8 @@ class StreamChecker:
         Turns a 0-based sample index into a location for messages (``"line 12"``).
     allow_gaps : bool
         Keep gaps (returned in :attr:`CheckResult.gaps`) instead of refusing the file.
+    time_measured : bool
+        False when the time axis was generated from the sample rate (no jitter statistics).
     """
 
     def __init__(
@@ -170,6 +172,7 @@ class StreamChecker:
         *,
         row_name: Callable[[int], str],
         allow_gaps: bool = False,
+        time_measured: bool = True,
     ) -> None:
         self.source = source
         self.units = dict(units)
@@ -177,6 +180,7 @@ class StreamChecker:
         self.dt_nominal = 1.0 / self.fs
         self.row_name = row_name
         self.allow_gaps = allow_gaps
+        self.time_measured = time_measured
         self.stats = {name: ChannelStats() for name in units}
         self.time_stats = ChannelStats()
         self.n = 0
@@ -225,7 +229,7 @@ class StreamChecker:
                 self.gaps.append(Gap(int(row0 + i + first), float(prev[i]), float(dt[i])))
             dt = dt[~gap]
         dev = dt[np.isfinite(dt)] - self.dt_nominal
-        if dev.size:
+        if dev.size and self.time_measured:
             self._jit_n += int(dev.size)
             self._jit_s2 += float(np.dot(dev, dev))
             self._jit_max = max(self._jit_max, float(np.abs(dev).max()))
