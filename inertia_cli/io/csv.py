@@ -235,7 +235,7 @@ def open_csv_source(
         decimal=decimal,
         header=None,
         names=list(range(n_fields)),
-        usecols=usecols,
+        index_col=False,  # (no usecols: pandas would then silently accept rows with extra fields)
         skiprows=skip,
         engine="c",
         encoding="utf-8-sig",

@@ -354,7 +354,8 @@ class StreamChecker:
                 lv = raw * f * (self.fs if inc else 1.0)
                 if cand == spec.name or not (lo <= lv <= hi):
                     continue
-                score = abs(math.log10(lv) - math.log10(1e-4))  # closest to Earth-rate scale
+                # closest to the Earth-rate scale; switching rate <-> increment costs a decade
+                score = abs(math.log10(lv) - math.log10(1e-4)) + (1.0 if inc != spec.is_increment else 0.0)
                 if best is None or score < best[0]:
                     best = (score, cand, inc)
             if best is not None:
