@@ -34,6 +34,8 @@ _HEAD_CHARS = 256 * 1024
 _SNIFF_LINES = 50
 _DEC_COMMA = re.compile(r"^\s*[+-]?\d*,\d+([eE][+-]?\d+)?\s*$")
 _DEC_POINT = re.compile(r"^\s*[+-]?\d*\.\d+([eE][+-]?\d+)?\s*$")
+_DELIM_NAMES = {";": "semicolons", "\t": "tabs", ",": "commas", None: "whitespace"}
+_NEWLINE = re.compile(r"\r\n|\r|\n")
 _META_LINE = re.compile(r"^#\s*(?P<key>[A-Za-z_][A-Za-z0-9_.-]*)\s*:\s*(?P<value>.*?)\s*$")
 
 
@@ -57,16 +59,21 @@ def _read_head(path: Path) -> tuple[list[str], bool]:
         raise InputDataError(f"{path}: cannot read the file ({exc}); expected a CSV text file") from None
     if "\x00" in head:
         raise InputDataError(f"{path}: contains NUL bytes; expected a CSV text file")
-    lines = head.split("\n")
+    lines = _NEWLINE.split(head)  # the line ends pandas' C parser accepts
     if not complete:
         lines = lines[:-1]  # the last one may be cut
-    return [ln.rstrip("\r") for ln in lines], complete
+    return lines, complete
 
 
 def _split(line: str, delim: str | None) -> list[str]:
     if delim is None:
         return line.split()
-    return next(_csv.reader([line], delimiter=delim)) if line else [""]
+    if not line:
+        return [""]
+    try:
+        return next(_csv.reader([line], delimiter=delim))
+    except _csv.Error:
+        return line.split(delim)
 
 
 def _sniff_delimiter(where: str, header: str, data: list[str]) -> tuple[str | None, int]:
@@ -79,12 +86,13 @@ def _sniff_delimiter(where: str, header: str, data: list[str]) -> tuple[str | No
         if nh >= 2 and all(c == nh for c in counts):
             return delim, nh
     # a single column: no delimiter at all in the header
-    if all(nh == 1 for _, nh, _ in tried) or len(header.split()) == 1:
+    if all(nh == 1 for _, nh, _ in tried):
         return ";", 1
-    delim, nh, counts = tried[2]
+    delim, nh, counts = max(tried, key=lambda x: x[1])
     bad = next((i for i, c in enumerate(counts) if c != nh), 0)
     raise InputDataError(
-        f"{where}: cannot determine the column delimiter: the header has {nh} comma-separated fields "
+        f"{where}: cannot determine the column delimiter: the header has {nh} fields separated by "
+        f"{_DELIM_NAMES[delim]} "
         f"but data line {bad + 1} has {counts[bad] if counts else 0}; expected a consistent delimiter "
         "(comma, semicolon, tab or whitespace)"
     )
