@@ -3,12 +3,17 @@
 Canonical layout (a public format, documented in ``docs/data-format.md``): group ``/imu`` with
 ``time_s`` and one float64 dataset per present channel (``gyro_x`` ... ``accel_z``, SI values,
 attribute ``unit``), group attributes ``format``, ``sample_rate_hz`` and the metadata. Datasets
-are chunked and compressed (gzip with byte shuffle, readable by any HDF5 tool).
+are chunked and compressed (byte shuffle + deflate, the standard filters every HDF5 tool reads).
 """
 
 from __future__ import annotations
 
+import os
+import struct
+import zlib
+from collections import deque
 from collections.abc import Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -183,7 +188,13 @@ def _open(
 
 
 class Hdf5RecordingWriter:
-    """Streaming writer of the canonical layout into an (already temporary) file path."""
+    """Streaming writer of the canonical layout into an (already temporary) file path.
+
+    Datasets declare the standard filter pipeline (byte shuffle, then deflate), so every HDF5
+    reader decodes them. The writer fills whole chunks itself and compresses them in a thread
+    pool (``zlib`` releases the GIL, so compression overlaps parsing), then stores them with
+    ``write_direct_chunk`` (see :func:`_compress_chunk`).
+    """
 
     def __init__(
         self, tmp_path: Path, channel_names: list[str], sample_rate_hz: float, meta: RecordingMeta
@@ -196,7 +207,8 @@ class Hdf5RecordingWriter:
         for k, v in meta_to_attrs(meta).items():
             g.attrs[k] = v
         self._g = g
-        self._n = 0
+        self._n = 0  # samples received
+        self._n_chunks = 0  # whole chunks handed to the pool
         opts: dict[str, Any] = dict(
             shape=(0,),
             maxshape=(None,),
@@ -206,23 +218,113 @@ class Hdf5RecordingWriter:
             compression_opts=GZIP_LEVEL,
             shuffle=True,
         )
-        self._ds = {"time_s": g.create_dataset("time_s", **opts)}
+        self._names = ["time_s", *channel_names]
+        self._ds = {name: g.create_dataset(name, **opts) for name in self._names}
         self._ds["time_s"].attrs["unit"] = "s"
         for name in channel_names:
-            ds = g.create_dataset(name, **opts)
-            ds.attrs["unit"] = SI_UNIT[channel_kind(name)]
-            self._ds[name] = ds
+            self._ds[name].attrs["unit"] = SI_UNIT[channel_kind(name)]
+        self._buf = {name: np.empty(CHUNK_SAMPLES, dtype="<f8") for name in self._names}
+        self._fill = 0
+        self._pool = ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)))
+        self._pending: deque[tuple[str, int, Future[bytes]]] = deque()
 
     def write(self, time_s: NDArray[np.float64], channels: Mapping[str, NDArray[np.float64]]) -> None:
         k = int(time_s.size)
-        end = self._n + k
-        for name, ds in self._ds.items():
+        src = {"time_s": time_s, **channels}
+        pos = 0
+        while pos < k:
+            take = min(CHUNK_SAMPLES - self._fill, k - pos)
+            for name in self._names:
+                self._buf[name][self._fill : self._fill + take] = src[name][pos : pos + take]
+            self._fill += take
+            pos += take
+            if self._fill == CHUNK_SAMPLES:
+                self._submit_chunk()
+        self._n += k
+
+    def _submit_chunk(self) -> None:
+        idx = self._n_chunks
+        for name in self._names:
+            data = self._buf[name].copy()
+            fut = self._pool.submit(_compress_chunk, data, name == "time_s")
+            self._pending.append((name, idx, fut))
+        self._n_chunks += 1
+        self._fill = 0
+        while len(self._pending) > 4 * len(self._names):  # bound the memory in flight
+            self._store_one()
+
+    def _store_one(self) -> None:
+        name, idx, fut = self._pending.popleft()
+        ds = self._ds[name]
+        end = (idx + 1) * CHUNK_SAMPLES
+        if ds.shape[0] < end:
             ds.resize((end,))
-            ds[self._n : end] = time_s if name == "time_s" else channels[name]
-        self._n = end
+        ds.id.write_direct_chunk((idx * CHUNK_SAMPLES,), fut.result())
 
     def set_attr(self, key: str, value: Any) -> None:
         self._g.attrs[key] = value
 
     def close(self) -> None:
-        self._f.close()
+        try:
+            while self._pending:
+                self._store_one()
+            for ds in self._ds.values():
+                ds.resize((self._n,))
+            if self._fill:  # the last, partial chunk (padded with zeros, cut by the extent)
+                idx = self._n_chunks
+                for name in self._names:
+                    buf = self._buf[name]
+                    buf[self._fill :] = 0.0
+                    self._ds[name].id.write_direct_chunk(
+                        (idx * CHUNK_SAMPLES,), _compress_chunk(buf, name == "time_s")
+                    )
+        finally:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._f.close()
+
+
+#: Byte planes whose order-0 entropy estimate exceeds this [bit/byte] are stored, not coded:
+#: Huffman coding would save less than (8 - 7.5) / 8 = 6 % of them.
+_STORE_ENTROPY_BITS = 7.5
+_LOG2 = np.log2(np.arange(1, 4097, dtype=np.float64))
+
+
+def _plane_entropy_bits(plane: NDArray[np.uint8]) -> float:
+    """Order-0 entropy [bit/byte] of a byte plane, estimated on at most 4096 bytes."""
+    sample = plane[:: max(1, plane.size // 4096)][:4096]
+    counts = np.bincount(sample, minlength=256)
+    counts = counts[counts > 0]
+    n = int(sample.size)
+    return float(np.log2(n) - np.dot(counts, _LOG2[counts - 1]) / n)
+
+
+def _compress_chunk(data: NDArray[np.float64], smooth: bool) -> bytes:
+    """One chunk through the HDF5 shuffle filter, then as a zlib stream (the deflate filter).
+
+    The time axis (``smooth``) is deflated at level 1. For channels, each of the 8 byte planes
+    of the shuffled chunk is deflated (nearly constant planes), Huffman-coded (sign, exponent,
+    high-mantissa planes) or, when it is noise-like, written as stored deflate blocks: the stream stays standard zlib, decoded
+    by every HDF5 reader, at a fraction of the CPU time of compressing random bytes.
+    """
+    planes = np.ascontiguousarray(data.view(np.uint8).reshape(-1, 8).T)
+    if smooth:
+        return zlib.compress(planes.tobytes(), GZIP_LEVEL)
+    out = [b"\x78\x01"]  # zlib header: deflate, 32 KiB window, fastest
+    adler = 1
+    for plane in planes:
+        raw = plane.tobytes()
+        adler = zlib.adler32(raw, adler)
+        bits = _plane_entropy_bits(plane)
+        if bits > _STORE_ENTROPY_BITS:
+            for i in range(0, len(raw), 65535):  # stored blocks (BFINAL=0, BTYPE=00), byte aligned
+                blk = raw[i : i + 65535]
+                out.append(struct.pack("<BHH", 0, len(blk), len(blk) ^ 0xFFFF))
+                out.append(blk)
+        else:
+            # nearly constant planes have runs worth matching; the others only need coding
+            strategy = zlib.Z_DEFAULT_STRATEGY if bits < 2.0 else zlib.Z_HUFFMAN_ONLY
+            co = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, -15, 8, strategy)
+            out.append(co.compress(raw) + co.flush(zlib.Z_SYNC_FLUSH))  # non-final, byte aligned
+    out.append(b"\x01\x00\x00\xff\xff")  # final, empty stored block
+    out.append(struct.pack(">I", adler & 0xFFFFFFFF))
+    return b"".join(out)

@@ -68,25 +68,33 @@ class ChannelStats:
     nonfinite: int = 0
     bad_rows: list[int] = field(default_factory=list)
 
-    def update(self, a: NDArray[np.float64], row0: int) -> None:
-        finite = np.isfinite(a)
-        if not finite.all():
+    def update(self, a: NDArray[np.float64], row0: int, *, extremes: bool = True) -> None:
+        if a.size == 0:
+            return
+        shift = float(a[0]) if self.n == 0 else self.shift
+        d = a - shift
+        s1 = float(d.sum())
+        s2 = float(np.dot(d, d))
+        if not (math.isfinite(s1) and math.isfinite(s2)):  # NaN/Inf somewhere (or overflow)
+            finite = np.isfinite(a)
             bad = np.flatnonzero(~finite)
             self.nonfinite += int(bad.size)
             room = _N_QUOTED - len(self.bad_rows)
             if room > 0:
                 self.bad_rows.extend(int(row0 + i) for i in bad[:room])
             a = a[finite]
-        if a.size == 0:
-            return
-        if self.n == 0:
-            self.shift = float(a[0])
-        d = a - self.shift
+            if a.size == 0:
+                return
+            shift = float(a[0]) if self.n == 0 else self.shift
+            d = a - shift
+            s1, s2 = float(d.sum()), float(np.dot(d, d))
+        self.shift = shift
         self.n += int(a.size)
-        self.s1 += float(d.sum())
-        self.s2 += float(np.dot(d, d))
-        self.top = _merge_extremes(self.top, _extremes(a, largest=True), largest=True)
-        self.bottom = _merge_extremes(self.bottom, _extremes(a, largest=False), largest=False)
+        self.s1 += s1
+        self.s2 += s2
+        if extremes:
+            self.top = _merge_extremes(self.top, _extremes(a, largest=True), largest=True)
+            self.bottom = _merge_extremes(self.bottom, _extremes(a, largest=False), largest=False)
 
     @property
     def mean(self) -> float:
@@ -110,14 +118,18 @@ class ChannelStats:
 
 
 def _extremes(a: NDArray[np.float64], *, largest: bool) -> list[tuple[float, int]]:
+    """The two largest (smallest) distinct values of ``a`` and how often each occurs."""
     v1 = a.max() if largest else a.min()
     at1 = a == v1
     c1 = int(np.count_nonzero(at1))
     out = [(float(v1), c1)]
     if c1 < a.size:
-        rest = a[~at1]
-        v2 = rest.max() if largest else rest.min()
-        out.append((float(v2), int(np.count_nonzero(rest == v2))))
+        np.logical_not(at1, out=at1)
+        if largest:
+            v2 = np.max(a, where=at1, initial=-np.inf)
+        else:
+            v2 = np.min(a, where=at1, initial=np.inf)
+        out.append((float(v2), int(np.count_nonzero(a == v2))))
     return out
 
 
@@ -197,7 +209,7 @@ class StreamChecker:
         k = int(time_s.size)
         if k == 0:
             return
-        self.time_stats.update(time_s, row0)
+        self.time_stats.update(time_s, row0, extremes=False)
         for name, a in channels.items():
             self.stats[name].update(a, row0)
         if self.n == 0:

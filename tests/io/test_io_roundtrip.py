@@ -92,3 +92,24 @@ def test_writer_refuses_existing_file_and_leaves_nothing_on_failure(tmp_path: Pa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.h5"]
     write_hdf5(rec, out, force=True)  # --force overwrites
     assert read_recording(out).n_samples == rec.n_samples
+
+
+def test_hdf5_compression_is_lossless_for_every_kind_of_data(tmp_path: Path, rng: np.random.Generator) -> None:
+    """Our direct-chunk deflate streams must decode through HDF5's own filter pipeline."""
+    n = 3 * 65536 + 1234  # several whole chunks and a partial one
+    ch = {
+        "gyro_x": 5e-5 + 5e-6 * rng.standard_normal(n),  # noise: stored + Huffman planes
+        "gyro_y": 1e-5 * np.round(3 * rng.standard_normal(n)),  # coarsely quantized
+        "gyro_z": np.where(np.arange(n) % 1000 == 0, 1e-4, 2e-4),  # nearly constant
+        "accel_z": 9.80665 + 1e-3 * np.sin(np.arange(n) * 1e-3),  # smooth
+    }
+    rec = Recording.from_uniform(ch, 100.0)
+    out = write_hdf5(rec, tmp_path / "k.h5")
+    with h5py.File(out, "r") as f:
+        for name, a in ch.items():
+            ds = f["imu"][name]
+            assert ds.compression == "gzip" and ds.shuffle
+            np.testing.assert_array_equal(ds[:], a)
+            np.testing.assert_array_equal(ds[65530:65540], a[65530:65540])  # across a chunk edge
+        np.testing.assert_array_equal(f["imu"]["time_s"][:], rec.time_s)
+    assert out.stat().st_size < 0.9 * 5 * 8 * n  # it did compress

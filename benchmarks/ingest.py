@@ -1,0 +1,92 @@
+"""Benchmark: ``inertia ingest`` of a 10-hour, 100 Hz, six-channel CSV (3.6 million rows) to HDF5.
+
+Run from the repository root::
+
+    python benchmarks/ingest.py [--hours 10] [--keep DIR]
+
+The CSV is generated in a temporary folder (bench units: time_s, gyros in deg/h with 6
+decimals, accels in g with 9 decimals; about 300 MB). The ingest then runs as a separate
+process, ``python -m inertia_cli ingest big.csv -o big.h5 --quiet``, so the figures are end to
+end (interpreter start-up, parse, validate, write) and the peak memory is that process's
+maximum resident set size. Targets (issue 2): >= 1.5 million rows/s and < 1 GB peak.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def make_csv(path: Path, hours: float, fs: float = 100.0, seed: int = 1) -> int:
+    """Write the benchmark CSV; return its number of rows."""
+    import pandas as pd
+
+    n = int(round(hours * 3600 * fs))
+    rng = np.random.default_rng(seed)
+    block = 500_000
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("time_s,gyro_x[deg/h],gyro_y[deg/h],gyro_z[deg/h],accel_x[g],accel_y[g],accel_z[g]\n")
+        for s in range(0, n, block):
+            k = min(block, n - s)
+            t = (s + np.arange(k)) / fs
+            g = np.array([0.0, 10.06, 11.18]) + 1.2 * rng.standard_normal((k, 3))
+            a = np.array([0.0, 0.0, 1.0]) + 2e-4 * rng.standard_normal((k, 3))
+            df = pd.DataFrame(
+                {
+                    "t": np.char.mod("%.2f", t),
+                    **{f"g{i}": np.char.mod("%.6f", g[:, i]) for i in range(3)},
+                    **{f"a{i}": np.char.mod("%.9f", a[:, i]) for i in range(3)},
+                }
+            )
+            df.to_csv(fh, header=False, index=False, lineterminator="\n")
+    return n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hours", type=float, default=10.0)
+    ap.add_argument("--keep", type=Path, default=None, help="folder to keep the CSV in (reused if present)")
+    args = ap.parse_args()
+    folder = args.keep or Path(tempfile.mkdtemp(prefix="inertia-bench-"))
+    folder.mkdir(parents=True, exist_ok=True)
+    csv = folder / f"bench_{args.hours:g}h.csv"
+    out = folder / "bench.h5"
+    if not csv.exists():
+        t0 = time.perf_counter()
+        n = make_csv(csv, args.hours)
+        print(f"generated {n:,} rows, {csv.stat().st_size / 1e6:.0f} MB in {time.perf_counter() - t0:.1f} s")
+    n = int(round(args.hours * 3600 * 100))
+    out.unlink(missing_ok=True)
+    cmd = [sys.executable, "-m", "inertia_cli", "ingest", str(csv), "-o", str(out), "--quiet", "--json"]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        print(proc.stderr, file=sys.stderr)
+        raise SystemExit(f"ingest failed with exit code {proc.returncode}")
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    peak_mb = ru.ru_maxrss / 1024  # Linux: KiB
+    cpu = ru.ru_utime + ru.ru_stime
+    print(f"ingest {n:,} rows: {wall:.2f} s end to end = {n / wall / 1e6:.2f} M rows/s "
+          f"(target >= 1.5), peak RSS {peak_mb:.0f} MB (target < 1000)")
+    print(f"  CPU time {cpu:.2f} s (all threads) = {n / cpu / 1e6:.2f} M rows per CPU-second")
+    print(f"  input {csv.stat().st_size / 1e6:.0f} MB CSV -> output {out.stat().st_size / 1e6:.0f} MB HDF5")
+    print(f"  load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    if args.keep is None:
+        csv.unlink()
+        out.unlink()
+        folder.rmdir()
+
+
+if __name__ == "__main__":
+    main()
