@@ -14,6 +14,7 @@ import os
 import re
 import warnings
 from collections.abc import Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -36,6 +37,10 @@ _DEC_COMMA = re.compile(r"^\s*[+-]?\d*,\d+([eE][+-]?\d+)?\s*$")
 _DEC_POINT = re.compile(r"^\s*[+-]?\d*\.\d+([eE][+-]?\d+)?\s*$")
 _DELIM_NAMES = {";": "semicolons", "\t": "tabs", ",": "commas", None: "whitespace"}
 _NEWLINE = re.compile(r"\r\n|\r|\n")
+_LONE_CR = re.compile(r"\r(?!\n)")
+_PARSER_LINE = re.compile(r"line (\d+)")
+#: Smallest block of bytes handed to the parser at once.
+_MIN_BLOCK_BYTES = 16
 _META_LINE = re.compile(r"^#\s*(?P<key>[A-Za-z_][A-Za-z0-9_.-]*)\s*:\s*(?P<value>.*?)\s*$")
 
 
@@ -49,8 +54,9 @@ def _open_text(path: Path) -> TextIO:
     return open(path, encoding="utf-8-sig", errors="replace", newline="")
 
 
-def _read_head(path: Path) -> tuple[list[str], bool]:
-    """First lines of the file (decoded) and whether the whole file was read."""
+def _read_head(path: Path) -> tuple[list[str], bool, bool]:
+    """First lines of the file (decoded), whether the whole file was read, and whether it
+    uses lone CR line ends (old Mac style)."""
     try:
         with _open_text(path) as fh:
             head = fh.read(_HEAD_CHARS)
@@ -62,7 +68,7 @@ def _read_head(path: Path) -> tuple[list[str], bool]:
     lines = _NEWLINE.split(head)  # the line ends pandas' C parser accepts
     if not complete:
         lines = lines[:-1]  # the last one may be cut
-    return lines, complete
+    return lines, complete, _LONE_CR.search(head) is not None
 
 
 def _split(line: str, delim: str | None) -> list[str]:
@@ -184,7 +190,7 @@ def open_csv_source(
 ) -> RawSource:
     """Sniff ``path`` and return a :class:`RawSource` that parses it chunk by chunk."""
     where = str(path)
-    lines, complete = _read_head(path)
+    lines, complete, lone_cr = _read_head(path)
     meta_attrs: dict[str, str] = {}
     header_idx = None
     for i, line in enumerate(lines):
@@ -256,14 +262,33 @@ def open_csv_source(
     def row_name(r: int) -> str:
         return f"line {skip + r + 1}"
 
-    def chunks() -> Iterator[tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]]:
+    dtypes = {i: np.float64 for i in usecols}
+    per_line_bytes = (sum(len(d.encode("utf-8")) + 1 for d in data) / len(data)) if data else 64.0
+    block_bytes = max(_MIN_BLOCK_BYTES, int(chunk_rows * per_line_bytes))
+
+    def columns_of(df: pd.DataFrame) -> tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]:
+        t = df[time_idx].to_numpy(np.float64) if time_idx is not None else None
+        return t, {ch: df[idx].to_numpy(np.float64) for ch, idx in col_of.items()}
+
+    def bad_data(exc: Exception, line0: int) -> InputDataError:
+        if isinstance(exc, pd.errors.ParserError):
+            msg = _PARSER_LINE.sub(lambda m: f"line {int(m.group(1)) + line0}", str(exc).strip())
+            return InputDataError(f"{where}: malformed CSV: {msg}")
+        if isinstance(exc, (ValueError, OverflowError)):
+            try:
+                _raise_bad_cell(path, where, read_kw, usecols, cells, row_name, exc)
+            except InputDataError as err:
+                return err
+        return InputDataError(f"{where}: cannot read the file: {exc}")
+
+    def pandas_chunks() -> Iterator[tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]]:
+        """General path (any line ends): pandas reads the file itself, chunk_rows at a time."""
         try:
-            reader = pd.read_csv(path, dtype={i: np.float64 for i in usecols}, chunksize=chunk_rows, **read_kw)
+            reader = pd.read_csv(path, dtype=dtypes, chunksize=chunk_rows, **read_kw)
         except pd.errors.EmptyDataError:
             return
         except (ValueError, OSError, EOFError) as exc:
             raise InputDataError(f"{where}: cannot parse the CSV: {exc}") from None
-        done = 0
         with reader:
             while True:
                 try:
@@ -272,16 +297,61 @@ def open_csv_source(
                     return
                 except pd.errors.EmptyDataError:
                     return
-                except pd.errors.ParserError as exc:
-                    raise InputDataError(f"{where}: malformed CSV: {str(exc).strip()}") from None
-                except (ValueError, OverflowError) as exc:
-                    _raise_bad_cell(path, where, read_kw, usecols, cells, row_name, exc)
-                except (OSError, EOFError, UnicodeError) as exc:
+                except (ValueError, OverflowError, OSError, EOFError, UnicodeError) as exc:
+                    raise bad_data(exc, 0) from None
+                yield columns_of(df)
+
+    block_kw = {k: v for k, v in read_kw.items() if k not in ("skiprows", "encoding", "compression")}
+
+    def parse_block(block: bytes) -> pd.DataFrame | None:
+        # pandas drops (with a mere warning) extra fields on a block's first row: check it here
+        k, line = _first_nonblank_line(block)
+        if line is not None:
+            nf = len(_split(line, delim))
+            if nf > n_fields:
+                raise pd.errors.ParserError(f"Expected {n_fields} fields in line {k}, saw {nf}")
+        try:
+            return pd.read_csv(io.BytesIO(block), dtype=dtypes, **block_kw)
+        except pd.errors.EmptyDataError:
+            return None
+
+    def block_chunks() -> Iterator[tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]]:
+        """Fast path (LF or CRLF line ends): we cut the bytes into blocks at line ends and parse
+        each from memory (no text decoding in Python), the next block in a worker thread while
+        the caller checks and writes the current one."""
+        try:
+            fh = gzip.open(path, "rb") if is_gzip_path(path) else open(path, "rb")
+        except OSError as exc:
+            raise InputDataError(f"{where}: cannot read the file: {exc}") from None
+        pool = ThreadPoolExecutor(max_workers=1)
+        try:
+            with fh:
+                try:
+                    for _ in range(skip):
+                        fh.readline()
+                    blocks = _line_blocks(fh, block_bytes)
+                    pending: list[tuple[int, Future[pd.DataFrame | None]]] = []
+                    line0 = skip
+                    for block in blocks:
+                        pending.append((line0, pool.submit(parse_block, block)))
+                        line0 += block.count(b"\n")
+                        if len(pending) > 1:
+                            yield from _emit(pending.pop(0))
+                    while pending:
+                        yield from _emit(pending.pop(0))
+                except (OSError, EOFError, gzip.BadGzipFile) as exc:
                     raise InputDataError(f"{where}: cannot read the file: {exc}") from None
-                t = df[time_idx].to_numpy(np.float64) if time_idx is not None else None
-                vals = {ch: df[idx].to_numpy(np.float64) for ch, idx in col_of.items()}
-                done += len(df)
-                yield t, vals
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def _emit(item: tuple[int, Future[pd.DataFrame | None]]):  # type: ignore[no-untyped-def]
+        line0, fut = item
+        try:
+            df = fut.result()
+        except (ValueError, OverflowError, UnicodeError) as exc:
+            raise bad_data(exc, line0) from None
+        if df is not None and len(df):
+            yield columns_of(df)
 
     return RawSource(
         where=where,
@@ -294,8 +364,39 @@ def open_csv_source(
         gap_count=gap_count,
         total_rows=total_rows,
         row_name=row_name,
-        chunks=chunks(),
+        chunks=pandas_chunks() if lone_cr else block_chunks(),
     )
+
+
+def _first_nonblank_line(block: bytes) -> tuple[int, str | None]:
+    """(1-based line number within ``block``, text) of its first non-blank line."""
+    pos, k = 0, 1
+    while pos < len(block):
+        end = block.find(b"\n", pos)
+        end = len(block) if end < 0 else end
+        text = block[pos:end].decode("utf-8", errors="replace").rstrip("\r")
+        if text.strip():
+            return k, text
+        pos, k = end + 1, k + 1
+    return k, None
+
+
+def _line_blocks(fh: Any, block_bytes: int) -> Iterator[bytes]:
+    """Cut a binary stream into blocks of about ``block_bytes`` that end at a line end."""
+    leftover = b""
+    while True:
+        data = fh.read(block_bytes)
+        if not data:
+            if leftover:
+                yield leftover
+            return
+        buf = leftover + data if leftover else data
+        cut = buf.rfind(b"\n")
+        if cut < 0:
+            leftover = buf
+            continue
+        yield buf[: cut + 1]
+        leftover = buf[cut + 1 :]
 
 
 def _raise_bad_cell(path, where, read_kw, usecols, cells, row_name, exc) -> None:  # type: ignore[no-untyped-def]

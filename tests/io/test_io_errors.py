@@ -234,8 +234,12 @@ def test_ragged_row(cli, write_csv) -> None:  # type: ignore[no-untyped-def]
     def edit(lines):  # type: ignore[no-untyped-def]
         lines[120] += ",1.0,2.0"
 
-    r = cli("info", _edit(write_csv, edit=edit))
-    assert r.exit_code == 3 and "malformed CSV" in r.stderr and "Expected 7 fields" in r.stderr
+    p = _edit(write_csv, edit=edit)
+    r = cli("info", p)
+    assert r.exit_code == 3 and "malformed CSV" in r.stderr and "Expected 7 fields in line 121, saw 9" in r.stderr
+    for chunk_rows in (1, 7, 119, 120, 121):  # the bad row first, last or inside a parser block
+        with pytest.raises(InputDataError, match="Expected 7 fields in line 121, saw 9"):
+            read_recording(p, chunk_rows=chunk_rows)
 
 
 def test_hdf5_other_layouts(cli, tmp_path) -> None:  # type: ignore[no-untyped-def]

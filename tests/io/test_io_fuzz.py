@@ -20,14 +20,14 @@ _SEPS = [",", ";", "\t", " ", "  "]
 _JUNK = ["", "nan", "inf", "-inf", "abc", "1,5", "1.5.5", "1e400", "--1", '"3"', "#", "[", "0x10"]
 
 
-def _read(text: str, **kw: object) -> None:
+def _read(text: str, chunk_rows: int = 64, **kw: object) -> None:
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "fuzz.csv"
         p.write_text(text, encoding="utf-8", errors="surrogatepass")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                rec = read_recording(p, chunk_rows=64, **kw)  # type: ignore[arg-type]
+                rec = read_recording(p, chunk_rows=chunk_rows, **kw)  # type: ignore[arg-type]
             except InertiaError:
                 return
         assert isinstance(rec, Recording)
@@ -39,9 +39,13 @@ _TOKENS = st.sampled_from(
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(text=st.lists(_TOKENS, max_size=300).map("".join), rate=st.sampled_from([None, 100.0]))
-def test_arbitrary_text(text: str, rate: float | None) -> None:
-    _read(text, rate_hz=rate)
+@given(
+    text=st.lists(_TOKENS, max_size=300).map("".join),
+    rate=st.sampled_from([None, 100.0]),
+    chunk_rows=st.sampled_from([1, 3, 64]),
+)
+def test_arbitrary_text(text: str, rate: float | None, chunk_rows: int) -> None:
+    _read(text, chunk_rows, rate_hz=rate)
 
 
 @st.composite
@@ -81,6 +85,11 @@ def _csvish(draw: st.DrawFn) -> str:
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(text=_csvish(), rate=st.sampled_from([None, 100.0, 50.0]), gyro=st.sampled_from([None, "deg/h", "arcsec"]))
-def test_csv_like_text(text: str, rate: float | None, gyro: str | None) -> None:
-    _read(text, rate_hz=rate, gyro_unit=gyro)
+@given(
+    text=_csvish(),
+    rate=st.sampled_from([None, 100.0, 50.0]),
+    gyro=st.sampled_from([None, "deg/h", "arcsec"]),
+    chunk_rows=st.sampled_from([2, 7, 64, 500_000]),
+)
+def test_csv_like_text(text: str, rate: float | None, gyro: str | None, chunk_rows: int) -> None:
+    _read(text, chunk_rows, rate_hz=rate, gyro_unit=gyro)
