@@ -152,10 +152,10 @@ def _pick_columns(
                 time_idx = idx
             else:
                 used[key] = idx
-    if not columns or not used:
-        for ch in ALL_CHANNELS:
-            if ch not in used and ch in lower:
-                used[ch] = find(ch)
+    mapped = set(used.values()) | ({time_idx} if time_idx is not None else set())
+    for ch in ALL_CHANNELS:  # channels not mapped keep their default names
+        if ch not in used and ch in lower and lower.index(ch) not in mapped:
+            used[ch] = find(ch)
     if time_idx is None and not (columns and "time_s" in columns):
         for tn in TIME_NAMES:
             if tn in lower:
