@@ -250,3 +250,87 @@ def test_hand_written_minimal_file(tmp_path) -> None:
         load_noise_model(bad)
     with pytest.raises(InputDataError, match="cannot read"):
         load_noise_model(tmp_path / "missing.json")
+
+
+# --- display units (inertia_cli.units, noise-model section) --------------------------------
+# Hand-computed SI value of ONE display unit: pi/180 = 0.0174532925199433 rad per degree,
+# 1 h = 3600 s, sqrt(1 h) = 60 s^0.5, 1 ug = 9.80665e-6 m/s^2.
+_ONE_UNIT_IN_SI = [
+    ("gyro", "Q", "arcsec", 4.84813681109536e-6),  # pi/648000 rad
+    ("gyro", "Q", "urad", 1e-6),
+    ("gyro", "Q", "rad", 1.0),
+    ("gyro", "N", "deg/sqrt(h)", 2.908882086657216e-4),  # (pi/180)/60 rad/s^0.5
+    ("gyro", "N", "deg/h/sqrt(Hz)", 4.84813681109536e-6),  # (pi/180)/3600
+    ("gyro", "N", "deg/s/sqrt(Hz)", 0.0174532925199433),
+    ("gyro", "N", "rad/s/sqrt(Hz)", 1.0),
+    ("gyro", "B", "deg/h", 4.84813681109536e-6),
+    ("gyro", "B", "deg/s", 0.0174532925199433),
+    ("gyro", "B", "rad/s", 1.0),
+    ("gyro", "K", "deg/h/sqrt(h)", 8.0802280184922e-8),  # (pi/180)/3600/60 rad/s^1.5
+    ("gyro", "K", "rad/s^2/sqrt(Hz)", 1.0),
+    ("gyro", "R", "deg/h^2", 1.3467046697487e-9),  # (pi/180)/3600^2 rad/s^2
+    ("gyro", "R", "rad/s^2", 1.0),
+    ("gyro", "bias", "deg/h", 4.84813681109536e-6),
+    ("gyro", "bias", "deg/s", 0.0174532925199433),
+    ("gyro", "bias", "rad/s", 1.0),
+    ("gyro", "gm_sigma", "deg/h", 4.84813681109536e-6),
+    ("gyro", "gm_sigma", "deg/s", 0.0174532925199433),
+    ("gyro", "gm_sigma", "rad/s", 1.0),
+    ("gyro", "gm_tau_c", "s", 1.0),
+    ("accel", "Q", "m/s", 1.0),
+    ("accel", "Q", "mm/s", 1e-3),
+    ("accel", "N", "m/s/sqrt(h)", 0.016666666666666666),  # 1/60 m/s^1.5
+    ("accel", "N", "ug/sqrt(Hz)", 9.80665e-6),
+    ("accel", "N", "m/s^2/sqrt(Hz)", 1.0),
+    ("accel", "B", "ug", 9.80665e-6),
+    ("accel", "B", "mg", 9.80665e-3),
+    ("accel", "B", "m/s^2", 1.0),
+    ("accel", "K", "ug/sqrt(s)", 9.80665e-6),
+    ("accel", "K", "m/s/h^1.5", 4.6296296296296296e-6),  # 1/216000 m/s^2.5
+    ("accel", "K", "m/s^3/sqrt(Hz)", 1.0),
+    ("accel", "R", "ug/s", 9.80665e-6),
+    ("accel", "R", "m/s^3", 1.0),
+    ("accel", "bias", "ug", 9.80665e-6),
+    ("accel", "bias", "mg", 9.80665e-3),
+    ("accel", "bias", "m/s^2", 1.0),
+    ("accel", "gm_sigma", "ug", 9.80665e-6),
+    ("accel", "gm_sigma", "mg", 9.80665e-3),
+    ("accel", "gm_sigma", "m/s^2", 1.0),
+    ("accel", "gm_tau_c", "s", 1.0),
+]
+
+
+@pytest.mark.parametrize(("kind", "quantity", "unit", "si_of_one"), _ONE_UNIT_IN_SI)
+def test_display_unit_conversion(kind: str, quantity: str, unit: str, si_of_one: float) -> None:
+    from inertia_cli.units import from_display, to_display
+
+    assert from_display(kind, quantity, 2.5, unit) == pytest.approx(2.5 * si_of_one, rel=1e-12)
+    value, u = to_display(kind, quantity, 2.5 * si_of_one, unit)
+    assert u == unit and value == pytest.approx(2.5, rel=1e-12)
+
+
+def test_display_units_table_is_covered_and_defaults() -> None:
+    from inertia_cli.units import NOISE_DISPLAY_UNITS, to_display
+
+    listed = {(k, q, u) for (k, q), choices in NOISE_DISPLAY_UNITS.items() for u, _ in choices}
+    assert listed == {(k, q, u) for k, q, u, _ in _ONE_UNIT_IN_SI}
+    # defaults are the datasheet units of the issue
+    defaults = {(k, q): to_display(k, q, 1.0)[1] for k, q in NOISE_DISPLAY_UNITS}
+    assert [defaults[("gyro", n)] for n in TERM_NAMES] == ["arcsec", "deg/sqrt(h)", "deg/h", "deg/h/sqrt(h)", "deg/h^2"]
+    assert [defaults[("accel", n)] for n in TERM_NAMES] == ["m/s", "m/s/sqrt(h)", "ug", "ug/sqrt(s)", "ug/s"]
+    # every SI unit string of the model is offered as a display unit with factor 1
+    for kind in ("gyro", "accel"):
+        si = ChannelNoise(kind, {}).units()
+        for q in TERM_NAMES:
+            si_name = {"rad/s^0.5": "rad/s/sqrt(Hz)", "rad/s^1.5": "rad/s^2/sqrt(Hz)",
+                       "m/s^1.5": "m/s^2/sqrt(Hz)", "m/s^2.5": "m/s^3/sqrt(Hz)"}.get(si[q], si[q])
+            assert (kind, q, si_name) in listed, (kind, q, si_name)
+
+
+def test_display_unit_errors() -> None:
+    from inertia_cli.units import to_display
+
+    with pytest.raises(UnitError, match="expected one of deg/sqrt"):
+        to_display("gyro", "N", 1.0, "deg/h")
+    with pytest.raises(UnitError, match="no display units"):
+        to_display("mag", "N", 1.0)
