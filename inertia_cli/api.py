@@ -128,6 +128,95 @@ __all__ += ["allan"]
 # =========================================================================================
 
 
+# ---- synth (issue 4, part A) --------------------------------------------------------------
+
+from .noise.synth import SynthResult  # noqa: E402
+
+__all__ += ["synth", "SynthResult"]
+
+
+def synth(
+    model: object = None,
+    *,
+    duration_s: float,
+    sample_rate_hz: float | None = None,
+    output: str | _PathLike[str] | None = None,
+    seed: int | None = None,
+    lat_rad: float | None = None,
+    noise_only: bool = False,
+    color: str | None = None,
+    level: float | _Mapping[str, float] | None = None,
+    channels: list[str] | tuple[str, ...] | None = None,
+    force: bool = False,
+    quiet: bool = True,
+) -> SynthResult:
+    """Synthesize a static recording with a noise model's exact Allan variance (``inertia synth``).
+
+    Parameters
+    ----------
+    model : NoiseModel, path of a noise-model JSON file, or None
+        ``None`` for colour-only noise (``color`` and ``level`` required).
+    duration_s : float [s]
+    sample_rate_hz : float [Hz], optional
+        Default: the model's ``sample_rate_hz``.
+    output : path, optional
+        Write the recording there (.h5/.hdf5 canonical layout, .csv, .csv.gz), streamed in
+        chunks and atomically; without it the recording is returned in memory.
+    seed : int, optional
+        Seed of ``numpy.random.default_rng``; a fresh one is drawn (and returned) if omitted.
+    lat_rad : float [rad], optional
+        Latitude of the static signal of a level, north-pointing IMU (default 45 deg).
+    noise_only : bool
+        Omit gravity and Earth rate.
+    color, level, channels
+        Paper colour noise (see :func:`inertia_cli.noise.synth.color_noise`), its level [SI]
+        (a number, or a mapping by kind/channel) and the channels to generate.
+    force : bool
+        Overwrite ``output`` if it exists.
+    quiet : bool
+        No progress bar.
+    """
+    import numpy as np
+
+    from .errors import UsageError
+    from .model import ALL_CHANNELS
+    from .noise.model import NoiseModel, load_noise_model
+    from .noise.synth import DEFAULT_LAT_RAD, _n_from_duration, synthesize_recording, write_synthesized
+    from .report.progress import Progress
+
+    model_source = None
+    if model is not None and not isinstance(model, NoiseModel):
+        model_source = str(model)
+        model = load_noise_model(model)  # type: ignore[arg-type]
+    elif model is not None:
+        model_source = model.source or "noise model"
+    if sample_rate_hz is None:
+        if model is None or model.sample_rate_hz is None:
+            raise UsageError("sample_rate_hz is required (the noise model does not give one)")
+        sample_rate_hz = model.sample_rate_hz
+    if seed is None:
+        seed = int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
+    rng = np.random.default_rng(seed)
+    opts = dict(lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels)
+    n = _n_from_duration(duration_s, sample_rate_hz)
+    if output is None:
+        rec = synthesize_recording(model, duration_s, sample_rate_hz, rng=rng, **opts)  # type: ignore[arg-type]
+        path, names = None, rec.channel_names
+    else:
+        rec = None
+        with Progress(n, "writing", quiet=quiet) as prog:
+            path = write_synthesized(output, model, duration_s, sample_rate_hz, rng=rng, force=force,
+                                     progress=prog, **opts)  # type: ignore[arg-type]
+        names = tuple(channels) if channels is not None else (
+            model.channel_names if model is not None else ALL_CHANNELS)
+    return SynthResult(
+        path, int(seed), n, float(sample_rate_hz), n / float(sample_rate_hz),
+        tuple(c for c in ALL_CHANNELS if c in names),
+        None if noise_only else (DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)),
+        noise_only, model_source, color, level, rec,
+    )
+
+
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================

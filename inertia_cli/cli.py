@@ -151,6 +151,52 @@ def info_cmd(
 # =========================================================================================
 
 
+# ---- synth (issue 4, part A) --------------------------------------------------------------
+
+
+def _parse_level(text: Optional[str]) -> "float | dict[str, float] | None":
+    """``--level 1e-5`` or ``--level gyro=4.8e-9,accel=1e-5`` (SI units of the channels)."""
+    if text is None:
+        return None
+    from .errors import UsageError
+
+    try:
+        if "=" not in text:
+            return float(text)
+        return {k.strip(): float(v) for k, v in (item.split("=", 1) for item in text.split(","))}
+    except ValueError:
+        raise UsageError(f"--level {text!r}: expected a number or kind=number pairs, e.g. gyro=4.8e-9,accel=1e-5") from None
+
+
+@app.command("synth")
+def synth_cmd(
+    model: Annotated[Optional[Path], typer.Argument(help="Noise-model JSON (inertia.noise-model/1); omit with --color.")] = None,
+    duration: Annotated[float, typer.Option("--duration", help="Duration in seconds.")] = ...,  # type: ignore[assignment]
+    rate: Annotated[Optional[float], typer.Option("--rate", help="Sample rate [Hz] (default: the model's).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Random seed (default: a fresh one, printed).")] = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output recording: .h5, .hdf5, .csv or .csv.gz.")] = ...,  # type: ignore[assignment]
+    lat_deg: Annotated[float, typer.Option("--lat-deg", help="Latitude of the static signal, degrees.")] = 45.0,
+    noise_only: Annotated[bool, typer.Option("--noise-only", help="No gravity / Earth rate, noise only.")] = False,
+    color: Annotated[Optional[str], typer.Option("--color", help="Paper colour noise: violet, blue, white, pink or red.")] = None,
+    level: Annotated[Optional[str], typer.Option("--level", help="Colour level [SI]: per-sample driving std; X or gyro=X,accel=Y.")] = None,
+    channels: Annotated[Optional[str], typer.Option("--channels", help="Channels to generate, e.g. gyro_x,gyro_y.")] = None,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Synthesize a static recording whose noise has a model's exact Allan variance (or a paper colour)."""
+    from .api import synth
+    from .report.json import dumps_json
+    from .report.synth_text import render_synth
+    from .units import DEG_TO_RAD
+
+    res = synth(model, duration_s=duration, sample_rate_hz=rate, output=output, seed=seed,
+                lat_rad=lat_deg * DEG_TO_RAD, noise_only=noise_only, color=color, level=_parse_level(level),
+                channels=[c.strip() for c in channels.split(",")] if channels else None, force=force, quiet=quiet)
+    _echo(dumps_json(res) if json_ else render_synth(res))
+    return 0
+
+
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================

@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
@@ -65,6 +66,7 @@ __all__ = [
     "write_synthesized",
     "expected_avar",
     "expected_color_avar",
+    "SynthResult",
 ]
 
 Color = Literal["violet", "blue", "white", "pink", "red"]
@@ -500,6 +502,16 @@ def _n_from_duration(duration_s: float, sample_rate_hz: float) -> int:
     return n
 
 
+def _level_of(level: float | Mapping[str, float], channel: str) -> float:
+    """The colour level of ``channel``: one number, or a mapping by channel name or kind."""
+    if isinstance(level, Mapping):
+        for key in (channel, channel_kind(channel)):
+            if key in level:
+                return float(level[key])
+        return 0.0
+    return float(level)
+
+
 def _generate_channels(
     model: NoiseModel | None,
     n: int,
@@ -509,7 +521,7 @@ def _generate_channels(
     lat_rad: float | None,
     noise_only: bool,
     color: Color | None,
-    level: float | None,
+    level: float | Mapping[str, float] | None,
     channels: Sequence[str] | None,
 ) -> dict[str, NDArray[np.float64]]:
     rngs = _channel_rngs(_check_rng(rng))
@@ -523,17 +535,20 @@ def _generate_channels(
         names = tuple(channels) if channels is not None else ALL_CHANNELS
         for c in names:
             channel_kind(c)
+    if color is not None:
+        _check_color(color)
+        if level is None:
+            raise UsageError(f"color {color!r} needs a level")
     lat = DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)
     out: dict[str, NDArray[np.float64]] = {}
     for c in ALL_CHANNELS:
         if c not in names:
             continue
-        if model is not None:
-            y = synthesize_channel(model[c], n, fs, rng=rngs[c])
-            if color is not None and level is not None:
-                y += color_noise(color, n, fs, level, rng=rngs[c])
-        else:
-            y = color_noise(color, n, fs, float(level), rng=rngs[c])  # type: ignore[arg-type]
+        y = synthesize_channel(model[c], n, fs, rng=rngs[c]) if model is not None else np.zeros(n)
+        if color is not None:
+            lv = _level_of(level, c)  # type: ignore[arg-type]
+            if lv > 0:
+                y += color_noise(color, n, fs, lv, rng=rngs[c])
         if not noise_only:
             y += static_signal(c, lat)
         out[c] = y
@@ -549,7 +564,7 @@ def synthesize_recording(
     lat_rad: float | None = None,
     noise_only: bool = False,
     color: Color | None = None,
-    level: float | None = None,
+    level: float | Mapping[str, float] | None = None,
     channels: Sequence[str] | None = None,
 ) -> Recording:
     """An in-memory recording: model (and/or colour) noise plus the static signal.
@@ -568,7 +583,9 @@ def synthesize_recording(
     noise_only : bool
         Omit the static signal (gravity and Earth rate).
     color, level : optional
-        Add :func:`color_noise` (``"paper"`` normalisation) of this colour and level [SI].
+        Add :func:`color_noise` (``"paper"`` normalisation) of this colour. ``level`` [SI of
+        each channel] is one number, or a mapping by channel name or kind (``{"gyro": 4.8e-9,
+        "accel": 1e-5}``); channels without a level get no colour noise.
     channels : sequence of str, optional
         Channels to generate (default: the model's, or all six for colour-only noise).
     """
@@ -581,13 +598,17 @@ def synthesize_recording(
 
 
 def _meta(model: NoiseModel | None, lat_rad: float | None, noise_only: bool,
-          color: str | None, level: float | None) -> RecordingMeta:
+          color: str | None, level: float | Mapping[str, float] | None) -> RecordingMeta:
     attrs: dict[str, str | int | float] = {"synthesized": 1, "noise_only": int(noise_only)}
     if not noise_only:
         attrs["lat_rad"] = DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)
     if color is not None:
         attrs["color"] = color
-        attrs["color_level"] = float(level) if level is not None else 0.0
+        if isinstance(level, Mapping):
+            for key, v in level.items():
+                attrs[f"color_level_{key}"] = float(v)
+        elif level is not None:
+            attrs["color_level"] = float(level)
     src = "synthesized" + (f" from {model.source}" if model is not None and model.source else "")
     return RecordingMeta(source=src, attributes=attrs)
 
@@ -602,7 +623,7 @@ def write_synthesized(
     lat_rad: float | None = None,
     noise_only: bool = False,
     color: Color | None = None,
-    level: float | None = None,
+    level: float | Mapping[str, float] | None = None,
     channels: Sequence[str] | None = None,
     force: bool = False,
     chunk_samples: int = 1 << 18,
@@ -635,3 +656,62 @@ def write_synthesized(
             if progress is not None:
                 progress.advance(stop - start)
     return Path(path)
+
+
+# =========================================================================================
+# result of ``inertia synth``
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class SynthResult:
+    """What :func:`inertia_cli.api.synth` produced.
+
+    Attributes
+    ----------
+    path : Path or None
+        The file written (``None`` for an in-memory run, then ``recording`` is set).
+    seed : int
+        The seed of the run (drawn fresh when none was given): rerun with it to repeat.
+    n_samples, sample_rate_hz, duration_s
+        Size of the recording [-, Hz, s].
+    channels : tuple of str
+    lat_rad : float or None [rad]
+        Latitude of the static signal (``None`` with ``noise_only``).
+    noise_only : bool
+    model_source : str or None
+        The noise model's file or source (``None`` for colour-only noise).
+    color : str or None
+    level : float, mapping or None [SI]
+    recording : Recording or None
+    """
+
+    path: Path | None
+    seed: int
+    n_samples: int
+    sample_rate_hz: float
+    duration_s: float
+    channels: tuple[str, ...]
+    lat_rad: float | None
+    noise_only: bool
+    model_source: str | None
+    color: str | None
+    level: float | Mapping[str, float] | None
+    recording: Recording | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON object (schema ``inertia.synth/1``, SI units; the samples are not included)."""
+        return {
+            "schema": "inertia.synth/1",
+            "path": str(self.path) if self.path is not None else None,
+            "seed": self.seed,
+            "n_samples": self.n_samples,
+            "sample_rate_hz": self.sample_rate_hz,
+            "duration_s": self.duration_s,
+            "channels": list(self.channels),
+            "lat_rad": self.lat_rad,
+            "noise_only": self.noise_only,
+            "model_source": self.model_source,
+            "color": self.color,
+            "level": dict(self.level) if isinstance(self.level, Mapping) else self.level,
+        }

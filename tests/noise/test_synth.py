@@ -238,3 +238,63 @@ def test_color_only_recording() -> None:
         synthesize_recording(None, 10.0, 10.0, rng=np.random.default_rng(2))
     with pytest.raises(UsageError, match="duration_s"):
         synthesize_recording(None, -1.0, 10.0, rng=np.random.default_rng(2), color="red", level=1.0)
+
+
+# --- writing and CLI wiring -----------------------------------------------------------------
+
+
+def test_write_synthesized_streams_the_same_data(tmp_path) -> None:
+    from inertia_cli.io import read_recording
+    from inertia_cli.noise.synth import write_synthesized
+
+    model = NoiseModel.from_coefficients("gyro", N=1e-5, B=1e-6, K=1e-8)
+    path = write_synthesized(tmp_path / "s.h5", model, 30.0, 100.0, rng=np.random.default_rng(8),
+                             lat_rad=0.5, chunk_samples=700)
+    back = read_recording(path)
+    mem = synthesize_recording(model, 30.0, 100.0, rng=np.random.default_rng(8), lat_rad=0.5)
+    assert back.channel_names == mem.channel_names and back.n_samples == 3000
+    for c in mem.channel_names:
+        np.testing.assert_array_equal(back.channels[c], mem.channels[c])
+
+
+def test_cli_synth(cli, tmp_path) -> None:
+    import json
+
+    from inertia_cli.io import read_recording
+    from inertia_cli.noise.model import save_noise_model
+
+    mpath = save_noise_model(
+        NoiseModel.merge(NoiseModel.from_coefficients("gyro", N=1e-5, sample_rate_hz=50.0),
+                         NoiseModel.from_coefficients("accel", N=1e-4, B=1e-5)),
+        tmp_path / "m.json",
+    )
+    out = tmp_path / "o.h5"
+    r = cli("synth", mpath, "--duration", "20", "--seed", "12", "-o", out, "--lat-deg", "60")
+    assert r.exit_code == 0, r.stderr
+    assert "seed      12" in r.stdout and "latitude 60 deg" in r.stdout
+    rec = read_recording(out)
+    assert rec.sample_rate_hz == 50.0 and rec.n_samples == 1000 and len(rec.channels) == 6
+    assert rec.channels["gyro_z"].mean() == pytest.approx(7.292115e-5 * math.sin(math.radians(60)), abs=1e-5)
+    # same seed, same data; existing output without --force is refused (exit 5)
+    assert cli("synth", mpath, "--duration", "20", "--seed", "12", "-o", out).exit_code == 5
+    r = cli("synth", mpath, "--duration", "20", "--seed", "12", "-o", out, "--force", "--json",
+            "--lat-deg", "60")
+    assert r.exit_code == 0 and json.loads(r.stdout)["seed"] == 12
+    np.testing.assert_array_equal(read_recording(out).channels["accel_x"], rec.channels["accel_x"])
+    # no seed: a fresh one is drawn and printed
+    r = cli("synth", mpath, "--duration", "2", "-o", tmp_path / "f.csv", "--json", "--noise-only")
+    assert r.exit_code == 0 and json.loads(r.stdout)["seed"] > 0 and json.loads(r.stdout)["lat_rad"] is None
+    # colour-only, per-kind levels
+    r = cli("synth", "--color", "red", "--level", "gyro=1e-8,accel=1e-5", "--duration", "100", "--rate", "10",
+            "-o", tmp_path / "c.h5", "--seed", "3")
+    assert r.exit_code == 0, r.stderr
+    c = read_recording(tmp_path / "c.h5")
+    assert np.diff(c.channels["accel_y"]).std() == pytest.approx(1e-5, rel=0.15)
+    assert np.diff(c.channels["gyro_y"]).std() == pytest.approx(1e-8, rel=0.15)
+    # errors: bad colour (usage, 2), missing model (input data, 3), no rate for colour noise (2)
+    assert cli("synth", "--color", "green", "--level", "1", "--duration", "9", "--rate", "10",
+               "-o", tmp_path / "g.h5").exit_code == 2
+    assert cli("synth", tmp_path / "none.json", "--duration", "9", "-o", tmp_path / "n.h5").exit_code == 3
+    r = cli("synth", "--color", "pink", "--level", "1", "--duration", "9", "-o", tmp_path / "r.h5")
+    assert r.exit_code == 2 and "sample_rate_hz" in r.stderr
+    assert not (tmp_path / "g.h5").exists() and not (tmp_path / "r.h5").exists()
