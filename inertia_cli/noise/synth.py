@@ -24,7 +24,7 @@ per series); random draws and that FFT run in single precision (relative roundin
 of the noise rms, far below any statistical effect), accumulation in double precision.
 
 Flicker noise has unbounded memory, so a series is generated whole: a channel at a time
-(memory about 30 bytes per sample while one channel is built, 8 bytes per sample kept).
+(memory about 50 bytes per sample while one channel is built, 8 bytes per sample kept).
 :func:`write_synthesized` then streams the channels to a file in chunks.
 
 Paper colours (:func:`color_noise`, the design note's normalisation (B), "Kasdin with Q_d =
@@ -39,7 +39,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, wraps
 from pathlib import Path
 from typing import Any, Literal
 
@@ -109,12 +109,28 @@ def _check_rng(rng: Any) -> np.random.Generator:
 # =========================================================================================
 
 
+#: FFT grids up to this length (series up to 2**20 samples) keep their spectra cached for reuse
+#: (Monte Carlo); longer, one-off grids are recomputed so that they do not hold memory.
+_CACHE_MAX_LEN = 1 << 21
+
+
+def _size_cached(fn: Any) -> Any:
+    """lru_cache for grid-length-keyed tables, bypassed for grids longer than _CACHE_MAX_LEN."""
+    cached = lru_cache(maxsize=4)(fn)
+
+    @wraps(fn)
+    def wrapper(m_len: int, *args: Any) -> Any:
+        return cached(m_len, *args) if m_len <= _CACHE_MAX_LEN else fn(m_len, *args)
+
+    return wrapper
+
+
 def _grid_len(n: int) -> int:
     """Even FFT length >= 2 n that is fast for scipy.fft."""
     return 2 * scipy.fft.next_fast_len(n, real=True)
 
 
-@lru_cache(maxsize=8)
+@_size_cached
 def _u_grid(m_len: int) -> NDArray[np.float64]:
     """Normalized frequencies u = f dt of the rfft bins of length m_len (0 ... 1/2)."""
     return np.arange(m_len // 2 + 1, dtype=np.float64) / m_len
@@ -139,7 +155,7 @@ def _aliased_inverse_cube(u: NDArray[np.float64]) -> NDArray[np.float64]:
     return r * r * r + np.interp(u, grid, rest)
 
 
-@lru_cache(maxsize=8)
+@_size_cached
 def _flicker_gain2(m_len: int) -> NDArray[np.float64]:
     """|H|^2 per unit B^2 on the grid: per-sample spectrum of the sample-averaged flicker.
 
@@ -154,7 +170,7 @@ def _flicker_gain2(m_len: int) -> NDArray[np.float64]:
     return g
 
 
-@lru_cache(maxsize=8)
+@_size_cached
 def _diff_gain2(m_len: int, alpha: int) -> NDArray[np.float64]:
     """|2 sin(pi u)|^(-alpha): Kasdin's (1 - z^-1)^(-alpha/2) filter, squared; DC = 0 if alpha > 0."""
     u = _u_grid(m_len)
@@ -171,7 +187,8 @@ def _diff_gain2(m_len: int, alpha: int) -> NDArray[np.float64]:
 def _amplitude(gain2: NDArray[np.floating[Any]]) -> NDArray[np.float32]:
     """Per-bin amplitude sqrt(gain2 * M/2) in single precision (M = 2 (len - 1))."""
     m_len = 2 * (gain2.size - 1)
-    return np.sqrt(np.asarray(gain2, dtype=_F32) * _F32(m_len / 2.0))
+    h = np.multiply(gain2, _F32(m_len / 2.0), dtype=_F32)
+    return np.sqrt(h, out=h)
 
 
 def _spectral(h: NDArray[np.float32], n: int, n_series: int, rng: np.random.Generator) -> NDArray[np.float32]:
@@ -184,19 +201,17 @@ def _spectral(h: NDArray[np.float32], n: int, n_series: int, rng: np.random.Gene
     are kept (circulant embedding).
     """
     m_len = 2 * (h.size - 1)
-    z = rng.standard_normal((n_series, 2, h.size), dtype=_F32)
     spec = np.empty((n_series, h.size), dtype=np.complex64)
-    spec.real = z[:, 0] * h
-    spec.imag = z[:, 1] * h
+    rng.standard_normal(dtype=_F32, out=spec.view(_F32))  # real and imaginary parts, in place
+    spec *= h
     root2 = _F32(math.sqrt(2.0))
-    spec[:, 0] = z[:, 0, 0] * h[0] * root2
-    spec[:, -1] = z[:, 0, -1] * h[-1] * root2
-    del z
+    spec[:, 0] = spec[:, 0].real * root2
+    spec[:, -1] = spec[:, -1].real * root2
     y = scipy.fft.irfft(spec, n=m_len, axis=-1, overwrite_x=True)
     return y[:, :n]
 
 
-@lru_cache(maxsize=8)
+@_size_cached
 def _flicker_gain2_f32(m_len: int) -> NDArray[np.float32]:
     g = _flicker_gain2(m_len).astype(_F32)
     g.flags.writeable = False
@@ -235,7 +250,7 @@ def _gauss_markov_averaged(
     s1 = math.sqrt(v1)
     a21 = c12 / s1
     s2 = math.sqrt(max(v2 - a21**2, 0.0))
-    z = rng.standard_normal((n_series, 2, n))
+    z = rng.standard_normal((n_series, 2, n), dtype=_F32)
     drive = np.empty((n_series, n))
     drive[:, 0] = sigma * z[:, 0, 0]  # x_0 from the stationary distribution
     drive[:, 1:] = s1 * z[:, 0, :-1]  # e1_{k-1} drives x_k
@@ -634,8 +649,8 @@ def write_synthesized(
     The data are identical to :func:`synthesize_recording` with the same generator state. The
     file is written by :func:`inertia_cli.io.open_recording_writer` (format from the suffix,
     atomic, never overwritten without ``force``). Memory: 8 bytes per sample and channel kept,
-    plus about 30 bytes per sample while one channel is built (24 h at 100 Hz, six channels:
-    about 0.7 GB).
+    plus about 50 bytes per sample while one channel is built (24 h at 100 Hz, six channels:
+    about 1 GB peak).
     """
     from ..io import open_recording_writer
     from ..io.output import check_writable
