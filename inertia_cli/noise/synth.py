@@ -304,15 +304,15 @@ def synthesize_channel(
     rng = _check_rng(rng)
     dt = 1.0 / fs
     Q, N, B, K, R = (noise.value(t) for t in ("Q", "N", "B", "K", "R"))
-    out = np.zeros((ns, n), dtype=np.float64)
     white_var = N**2 * fs + K**2 * dt / 12.0  # N plus the random-walk bridge term
     if B > 0:
         m_len = _grid_len(n)
         gain2 = _F32(B**2) * _flicker_gain2_f32(m_len) + _F32(white_var)
         if Q > 0:
             gain2 = gain2 + (4.0 * Q**2 * fs**2 * np.sin(np.pi * _u_grid(m_len)) ** 2).astype(_F32)
-        out += _spectral(_amplitude(gain2), n, ns, rng)
+        out = _spectral(_amplitude(gain2), n, ns, rng).astype(np.float64)
     else:
+        out = np.zeros((ns, n), dtype=np.float64)
         if white_var > 0:
             out += math.sqrt(white_var) * rng.standard_normal((ns, n), dtype=_F32)
         if Q > 0:

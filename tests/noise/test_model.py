@@ -334,3 +334,30 @@ def test_display_unit_errors() -> None:
         to_display("gyro", "N", 1.0, "deg/h")
     with pytest.raises(UnitError, match="no display units"):
         to_display("mag", "N", 1.0)
+
+
+def test_json_round_trip_property() -> None:
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    pos = st.floats(min_value=0.0, max_value=1e3, allow_nan=False, allow_infinity=False)
+    term = st.builds(
+        lambda v, lo, has_ci, status, msg: Term(v, (lo, lo + v) if has_ci else None, status, msg),
+        pos, pos, st.booleans(), st.sampled_from(["fitted", "upper-bound", "absent", "given"]),
+        st.one_of(st.none(), st.text(max_size=20)),
+    )
+    gm = st.builds(GaussMarkov, pos, st.floats(min_value=1e-6, max_value=1e6))
+    chan = st.builds(
+        lambda kind, terms, gms, bias: ChannelNoise(kind, terms, tuple(gms), bias),
+        st.just("gyro"), st.dictionaries(st.sampled_from(TERM_NAMES), term), st.lists(gm, max_size=2),
+        st.floats(min_value=-1e3, max_value=1e3, allow_nan=False),
+    )
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.dictionaries(st.sampled_from(["gyro_x", "gyro_y", "gyro_z"]), chan, min_size=1),
+           st.one_of(st.none(), st.floats(min_value=1e-3, max_value=1e5)))
+    def check(chans, rate) -> None:
+        m = NoiseModel(chans, rate, None, "h")
+        assert NoiseModel.from_dict(json.loads(dumps_json(m.to_dict()))) == m
+
+    check()
