@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 from scipy.signal import lfilter
 
 from ..constants import G0_M_S2, OMEGA_IE_RAD_S
-from ..errors import InputDataError, UsageError
+from ..errors import UsageError
 from ..model import ALL_CHANNELS, Recording, RecordingMeta, channel_kind
 from ..units import DEG_TO_RAD
 from .model import ChannelNoise, NoiseModel
