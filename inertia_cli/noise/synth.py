@@ -24,7 +24,7 @@ per series); random draws and that FFT run in single precision (relative roundin
 of the noise rms, far below any statistical effect), accumulation in double precision.
 
 Flicker noise has unbounded memory, so a series is generated whole: a channel at a time
-(memory about 30 bytes per sample while one channel is built, 8 bytes per sample kept).
+(memory about 50 bytes per sample while one channel is built, 8 bytes per sample kept).
 :func:`write_synthesized` then streams the channels to a file in chunks.
 
 Paper colours (:func:`color_noise`, the design note's normalisation (B), "Kasdin with Q_d =
@@ -38,7 +38,8 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from functools import lru_cache
+from dataclasses import dataclass
+from functools import lru_cache, wraps
 from pathlib import Path
 from typing import Any, Literal
 
@@ -48,7 +49,7 @@ from numpy.typing import NDArray
 from scipy.signal import lfilter
 
 from ..constants import G0_M_S2, OMEGA_IE_RAD_S
-from ..errors import InputDataError, UsageError
+from ..errors import UsageError
 from ..model import ALL_CHANNELS, Recording, RecordingMeta, channel_kind
 from ..units import DEG_TO_RAD
 from .model import ChannelNoise, NoiseModel
@@ -65,6 +66,7 @@ __all__ = [
     "write_synthesized",
     "expected_avar",
     "expected_color_avar",
+    "SynthResult",
 ]
 
 Color = Literal["violet", "blue", "white", "pink", "red"]
@@ -107,12 +109,28 @@ def _check_rng(rng: Any) -> np.random.Generator:
 # =========================================================================================
 
 
+#: FFT grids up to this length (series up to 2**20 samples) keep their spectra cached for reuse
+#: (Monte Carlo); longer, one-off grids are recomputed so that they do not hold memory.
+_CACHE_MAX_LEN = 1 << 21
+
+
+def _size_cached(fn: Any) -> Any:
+    """lru_cache for grid-length-keyed tables, bypassed for grids longer than _CACHE_MAX_LEN."""
+    cached = lru_cache(maxsize=4)(fn)
+
+    @wraps(fn)
+    def wrapper(m_len: int, *args: Any) -> Any:
+        return cached(m_len, *args) if m_len <= _CACHE_MAX_LEN else fn(m_len, *args)
+
+    return wrapper
+
+
 def _grid_len(n: int) -> int:
     """Even FFT length >= 2 n that is fast for scipy.fft."""
     return 2 * scipy.fft.next_fast_len(n, real=True)
 
 
-@lru_cache(maxsize=8)
+@_size_cached
 def _u_grid(m_len: int) -> NDArray[np.float64]:
     """Normalized frequencies u = f dt of the rfft bins of length m_len (0 ... 1/2)."""
     return np.arange(m_len // 2 + 1, dtype=np.float64) / m_len
@@ -137,7 +155,7 @@ def _aliased_inverse_cube(u: NDArray[np.float64]) -> NDArray[np.float64]:
     return r * r * r + np.interp(u, grid, rest)
 
 
-@lru_cache(maxsize=8)
+@_size_cached
 def _flicker_gain2(m_len: int) -> NDArray[np.float64]:
     """|H|^2 per unit B^2 on the grid: per-sample spectrum of the sample-averaged flicker.
 
@@ -152,7 +170,7 @@ def _flicker_gain2(m_len: int) -> NDArray[np.float64]:
     return g
 
 
-@lru_cache(maxsize=8)
+@_size_cached
 def _diff_gain2(m_len: int, alpha: int) -> NDArray[np.float64]:
     """|2 sin(pi u)|^(-alpha): Kasdin's (1 - z^-1)^(-alpha/2) filter, squared; DC = 0 if alpha > 0."""
     u = _u_grid(m_len)
@@ -169,7 +187,8 @@ def _diff_gain2(m_len: int, alpha: int) -> NDArray[np.float64]:
 def _amplitude(gain2: NDArray[np.floating[Any]]) -> NDArray[np.float32]:
     """Per-bin amplitude sqrt(gain2 * M/2) in single precision (M = 2 (len - 1))."""
     m_len = 2 * (gain2.size - 1)
-    return np.sqrt(np.asarray(gain2, dtype=_F32) * _F32(m_len / 2.0))
+    h = np.multiply(gain2, _F32(m_len / 2.0), dtype=_F32)
+    return np.sqrt(h, out=h)
 
 
 def _spectral(h: NDArray[np.float32], n: int, n_series: int, rng: np.random.Generator) -> NDArray[np.float32]:
@@ -182,19 +201,17 @@ def _spectral(h: NDArray[np.float32], n: int, n_series: int, rng: np.random.Gene
     are kept (circulant embedding).
     """
     m_len = 2 * (h.size - 1)
-    z = rng.standard_normal((n_series, 2, h.size), dtype=_F32)
     spec = np.empty((n_series, h.size), dtype=np.complex64)
-    spec.real = z[:, 0] * h
-    spec.imag = z[:, 1] * h
+    rng.standard_normal(dtype=_F32, out=spec.view(_F32))  # real and imaginary parts, in place
+    spec *= h
     root2 = _F32(math.sqrt(2.0))
-    spec[:, 0] = z[:, 0, 0] * h[0] * root2
-    spec[:, -1] = z[:, 0, -1] * h[-1] * root2
-    del z
+    spec[:, 0] = spec[:, 0].real * root2
+    spec[:, -1] = spec[:, -1].real * root2
     y = scipy.fft.irfft(spec, n=m_len, axis=-1, overwrite_x=True)
     return y[:, :n]
 
 
-@lru_cache(maxsize=8)
+@_size_cached
 def _flicker_gain2_f32(m_len: int) -> NDArray[np.float32]:
     g = _flicker_gain2(m_len).astype(_F32)
     g.flags.writeable = False
@@ -233,7 +250,7 @@ def _gauss_markov_averaged(
     s1 = math.sqrt(v1)
     a21 = c12 / s1
     s2 = math.sqrt(max(v2 - a21**2, 0.0))
-    z = rng.standard_normal((n_series, 2, n))
+    z = rng.standard_normal((n_series, 2, n), dtype=_F32)
     drive = np.empty((n_series, n))
     drive[:, 0] = sigma * z[:, 0, 0]  # x_0 from the stationary distribution
     drive[:, 1:] = s1 * z[:, 0, :-1]  # e1_{k-1} drives x_k
@@ -287,15 +304,15 @@ def synthesize_channel(
     rng = _check_rng(rng)
     dt = 1.0 / fs
     Q, N, B, K, R = (noise.value(t) for t in ("Q", "N", "B", "K", "R"))
-    out = np.zeros((ns, n), dtype=np.float64)
     white_var = N**2 * fs + K**2 * dt / 12.0  # N plus the random-walk bridge term
     if B > 0:
         m_len = _grid_len(n)
         gain2 = _F32(B**2) * _flicker_gain2_f32(m_len) + _F32(white_var)
         if Q > 0:
             gain2 = gain2 + (4.0 * Q**2 * fs**2 * np.sin(np.pi * _u_grid(m_len)) ** 2).astype(_F32)
-        out += _spectral(_amplitude(gain2), n, ns, rng)
+        out = _spectral(_amplitude(gain2), n, ns, rng).astype(np.float64)
     else:
+        out = np.zeros((ns, n), dtype=np.float64)
         if white_var > 0:
             out += math.sqrt(white_var) * rng.standard_normal((ns, n), dtype=_F32)
         if Q > 0:
@@ -500,6 +517,16 @@ def _n_from_duration(duration_s: float, sample_rate_hz: float) -> int:
     return n
 
 
+def _level_of(level: float | Mapping[str, float], channel: str) -> float:
+    """The colour level of ``channel``: one number, or a mapping by channel name or kind."""
+    if isinstance(level, Mapping):
+        for key in (channel, channel_kind(channel)):
+            if key in level:
+                return float(level[key])
+        return 0.0
+    return float(level)
+
+
 def _generate_channels(
     model: NoiseModel | None,
     n: int,
@@ -509,7 +536,7 @@ def _generate_channels(
     lat_rad: float | None,
     noise_only: bool,
     color: Color | None,
-    level: float | None,
+    level: float | Mapping[str, float] | None,
     channels: Sequence[str] | None,
 ) -> dict[str, NDArray[np.float64]]:
     rngs = _channel_rngs(_check_rng(rng))
@@ -523,17 +550,20 @@ def _generate_channels(
         names = tuple(channels) if channels is not None else ALL_CHANNELS
         for c in names:
             channel_kind(c)
+    if color is not None:
+        _check_color(color)
+        if level is None:
+            raise UsageError(f"color {color!r} needs a level")
     lat = DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)
     out: dict[str, NDArray[np.float64]] = {}
     for c in ALL_CHANNELS:
         if c not in names:
             continue
-        if model is not None:
-            y = synthesize_channel(model[c], n, fs, rng=rngs[c])
-            if color is not None and level is not None:
-                y += color_noise(color, n, fs, level, rng=rngs[c])
-        else:
-            y = color_noise(color, n, fs, float(level), rng=rngs[c])  # type: ignore[arg-type]
+        y = synthesize_channel(model[c], n, fs, rng=rngs[c]) if model is not None else np.zeros(n)
+        if color is not None:
+            lv = _level_of(level, c)  # type: ignore[arg-type]
+            if lv > 0:
+                y += color_noise(color, n, fs, lv, rng=rngs[c])
         if not noise_only:
             y += static_signal(c, lat)
         out[c] = y
@@ -549,7 +579,7 @@ def synthesize_recording(
     lat_rad: float | None = None,
     noise_only: bool = False,
     color: Color | None = None,
-    level: float | None = None,
+    level: float | Mapping[str, float] | None = None,
     channels: Sequence[str] | None = None,
 ) -> Recording:
     """An in-memory recording: model (and/or colour) noise plus the static signal.
@@ -568,7 +598,9 @@ def synthesize_recording(
     noise_only : bool
         Omit the static signal (gravity and Earth rate).
     color, level : optional
-        Add :func:`color_noise` (``"paper"`` normalisation) of this colour and level [SI].
+        Add :func:`color_noise` (``"paper"`` normalisation) of this colour. ``level`` [SI of
+        each channel] is one number, or a mapping by channel name or kind (``{"gyro": 4.8e-9,
+        "accel": 1e-5}``); channels without a level get no colour noise.
     channels : sequence of str, optional
         Channels to generate (default: the model's, or all six for colour-only noise).
     """
@@ -581,13 +613,17 @@ def synthesize_recording(
 
 
 def _meta(model: NoiseModel | None, lat_rad: float | None, noise_only: bool,
-          color: str | None, level: float | None) -> RecordingMeta:
+          color: str | None, level: float | Mapping[str, float] | None) -> RecordingMeta:
     attrs: dict[str, str | int | float] = {"synthesized": 1, "noise_only": int(noise_only)}
     if not noise_only:
         attrs["lat_rad"] = DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)
     if color is not None:
         attrs["color"] = color
-        attrs["color_level"] = float(level) if level is not None else 0.0
+        if isinstance(level, Mapping):
+            for key, v in level.items():
+                attrs[f"color_level_{key}"] = float(v)
+        elif level is not None:
+            attrs["color_level"] = float(level)
     src = "synthesized" + (f" from {model.source}" if model is not None and model.source else "")
     return RecordingMeta(source=src, attributes=attrs)
 
@@ -602,7 +638,7 @@ def write_synthesized(
     lat_rad: float | None = None,
     noise_only: bool = False,
     color: Color | None = None,
-    level: float | None = None,
+    level: float | Mapping[str, float] | None = None,
     channels: Sequence[str] | None = None,
     force: bool = False,
     chunk_samples: int = 1 << 18,
@@ -613,8 +649,8 @@ def write_synthesized(
     The data are identical to :func:`synthesize_recording` with the same generator state. The
     file is written by :func:`inertia_cli.io.open_recording_writer` (format from the suffix,
     atomic, never overwritten without ``force``). Memory: 8 bytes per sample and channel kept,
-    plus about 30 bytes per sample while one channel is built (24 h at 100 Hz, six channels:
-    about 0.7 GB).
+    plus about 50 bytes per sample while one channel is built (24 h at 100 Hz, six channels:
+    about 1 GB peak).
     """
     from ..io import open_recording_writer
     from ..io.output import check_writable
@@ -635,3 +671,62 @@ def write_synthesized(
             if progress is not None:
                 progress.advance(stop - start)
     return Path(path)
+
+
+# =========================================================================================
+# result of ``inertia synth``
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class SynthResult:
+    """What :func:`inertia_cli.api.synth` produced.
+
+    Attributes
+    ----------
+    path : Path or None
+        The file written (``None`` for an in-memory run, then ``recording`` is set).
+    seed : int
+        The seed of the run (drawn fresh when none was given): rerun with it to repeat.
+    n_samples, sample_rate_hz, duration_s
+        Size of the recording [-, Hz, s].
+    channels : tuple of str
+    lat_rad : float or None [rad]
+        Latitude of the static signal (``None`` with ``noise_only``).
+    noise_only : bool
+    model_source : str or None
+        The noise model's file or source (``None`` for colour-only noise).
+    color : str or None
+    level : float, mapping or None [SI]
+    recording : Recording or None
+    """
+
+    path: Path | None
+    seed: int
+    n_samples: int
+    sample_rate_hz: float
+    duration_s: float
+    channels: tuple[str, ...]
+    lat_rad: float | None
+    noise_only: bool
+    model_source: str | None
+    color: str | None
+    level: float | Mapping[str, float] | None
+    recording: Recording | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON object (schema ``inertia.synth/1``, SI units; the samples are not included)."""
+        return {
+            "schema": "inertia.synth/1",
+            "path": str(self.path) if self.path is not None else None,
+            "seed": self.seed,
+            "n_samples": self.n_samples,
+            "sample_rate_hz": self.sample_rate_hz,
+            "duration_s": self.duration_s,
+            "channels": list(self.channels),
+            "lat_rad": self.lat_rad,
+            "noise_only": self.noise_only,
+            "model_source": self.model_source,
+            "color": self.color,
+            "level": dict(self.level) if isinstance(self.level, Mapping) else self.level,
+        }
