@@ -1,0 +1,768 @@
+"""IEEE Std 952 noise-model fit on the overlapping Allan variance, with uncertainty.
+
+Model (``docs/conventions.md``)::
+
+    AVAR(tau) = 3 Q^2/tau^2 + N^2/tau + (2 ln 2/pi) B^2 + K^2 tau/3 + R^2 tau^2/2
+                [+ sum_k AVAR_GM(tau; sigma_k, tau_c_k)]
+
+It is linear in theta = (Q^2, N^2, B^2, K^2, R^2) (and in sigma_k^2 for fixed tau_c_k).
+
+Estimator (``method="weighted"``)
+---------------------------------
+1. Overlapping AVAR at octave averaging factors m = 1, 2, 4, ... (NIST SP 1065 s. 5.2.4), the
+   set of tau whose AVAR values are closest to independent (Schlossberger & Howe), so a
+   diagonal weight matrix is adequate.
+2. Weighted non-negative least squares (Lawson-Hanson NNLS) with the weight of each point the
+   inverse of its variance, Var(AVAR_i) = 2 model_i^2 / EDF_i, where EDF_i is Greenhall's
+   equivalent degrees of freedom (Greenhall & Riley, PTTI 2003) for the power-law exponent
+   alpha of the term that dominates the *current model* at tau_i. Weights and model are
+   iterated to a fixed point (iteratively reweighted least squares; weights taken from the
+   model, not the measured values, so low-fluctuating points do not pull the fit down).
+3. Covariance of theta: (A^T W A)^-1 on the terms kept, multiplied by max(1, reduced chi^2)
+   (Birge ratio: an unmodelled effect widens the intervals instead of being ignored).
+   68 % interval of a coefficient c = sqrt(theta): [sqrt(max(theta - s, 0)), sqrt(theta + s)]
+   (the sqrt is monotone, so the interval keeps the coverage of the theta interval).
+4. Observability. A term is ``fitted`` only when its 95 % interval excludes zero
+   (theta / s >= 1.96). Otherwise it is removed (backward elimination, least significant
+   first, the rest refitted) and reported as ``upper-bound``: the value is the one-sided 95 %
+   profile upper bound, the theta at which chi^2 (other terms refitted, non-negative) rises by
+   1.645^2 = 2.706 above its minimum; its ``ci68`` is [0, theta at delta chi^2 = 1]. The
+   message says why the data cannot see it (the tau range where the term at its bound would
+   dominate lies beyond the longest tau, below the shortest tau, or nowhere).
+
+Gauss-Markov terms (``gauss_markov=1|2``) are fitted by variable projection: for fixed
+correlation times the model is linear (NNLS), and chi^2 is minimised over log tau_c (grid, then
+Nelder-Mead), inside the same reweighting loop. Their covariance comes from the Jacobian.
+
+``method="ieee-points"`` reproduces the classic single-point read-offs of the MATLAB example
+and NaveGo (survey s. 2.1) for comparison with datasheets: the point whose local log-log slope
+is nearest to -1, -1/2, 0, +1/2, +1 gives Q = sigma tau/sqrt(3), N = sigma sqrt(tau),
+B = sigma/0.664, K = sigma sqrt(3/tau), R = sigma sqrt(2)/tau.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize, nnls
+
+from ..errors import FitError, InsufficientDataError
+
+__all__ = [
+    "FIT_TERMS",
+    "TERM_ALPHA",
+    "avar_basis",
+    "gauss_markov_avar",
+    "AvarFit",
+    "fit_avar",
+    "ieee_points",
+]
+
+#: Term names in model order (the same as ``inertia_cli.noise.model.TERM_NAMES``).
+FIT_TERMS: tuple[str, ...] = ("Q", "N", "B", "K", "R")
+
+#: Power-law exponent alpha (S_y ~ f^alpha) used for the EDF of a point that a term dominates.
+#: R (rate ramp, S ~ f^-3) has no convergent overlapping-AVAR EDF; alpha = -2 (random walk) is
+#: the closest admissible value and gives the fewest degrees of freedom of all, i.e. it is the
+#: conservative choice.
+TERM_ALPHA: dict[str, int] = {"Q": 2, "N": 0, "B": -1, "K": -2, "R": -2}
+
+_TWO_LN2_PI = 2.0 * math.log(2.0) / math.pi
+#: one-sided 95 % and two-sided 95 % normal quantiles
+_Z95_ONE = 1.6448536269514722
+_Z95_TWO = 1.959963984540054
+
+EdfFunc = Callable[[int, int, int], float]
+
+
+# -----------------------------------------------------------------------------------------
+# closed forms
+# -----------------------------------------------------------------------------------------
+
+
+def avar_basis(tau_s: NDArray[np.float64], terms: Sequence[str] = FIT_TERMS) -> NDArray[np.float64]:
+    """Design matrix of the IEEE 952 AVAR model.
+
+    Parameters
+    ----------
+    tau_s : (k,) array [s]
+        Averaging times.
+    terms : sequence of str
+        Subset of ``Q N B K R``, in the column order wanted.
+
+    Returns
+    -------
+    (k, len(terms)) array
+        Column j is d AVAR / d (c_j^2): ``3/tau^2, 1/tau, 2 ln2/pi, tau/3, tau^2/2``
+        (IEEE Std 952-1997 Annex C).
+    """
+    tau = np.asarray(tau_s, dtype=np.float64)
+    cols = {
+        "Q": lambda t: 3.0 / t**2,
+        "N": lambda t: 1.0 / t,
+        "B": lambda t: np.full_like(t, _TWO_LN2_PI),
+        "K": lambda t: t / 3.0,
+        "R": lambda t: t**2 / 2.0,
+    }
+    try:
+        return np.column_stack([cols[name](tau) for name in terms]) if terms else np.zeros((tau.size, 0))
+    except KeyError as exc:
+        raise ValueError(f"unknown noise term {exc.args[0]!r}: expected one of Q, N, B, K, R") from None
+
+
+def _gm_shape(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """1 - (1 - e^-x)(3 - e^-x)/(2x), with its Taylor series for small x (no cancellation)."""
+    x = np.asarray(x, dtype=np.float64)
+    out = np.empty_like(x)
+    small = x < 1e-2
+    xs = x[small]
+    out[small] = xs**2 / 3 - xs**3 / 4 + 7 * xs**4 / 60 - xs**5 / 24
+    xl = x[~small]
+    e = np.exp(-xl)
+    out[~small] = 1.0 - (-np.expm1(-xl)) * (3.0 - e) / (2.0 * xl)
+    return out
+
+
+def gauss_markov_avar(tau_s: NDArray[np.float64], sigma: float, tau_c_s: float) -> NDArray[np.float64]:
+    """AVAR of a first-order Gauss-Markov rate process (continuous time).
+
+    ``AVAR = (2 sigma^2 T/tau) [1 - (T/2tau)(3 - 4 e^{-tau/T} + e^{-2tau/T})]`` with T the
+    correlation time and sigma the stationary standard deviation (driving-noise PSD
+    q_c^2 = 2 sigma^2/T); IEEE Std 952-1997 Annex C, El-Sheimy et al. IEEE TIM 57(1) 2008.
+    Limits: K^2 tau/3 with K^2 = 2 sigma^2/T for tau << T, N^2/tau with N^2 = 2 sigma^2 T for
+    tau >> T; peak 0.617 sigma (deviation) at tau = 1.893 T.
+
+    Parameters
+    ----------
+    tau_s : (k,) array [s]
+    sigma : float [rate unit]
+    tau_c_s : float [s]
+    """
+    tau = np.asarray(tau_s, dtype=np.float64)
+    return 2.0 * sigma**2 * tau_c_s / tau * _gm_shape(tau / tau_c_s)
+
+
+# -----------------------------------------------------------------------------------------
+# weighted NNLS core
+# -----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AvarFit:
+    """Result of :func:`fit_avar` on one channel (plain arrays, SI).
+
+    ``value`` / ``ci68`` / ``status`` / ``message`` are per term name (``Q N B K R``): the
+    coefficient c (not c^2), its 68 % interval, ``"fitted"`` / ``"upper-bound"`` /
+    ``"absent"`` and a note. ``gauss_markov`` holds dicts with ``sigma``, ``tau_c_s`` and
+    their 68 % intervals. ``theta`` / ``theta_cov`` are the squared coefficients of the kept
+    terms (``kept``) and their covariance.
+    """
+
+    terms: tuple[str, ...]
+    value: dict[str, float]
+    ci68: dict[str, tuple[float, float] | None]
+    status: dict[str, str]
+    message: dict[str, str | None]
+    gauss_markov: tuple[dict[str, Any], ...]
+    kept: tuple[str, ...]
+    theta: NDArray[np.float64]
+    theta_cov: NDArray[np.float64]
+    tau_s: NDArray[np.float64]
+    avar: NDArray[np.float64]
+    model_avar: NDArray[np.float64]
+    edf: NDArray[np.float64]
+    alpha: NDArray[np.int64]
+    chi2: float
+    dof: int
+    reduced_chi2: float
+    n_iter: int
+    converged: bool
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def fit_info(self) -> dict[str, Any]:
+        """The ``fit`` block of the noise-model JSON (SI)."""
+        return {
+            "method": "weighted",
+            "estimator": "oadev",
+            "reduced_chi2": self.reduced_chi2,
+            "chi2": self.chi2,
+            "dof": self.dof,
+            "n_iter": self.n_iter,
+            "converged": self.converged,
+            "taus_used": [float(t) for t in self.tau_s],
+            "avar_measured": [float(v) for v in self.avar],
+            "edf": [float(v) for v in self.edf],
+            "alpha": [int(a) for a in self.alpha],
+            "notes": list(self.notes),
+        }
+
+
+def _solve_nnls(A: NDArray[np.float64], y: NDArray[np.float64], wh: NDArray[np.float64]) -> NDArray[np.float64]:
+    """argmin_{x >= 0} |wh (y - A x)|^2 (``wh`` the whitening matrix), columns scaled first."""
+    if A.shape[1] == 0:
+        return np.zeros(0)
+    Aw = wh @ A
+    scale = np.linalg.norm(Aw, axis=0)
+    scale[scale == 0] = 1.0
+    x, _ = nnls(Aw / scale, wh @ y, maxiter=50 * A.shape[1])
+    return x / scale
+
+
+def _chi2(A: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64], wh: NDArray[np.float64]) -> float:
+    r = wh @ (y - A @ x)
+    return float(r @ r)
+
+
+class _Problem:
+    """One channel's data plus the EDF table and the spectral grid, shared by the fit steps."""
+
+    def __init__(self, tau_s, avar, m, n_samples, edf_func, kind, correlated):  # type: ignore[no-untyped-def]
+        self.tau = np.asarray(tau_s, dtype=np.float64)
+        self.y = np.asarray(avar, dtype=np.float64)
+        self.m = np.asarray(m, dtype=np.int64)
+        self.n = int(n_samples)
+        self.fs = float(self.m[0] / self.tau[0])
+        self.kind = kind
+        self.correlated = correlated
+        self._edf_func = edf_func
+        self._edf: dict[int, NDArray[np.float64]] = {}
+        if correlated:
+            self.f, self.df = _freq_grid(self.n)
+            self.h2 = np.array([_avar_filter_gain(self.f, int(mi)) for mi in self.m])
+
+    def edf(self, alpha: NDArray[np.int64]) -> NDArray[np.float64]:
+        out = np.empty(self.tau.size)
+        for a in np.unique(alpha):
+            a = int(a)
+            if a not in self._edf:
+                vals = [float(self._edf_func(a, int(mi), self.n)) for mi in self.m]
+                self._edf[a] = np.maximum(np.asarray(vals, dtype=np.float64), 0.5)
+            sel = alpha == a
+            out[sel] = self._edf[a][sel]
+        return out
+
+    def correlation(self, terms: Sequence[str], x: NDArray[np.float64], tau_c: Sequence[float]) -> NDArray[np.float64]:
+        """Correlation matrix of the AVAR estimates at the fitted taus under the current model.
+
+        Large-record form of Cov(AVAR_a, AVAR_b) = 2 tr(Q_a S Q_b S) for the quadratic forms
+        of Gaussian data: rho_ab = G_ab / sqrt(G_aa G_bb), G_ab = int |H_a|^2 |H_b|^2 S^2 df,
+        H_m the transfer function of the overlapping Allan difference and S the model's
+        discrete two-sided PSD. (The variances themselves come from Greenhall's EDF, which
+        also holds for short records.) The rate ramp is deterministic and left out of S.
+        """
+        k = self.tau.size
+        if not self.correlated:
+            return np.eye(k)
+        S = _discrete_psd(self.f, self.fs, terms, x, tau_c)
+        if not np.any(S > 0):
+            return np.eye(k)
+        G = (self.h2 * (S**2 * self.df)) @ self.h2.T
+        d = np.sqrt(np.diag(G))
+        d[d == 0] = 1.0
+        P = G / np.outer(d, d)
+        np.fill_diagonal(P, 1.0)
+        return P
+
+
+def _freq_grid(n_samples: int, per_octave: int = 256) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Frequencies [cycles/sample] in (1/(8n), 1/2] and quadrature weights.
+
+    Octave bands sampled uniformly with ``per_octave`` points: in the band [f, 2f] this resolves
+    the oscillation of |H_m|^2 (period 1/m) for every m <= per_octave/(8f), and for larger m the
+    gain there is below 4/(pi m f)^2, negligible against its main lobe.
+    """
+    bands = []
+    hi = 0.5
+    while hi > 1.0 / (8.0 * n_samples):
+        bands.append(np.linspace(hi / 2, hi, per_octave, endpoint=False))
+        hi /= 2
+    f = np.sort(np.concatenate(bands))
+    return f, np.gradient(f)
+
+
+def _avar_filter_gain(f: NDArray[np.float64], m: int) -> NDArray[np.float64]:
+    """|H_m(f)|^2 = 4 sin^4(pi f m) / (m^2 sin^2(pi f)) of d_k = mean_m(y)_{k+m} - mean_m(y)_k."""
+    return 4.0 * np.sin(np.pi * f * m) ** 4 / (m**2 * np.sin(np.pi * f) ** 2)
+
+
+def _discrete_psd(f, fs, terms, x, tau_c):  # type: ignore[no-untyped-def]
+    """Two-sided PSD [unit^2 per cycle/sample] of the sampled rate under the model (no R)."""
+    S = np.zeros_like(f)
+    for j, name in enumerate(terms):
+        c2 = x[j]
+        if c2 <= 0:
+            continue
+        if name == "Q":  # white angle noise of sd Q, differenced: 4 Q^2 fs^2 sin^2(pi f)
+            S += 4.0 * c2 * fs**2 * np.sin(np.pi * f) ** 2
+        elif name == "N":
+            S += c2 * fs
+        elif name == "B":
+            S += c2 / (2.0 * np.pi * f)
+        elif name == "K":
+            S += c2 / (4.0 * np.pi**2 * f**2 * fs)
+    for k, tc in enumerate(tau_c):
+        s2 = x[len(terms) + k]
+        if s2 > 0:
+            S += fs * 2.0 * s2 * tc / (1.0 + (2.0 * np.pi * f * fs * tc) ** 2)
+    return S
+
+
+def _whitener(prob: _Problem, terms, x, tau_c, model):  # type: ignore[no-untyped-def]
+    """Matrix W with chi^2 = |W r|^2 for Var(AVAR_i) = 2 model_i^2/EDF_i and the model correlation."""
+    alpha = _dominant_alpha(prob, terms, x, tau_c)
+    edf = prob.edf(alpha)
+    floor = 1e-12 * float(np.max(prob.y))
+    sd = np.maximum(model, floor) * np.sqrt(2.0 / edf)
+    if not prob.correlated:
+        return np.diag(1.0 / sd), alpha, edf
+    P = prob.correlation(terms, x, tau_c)
+    cov = P * np.outer(sd, sd)
+    L = np.linalg.cholesky(cov + 1e-10 * np.diag(np.diag(cov)))
+    return np.linalg.solve(L, np.eye(L.shape[0])), alpha, edf
+
+
+def _gm_alpha(tau: NDArray[np.float64], tau_c: float) -> NDArray[np.int64]:
+    x = tau / tau_c
+    return np.where(x < 0.5, -2, np.where(x > 2.0, 0, -1)).astype(np.int64)
+
+
+def _components(prob: _Problem, terms: Sequence[str], x: NDArray[np.float64], tau_c: Sequence[float]) -> NDArray[np.float64]:
+    """(k, p) contributions of each kept term and GM term to the model AVAR."""
+    A = _design(prob.tau, terms, tau_c)
+    return A * x[None, :]
+
+
+def _design(tau: NDArray[np.float64], terms: Sequence[str], tau_c: Sequence[float]) -> NDArray[np.float64]:
+    cols = [avar_basis(tau, terms)]
+    for tc in tau_c:
+        cols.append(gauss_markov_avar(tau, 1.0, tc)[:, None])
+    return np.hstack(cols)
+
+
+def _dominant_alpha(prob: _Problem, terms: Sequence[str], x: NDArray[np.float64], tau_c: Sequence[float]) -> NDArray[np.int64]:
+    comp = _components(prob, terms, x, tau_c)
+    if comp.shape[1] == 0 or not np.any(comp > 0):
+        return np.zeros(prob.tau.size, dtype=np.int64)
+    dom = np.argmax(comp, axis=1)
+    alphas = np.empty((prob.tau.size, comp.shape[1]), dtype=np.int64)
+    for j, name in enumerate(terms):
+        alphas[:, j] = TERM_ALPHA[name]
+    for k, tc in enumerate(tau_c):
+        alphas[:, len(terms) + k] = _gm_alpha(prob.tau, tc)
+    return alphas[np.arange(prob.tau.size), dom]
+
+
+def _best_tau_c(prob, terms, wh, tau_c0, n_gm):  # type: ignore[no-untyped-def]
+    """Correlation times minimising chi^2 (linear part by NNLS) for fixed weights."""
+    lo, hi = math.log(prob.tau[0]), math.log(prob.tau[-1])
+
+    def cost(logtc: NDArray[np.float64]) -> float:
+        logtc = np.sort(np.clip(logtc, lo, hi))
+        tcs = np.exp(logtc)
+        A = _design(prob.tau, terms, tcs)
+        x = _solve_nnls(A, prob.y, wh)
+        return _chi2(A, x, prob.y, wh)
+
+    if tau_c0 is None:  # coarse grid first
+        grid = np.linspace(lo, hi, 40 if n_gm == 1 else 16)
+        if n_gm == 1:
+            cands = [np.array([g]) for g in grid]
+        else:
+            cands = [np.array([a, b]) for i, a in enumerate(grid) for b in grid[i + 1 :]]
+        start = min(cands, key=cost)
+    else:
+        start = np.log(np.asarray(tau_c0, dtype=np.float64))
+    res = minimize(cost, start, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-10, "maxiter": 400})
+    return tuple(float(v) for v in np.exp(np.sort(np.clip(res.x, lo, hi))))
+
+
+def _irls(prob, terms, n_gm, *, max_iter=60, rtol=1e-7):  # type: ignore[no-untyped-def]
+    """Iterate weights <- model to a fixed point. Returns (x, tau_c, wh, alpha, edf, n_iter, ok)."""
+    y = prob.y
+    # start: relative (1/AVAR^2) weights, i.e. a log-scale fit (nmayorov/allan-variance)
+    wh = np.diag(1.0 / y)
+    tau_c: tuple[float, ...] = ()
+    if n_gm:
+        tau_c = _best_tau_c(prob, terms, wh, None, n_gm)
+    A = _design(prob.tau, terms, tau_c)
+    x = _solve_nnls(A, y, wh)
+    model = A @ x
+    ok = False
+    it = 0
+    floor = 1e-12 * float(np.max(y))
+    for it in range(1, max_iter + 1):
+        wh, alpha, edf = _whitener(prob, terms, x, tau_c, model)
+        if n_gm:
+            tau_c = _best_tau_c(prob, terms, wh, tau_c, n_gm)
+            A = _design(prob.tau, terms, tau_c)
+        x = _solve_nnls(A, y, wh)
+        new = A @ x
+        change = float(np.max(np.abs(new - model) / np.maximum(model, floor)))
+        # after a few plain steps, damp (weights from the mean of the last two models): the
+        # plain iteration can oscillate around the fixed point when points are correlated
+        model = new if it <= 5 else 0.5 * (new + model)
+        if change < rtol:
+            ok = True
+            break
+    wh, alpha, edf = _whitener(prob, terms, x, tau_c, model)
+    return x, tau_c, wh, alpha, edf, it, ok
+
+
+def _covariance(J: NDArray[np.float64], wh: NDArray[np.float64]) -> NDArray[np.float64]:
+    Jw = wh @ J
+    F = Jw.T @ Jw
+    # scale for conditioning, then pseudo-invert (a singular direction gets a huge variance)
+    d = np.sqrt(np.diag(F))
+    d[d == 0] = 1.0
+    return np.linalg.pinv(F / np.outer(d, d), rcond=1e-13) / np.outer(d, d)
+
+
+_REGION = {
+    ("Q", "gyro"): "quantization (angle white-noise) region",
+    ("Q", "accel"): "quantization (velocity white-noise) region",
+    ("N", "gyro"): "angle-random-walk region",
+    ("N", "accel"): "velocity-random-walk region",
+    ("B", "gyro"): "bias-instability (flicker) plateau",
+    ("B", "accel"): "bias-instability (flicker) plateau",
+    ("K", "gyro"): "rate-random-walk region",
+    ("K", "accel"): "acceleration-random-walk region",
+    ("R", "gyro"): "rate-ramp region",
+    ("R", "accel"): "acceleration-ramp region",
+}
+
+
+def _why_unseen(name, kind, theta_ub, prob, kept, x, tau_c, edf):  # type: ignore[no-untyped-def]
+    """Explain why term ``name`` is not observable.
+
+    A term whose AVAR grows faster with tau than every other term (K, R) is limited by the
+    record length; one that falls faster (Q) by the sample rate; B and N by the terms around
+    them. The message quotes the tau beyond (below) which the term at its 95 % upper bound
+    would exceed the rest of the model, and the degrees of freedom the record has there.
+    """
+    region = _REGION[(name, kind or "gyro")]
+    t_min, t_max = float(prob.tau[0]), float(prob.tau[-1])
+    grid = np.logspace(math.log10(t_min) - 4, math.log10(t_max) + 4, 801)
+    term = theta_ub * avar_basis(grid, [name])[:, 0]
+    rest = _design(grid, kept, tau_c) @ x if len(x) else np.zeros_like(grid)
+    dom = term > rest
+    if not np.any(dom):
+        return (f"masked by the other terms at every tau: even at its 95 % upper bound the "
+                f"{region} never dominates the model")
+    t_lo, t_hi = float(grid[dom][0]), float(grid[dom][-1])
+    logt = np.log(prob.tau)
+    if name in ("K", "R"):
+        if t_lo > t_max:
+            where = f"beyond the longest tau, {t_max:.4g} s"
+        else:
+            nu = float(np.exp(np.interp(math.log(t_lo), logt, np.log(edf))))
+            where = f"where the record gives about {nu:.2g} degrees of freedom or fewer"
+        return (f"record too short to reach the {region}: at its 95 % upper bound the term would "
+                f"exceed the rest of the model only beyond tau = {t_lo:.4g} s, {where}")
+    if name == "Q":
+        return (f"sample rate too low to see the {region}: at its 95 % upper bound the term would "
+                f"exceed the rest of the model only below tau = {t_hi:.4g} s (shortest tau {t_min:.4g} s)")
+    return (f"not detected: the {region} is masked by the neighbouring terms (the term is not "
+            "significant, theta/sd < sqrt(2): it does not lower Akaike's criterion)")
+
+
+@dataclass
+class _State:
+    x: NDArray[np.float64]
+    tau_c: tuple[float, ...]
+    wh: NDArray[np.float64]
+    alpha: NDArray[np.int64]
+    edf: NDArray[np.float64]
+    n_iter: int
+    ok: bool
+    model: NDArray[np.float64]
+    chi2: float
+    dof: int
+    red: float
+    cov: NDArray[np.float64]
+    cov_bound: NDArray[np.float64]
+    z: NDArray[np.float64]
+
+
+def _fit_state(prob: _Problem, kept: Sequence[str], n_gm: int, max_iter: int) -> _State:
+    """IRLS fit of ``kept`` (+ GM terms) and its covariance, chi^2 and Wald z of theta."""
+    x, tau_c, wh, alpha, edf, n_iter, ok = _irls(prob, kept, n_gm, max_iter=max_iter)
+    A = _design(prob.tau, kept, tau_c)
+    model = A @ x
+    chi2 = _chi2(A, x, prob.y, wh)
+    dof = prob.tau.size - (len(kept) + 2 * n_gm)
+    red = chi2 / dof if dof > 0 else math.nan
+    cov = _full_cov(prob, kept, x, tau_c, wh, red)
+    # information on a linear term even where NNLS put it at zero (for upper bounds)
+    cov_bound = _covariance(A, wh) * (max(1.0, red) if math.isfinite(red) else 1.0)
+    sd = np.sqrt(np.maximum(np.diag(cov)[: len(kept)], 0.0))
+    th = x[: len(kept)]
+    z = np.where(th > 0, th / np.where(sd > 0, sd, np.inf), -np.inf)
+    return _State(x, tau_c, wh, alpha, edf, n_iter, ok, model, chi2, dof, red, cov, cov_bound, z)
+
+
+def fit_avar(
+    tau_s: NDArray[np.float64],
+    avar: NDArray[np.float64],
+    m: NDArray[np.int64],
+    n_samples: int,
+    *,
+    terms: Sequence[str] = FIT_TERMS,
+    gauss_markov: int = 0,
+    edf_func: EdfFunc | None = None,
+    kind: str | None = "gyro",
+    min_z: float = math.sqrt(2.0),
+    correlated: bool = True,
+    max_iter: int = 60,
+) -> AvarFit:
+    """EDF-weighted, non-negative, iterated least-squares fit of the IEEE 952 AVAR model.
+
+    Parameters
+    ----------
+    tau_s : (k,) array [s]
+        Averaging times of the overlapping AVAR points, increasing.
+    avar : (k,) array [unit^2]
+        Measured overlapping Allan variance at ``tau_s``.
+    m : (k,) int array
+        Averaging factors (tau / tau0); used for the EDF.
+    n_samples : int
+        Length of the rate series the AVAR came from.
+    terms : sequence of str
+        Terms to fit (subset of ``Q N B K R``); the others are reported ``absent``.
+    gauss_markov : 0, 1 or 2
+        Number of first-order Gauss-Markov terms to add (nonlinear in tau_c).
+    edf_func : callable(alpha, m, n_samples) -> float, optional
+        Equivalent degrees of freedom of an overlapping AVAR point; default
+        :func:`inertia_cli.noise.edf.equivalent_dof` (Greenhall).
+    kind : "gyro" or "accel"
+        Only used for the wording of messages.
+    min_z : float
+        A term is kept (``fitted``) only if theta / sd(theta) >= ``min_z`` in the fit that
+        includes it (default sqrt(2): the term lowers Akaike's information criterion,
+        chi^2 drop >= 2 for one parameter). 1.96 is a 95 % test; 1 asks only for a 68 %
+        interval that excludes zero.
+    correlated : bool
+        Use the model's correlation between the AVAR points (generalised least squares,
+        default). False gives the diagonal-weight fit of the survey s. 6.2.
+
+    Returns
+    -------
+    AvarFit
+
+    Raises
+    ------
+    InsufficientDataError
+        Fewer AVAR points than parameters.
+    FitError
+        No term could be fitted.
+    """
+    if edf_func is None:
+        from .edf import equivalent_dof
+
+        edf_func = equivalent_dof  # type: ignore[assignment]
+    tau = np.asarray(tau_s, dtype=np.float64)
+    y = np.asarray(avar, dtype=np.float64)
+    good = np.isfinite(y) & (y > 0) & np.isfinite(tau) & (tau > 0)
+    tau, y, m_arr = tau[good], y[good], np.asarray(m)[good]
+    order = np.argsort(tau)
+    tau, y, m_arr = tau[order], y[order], m_arr[order]
+    terms = tuple(t for t in FIT_TERMS if t in set(terms))
+    unknown = set(terms) - set(FIT_TERMS)
+    if unknown:
+        raise ValueError(f"terms: unknown {sorted(unknown)}; expected a subset of Q, N, B, K, R")
+    if gauss_markov not in (0, 1, 2):
+        raise ValueError(f"gauss_markov must be 0, 1 or 2, got {gauss_markov!r}")
+    n_par = len(terms) + 2 * gauss_markov
+    if tau.size < max(n_par, 2) + 1:
+        raise InsufficientDataError(
+            f"only {tau.size} usable Allan-variance points for {n_par} parameters: "
+            "the record is too short for this model (use a longer record or fewer --terms)"
+        )
+    prob = _Problem(tau, y, m_arr, n_samples, edf_func, kind, correlated)
+
+    # --- backward elimination of unobservable terms (Wald z of theta at each model's own
+    # fixed point; z < sqrt(2) is where the term stops lowering Akaike's criterion) ----------
+    kept = list(terms)
+    notes: list[str] = []
+    while True:
+        st = _fit_state(prob, kept, gauss_markov, max_iter)
+        if not kept:
+            break
+        z = st.z[: len(kept)]
+        j = int(np.argmin(z))
+        if z[j] >= min_z:
+            break
+        if len(kept) == 1 and gauss_markov == 0:
+            if st.x[0] <= 0:
+                raise FitError("no noise term could be fitted: the Allan variance is not positive")
+            notes.append(f"{kept[0]} kept although not significant (z = {z[0]:.2f}): it is the only term")
+            break
+        kept.pop(j)
+    x, tau_c, wh, alpha, edf, n_iter, ok = st.x, st.tau_c, st.wh, st.alpha, st.edf, st.n_iter, st.ok
+    model, chi2, dof, red, cov = st.model, st.chi2, st.dof, st.red, st.cov
+    sd = np.sqrt(np.maximum(np.diag(cov)[: len(kept)], 0.0))
+
+    value: dict[str, float] = {}
+    ci68: dict[str, tuple[float, float] | None] = {}
+    status: dict[str, str] = {}
+    message: dict[str, str | None] = {}
+    for name in FIT_TERMS:
+        if name not in terms:
+            value[name], ci68[name], status[name] = 0.0, None, "absent"
+            message[name] = "excluded by the user (--terms)"
+            continue
+        if name in kept:
+            i = kept.index(name)
+            th, s_ = float(x[i]), float(sd[i])
+            value[name] = math.sqrt(th)
+            ci68[name] = (math.sqrt(max(th - s_, 0.0)), math.sqrt(th + s_))
+            status[name], message[name] = "fitted", None
+            continue
+        # unobservable: refit with the term added back; one-sided Gaussian bounds on theta
+        with_j = [t for t in FIT_TERMS if t in kept or t == name]
+        sj = _fit_state(prob, with_j, gauss_markov, max_iter)
+        i = with_j.index(name)
+        th = max(float(sj.x[i]), 0.0)
+        s_ = math.sqrt(max(float(sj.cov_bound[i, i]), 0.0))
+        ub95 = th + _Z95_ONE * s_
+        value[name] = math.sqrt(ub95)
+        ci68[name] = (0.0, math.sqrt(th + s_))
+        status[name] = "upper-bound"
+        message[name] = _why_unseen(name, kind, ub95, prob, kept, x, tau_c, edf)
+
+    gm_out = []
+    for k, tc in enumerate(tau_c):
+        i = len(kept) + k
+        s2 = float(x[i])
+        s_s2 = math.sqrt(max(cov[i, i], 0.0))
+        s_ltc = math.sqrt(max(cov[len(kept) + gauss_markov + k, len(kept) + gauss_markov + k], 0.0))
+        gm_out.append({
+            "sigma": math.sqrt(max(s2, 0.0)),
+            "sigma_ci68": (math.sqrt(max(s2 - s_s2, 0.0)), math.sqrt(s2 + s_s2)),
+            "tau_c_s": tc,
+            "tau_c_ci68": (tc * math.exp(-s_ltc), tc * math.exp(s_ltc)),
+            "significant": bool(s2 > _Z95_TWO * s_s2),
+        })
+        if s2 <= _Z95_TWO * s_s2:
+            notes.append(f"Gauss-Markov term {k + 1} (tau_c = {tc:.4g} s) is not significant at 95 %")
+    if not ok:
+        notes.append(f"reweighting did not reach a fixed point in {max_iter} iterations")
+    theta = x[: len(kept)].copy()
+    return AvarFit(
+        terms=terms, value=value, ci68=ci68, status=status, message=message,
+        gauss_markov=tuple(gm_out), kept=tuple(kept), theta=theta,
+        theta_cov=cov[: len(kept), : len(kept)].copy(), tau_s=tau, avar=y, model_avar=model,
+        edf=edf, alpha=alpha, chi2=chi2, dof=dof, reduced_chi2=red, n_iter=n_iter,
+        converged=ok, notes=tuple(notes),
+    )
+
+
+def _full_cov(prob, kept, x, tau_c, wh, red):  # type: ignore[no-untyped-def]
+    """Covariance of (theta_kept, sigma_k^2, log tau_c_k), scaled by max(1, reduced chi^2).
+
+    Parameters at the non-negativity bound (x = 0) are held fixed (zero rows/columns).
+    """
+    A = _design(prob.tau, kept, tau_c)
+    cols = [A]
+    for k, tc in enumerate(tau_c):
+        h = 1e-4
+        d = (gauss_markov_avar(prob.tau, 1.0, tc * math.exp(h)) - gauss_markov_avar(prob.tau, 1.0, tc * math.exp(-h))) / (2 * h)
+        cols.append((x[len(kept) + k] * d)[:, None])
+    J = np.hstack(cols)
+    p = J.shape[1]
+    free = np.ones(p, dtype=bool)
+    free[: x.size] = x > 0
+    for k in range(len(tau_c)):
+        if x[len(kept) + k] <= 0:
+            free[x.size + k] = False
+    cov = np.zeros((p, p))
+    if np.any(free):
+        cov[np.ix_(free, free)] = _covariance(J[:, free], wh)
+    scale = max(1.0, red) if math.isfinite(red) else 1.0
+    return cov * scale
+
+
+# -----------------------------------------------------------------------------------------
+# classic single-point read-offs
+# -----------------------------------------------------------------------------------------
+
+#: (target slope of log sigma vs log tau, coefficient from (tau, sigma))
+_IEEE_POINTS: dict[str, tuple[float, Callable[[float, float], float]]] = {
+    "Q": (-1.0, lambda t, s: s * t / math.sqrt(3.0)),
+    "N": (-0.5, lambda t, s: s * math.sqrt(t)),
+    "B": (0.0, lambda t, s: s / math.sqrt(_TWO_LN2_PI)),
+    "K": (0.5, lambda t, s: s * math.sqrt(3.0 / t)),
+    "R": (1.0, lambda t, s: s * math.sqrt(2.0) / t),
+}
+
+
+def ieee_points(
+    tau_s: NDArray[np.float64],
+    dev: NDArray[np.float64],
+    dev_lo: NDArray[np.float64] | None = None,
+    dev_hi: NDArray[np.float64] | None = None,
+    *,
+    terms: Sequence[str] = FIT_TERMS,
+    slope_tol: float = 0.25,
+) -> dict[str, tuple[float, tuple[float, float] | None, str, str | None]]:
+    """Classic single-point read-offs (MATLAB example / NaveGo; survey s. 2.1).
+
+    For each term the grid point whose local slope d = diff(log sigma)/diff(log tau) is
+    nearest the term's slope (-1, -1/2, 0, +1/2, +1) is read through the term's line:
+    N = the -1/2 line at tau = 1 s, K = the +1/2 line at tau = 3 s, B = sigma/0.664 at the
+    slope-0 point, Q = the -1 line at tau = sqrt(3) s, R = the +1 line at tau = sqrt(2) s.
+    These are biased whenever the terms overlap (survey s. 6.2); they exist for comparison.
+
+    If no local slope lies within ``slope_tol`` of the target, the term is reported as
+    ``upper-bound`` with the value min over tau of the bound the whole curve places on it
+    (each term's AVAR is at most the total), using ``dev_hi`` when given.
+
+    Returns
+    -------
+    dict name -> (value, ci68 or None, status, message)
+        ci68 is the read-off evaluated at ``dev_lo`` / ``dev_hi`` of the chosen point.
+    """
+    tau = np.asarray(tau_s, dtype=np.float64)
+    s = np.asarray(dev, dtype=np.float64)
+    if tau.size < 3:
+        raise InsufficientDataError(f"ieee-points needs at least 3 deviation points, got {tau.size}")
+    lt, ls = np.log10(tau), np.log10(s)
+    d = np.diff(ls) / np.diff(lt)
+    out: dict[str, tuple[float, tuple[float, float] | None, str, str | None]] = {}
+    for name in FIT_TERMS:
+        if name not in terms:
+            out[name] = (0.0, None, "absent", "excluded by the user (--terms)")
+            continue
+        target, read = _IEEE_POINTS[name]
+        i = int(np.argmin(np.abs(d - target)))
+        if abs(d[i] - target) > slope_tol:
+            hi = s if dev_hi is None else np.asarray(dev_hi, dtype=np.float64)
+            col = avar_basis(tau, [name])[:, 0]
+            ub = float(np.min(np.sqrt(hi**2 / col)))
+            out[name] = (ub, (0.0, ub), "upper-bound",
+                         f"no part of the curve has slope {target:+g} (nearest {d[i]:+.2f}); "
+                         "value is the bound the whole curve places on the term")
+            continue
+        if name == "B":  # the slope-0 point is the minimum of the curve
+            i = int(np.argmin(s))
+            t_i, s_i = tau[i], s[i]
+        else:
+            # evaluate the line through the segment midpoint (geometric mean of the two points)
+            t_i = math.sqrt(tau[i] * tau[i + 1])
+            s_i = math.sqrt(s[i] * s[i + 1])
+        val = read(float(t_i), float(s_i))
+        ci = None
+        if dev_lo is not None and dev_hi is not None:
+            lo = np.asarray(dev_lo, dtype=np.float64)
+            hi = np.asarray(dev_hi, dtype=np.float64)
+            if name == "B":
+                lo_i, hi_i = lo[i], hi[i]
+            else:
+                lo_i, hi_i = math.sqrt(lo[i] * lo[i + 1]), math.sqrt(hi[i] * hi[i + 1])
+            ci = (read(float(t_i), float(lo_i)), read(float(t_i), float(hi_i)))
+        out[name] = (val, ci, "fitted", None)
+    return out

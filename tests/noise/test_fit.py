@@ -1,0 +1,224 @@
+"""Noise-model fit: closed forms, Monte Carlo against known truth, statuses, read-offs.
+
+Independent truths used here: the IEEE 952 closed-form AVAR curves (exact input must give the
+exact coefficients back), the published Gauss-Markov peak constants (0.617 sigma at
+1.893 T_c), allantools.oadev (frequency data) as the Allan-variance oracle, and white noise /
+random walks drawn with numpy whose coefficients are known by construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import allantools
+import numpy as np
+import pytest
+from allantools import ci as at_ci
+
+from inertia_cli.errors import InsufficientDataError
+from inertia_cli.noise.fit import avar_basis, fit_avar, gauss_markov_avar, ieee_points
+
+TWO_LN2_PI = 2 * math.log(2) / math.pi
+
+
+def edf_allantools(alpha: int, m: int, n: int) -> float:
+    """Greenhall EDF of the overlapping AVAR, from allantools (independent of our edf.py).
+
+    allantools leaves one case (alpha = +2 at the longest taus) unimplemented; there it falls
+    back to its simple (Howe) EDF.
+    """
+    try:
+        return float(at_ci.edf_greenhall(alpha=alpha, d=2, m=m, N=n, overlapping=True, modified=False))
+    except NotImplementedError:
+        return float(at_ci.edf_simple(n, m, alpha))
+
+
+def octave_m(n: int) -> np.ndarray:
+    m = 2 ** np.arange(0, int(np.log2((n - 1) / 2)) + 1)
+    return m[2 * m < n]
+
+
+def oavar(y: np.ndarray, fs: float, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    tau, dev, _, _ = allantools.oadev(y, rate=fs, data_type="freq", taus=m / fs)
+    return tau, dev**2
+
+
+def closed_form(tau, Q=0.0, N=0.0, B=0.0, K=0.0, R=0.0):  # type: ignore[no-untyped-def]
+    return 3 * Q**2 / tau**2 + N**2 / tau + TWO_LN2_PI * B**2 + K**2 * tau / 3 + R**2 * tau**2 / 2
+
+
+# --------------------------------------------------------------------------------------
+# closed forms
+# --------------------------------------------------------------------------------------
+
+
+def test_basis_matches_ieee952_curve() -> None:
+    tau = np.logspace(-2, 4, 13)
+    c = dict(Q=1e-6, N=2e-3, B=5e-4, K=3e-5, R=1e-7)
+    A = avar_basis(tau)
+    theta = np.array([c[k] ** 2 for k in "QNBKR"])
+    np.testing.assert_allclose(A @ theta, closed_form(tau, **c), rtol=1e-14)
+
+
+def test_gauss_markov_avar_peak_and_limits() -> None:
+    sigma, tc = 1e-4, 50.0
+    tau = np.logspace(-1, 4, 20001) * tc / 10
+    adev = np.sqrt(gauss_markov_avar(tau, sigma, tc))
+    i = int(np.argmax(adev))
+    # published constants (survey 2.0, IEEE 952 Annex C): peak 0.617 sigma at 1.893 T_c
+    assert tau[i] / tc == pytest.approx(1.893, rel=2e-3)
+    assert adev[i] / sigma == pytest.approx(0.6174, rel=1e-3)
+    # tau << T: rate random walk K^2 tau/3 with K^2 = 2 sigma^2/T (also checks the series branch)
+    small = np.array([1e-6, 1e-3, 5e-2]) * tc
+    np.testing.assert_allclose(gauss_markov_avar(small, sigma, tc), 2 * sigma**2 / tc * small / 3, rtol=0.04)
+    # tau >> T: white noise N^2/tau with N^2 = 2 sigma^2 T
+    big = np.array([1e3, 1e5]) * tc
+    np.testing.assert_allclose(gauss_markov_avar(big, sigma, tc), 2 * sigma**2 * tc / big, rtol=2e-3)
+    # the two branches of the shape function join continuously at x = 1e-2
+    x = np.array([1e-2 * (1 - 1e-9), 1e-2 * (1 + 1e-9)]) * tc
+    v = gauss_markov_avar(x, sigma, tc)
+    assert v[0] == pytest.approx(v[1], rel=1e-7)
+
+
+def test_exact_curve_gives_exact_coefficients() -> None:
+    fs, n = 100.0, 2_160_000
+    m = octave_m(n)
+    tau = m / fs
+    truth = dict(N=2e-3, B=5e-4, K=3e-5)
+    fit = fit_avar(tau, closed_form(tau, **truth), m, n, edf_func=edf_allantools)
+    for k, v in truth.items():
+        assert fit.status[k] == "fitted"
+        assert fit.value[k] == pytest.approx(v, rel=1e-6)
+    assert fit.status["Q"] == "upper-bound" and fit.status["R"] == "upper-bound"
+    assert fit.reduced_chi2 < 1e-10
+    assert fit.converged
+
+
+def test_absent_terms_and_validation() -> None:
+    fs, n = 100.0, 100_000
+    m = octave_m(n)
+    tau = m / fs
+    fit = fit_avar(tau, closed_form(tau, N=1e-3), m, n, terms=("N",), edf_func=edf_allantools)
+    assert fit.status["N"] == "fitted"
+    assert all(fit.status[k] == "absent" for k in "QBKR")
+    assert fit.value["B"] == 0.0 and fit.ci68["B"] is None
+    with pytest.raises(ValueError, match="gauss_markov"):
+        fit_avar(tau, closed_form(tau, N=1e-3), m, n, gauss_markov=3, edf_func=edf_allantools)
+    with pytest.raises(InsufficientDataError):
+        fit_avar(tau[:3], closed_form(tau[:3], N=1e-3), m[:3], n, edf_func=edf_allantools)
+
+
+# --------------------------------------------------------------------------------------
+# Monte Carlo with numpy-generated white noise and random walk (no flicker needed)
+# --------------------------------------------------------------------------------------
+
+
+def _white_plus_rw(rng: np.random.Generator, n: int, fs: float, N: float, K: float) -> np.ndarray:
+    # white rate noise of density N: per-sample sd N sqrt(fs); rate random walk of density K:
+    # increments of sd K / sqrt(fs) (docs/conventions.md)
+    return N * math.sqrt(fs) * rng.standard_normal(n) + np.cumsum(rng.standard_normal(n)) * K / math.sqrt(fs)
+
+
+def test_white_plus_random_walk_recovered_with_honest_intervals(rng: np.random.Generator) -> None:
+    fs, n = 100.0, 2**19  # 87 min
+    N, K = 2e-3, 1e-4
+    m = octave_m(n)
+    seeds = rng.spawn(24)
+    ratios, inside = [], []
+    for g in seeds:
+        tau, av = oavar(_white_plus_rw(g, n, fs, N, K), fs, m)
+        fit = fit_avar(tau, av, m, n, terms=("N", "B", "K"), edf_func=edf_allantools)
+        assert fit.status["N"] == "fitted" and fit.status["K"] == "fitted"
+        ratios.append((fit.value["N"] / N, fit.value["K"] / K))
+        inside.append([fit.ci68[k][0] <= v <= fit.ci68[k][1] for k, v in (("N", N), ("K", K))])
+    r = np.array(ratios)
+    cover = np.mean(inside, axis=0)
+    # relative sd of N is ~1e-3 and of K ~0.15 here; 4 standard errors of the mean over 24
+    assert abs(r[:, 0].mean() - 1) < 4 * 1e-3 / math.sqrt(24) + 1e-4
+    assert abs(r[:, 1].mean() - 1) < 4 * 0.15 / math.sqrt(24)
+    # 68 % intervals: binomial(24, 0.68) lies in [0.45, 0.9] with probability > 0.99
+    assert np.all((cover >= 0.45) & (cover <= 0.9)), cover
+
+
+def test_correlation_model_matches_monte_carlo() -> None:
+    """The GLS correlation between octave AVAR points agrees with simulation (white, RW)."""
+    from inertia_cli.noise.fit import _Problem
+
+    n, reps = 2**13, 800
+    m = octave_m(n)[:9]
+    g = np.random.default_rng(5)
+    for terms, x, gen in (
+        (("N",), np.array([1.0]), lambda: g.standard_normal(n)),
+        (("K",), np.array([1.0]), lambda: np.cumsum(g.standard_normal(n))),
+    ):
+        prob = _Problem(m / 1.0, np.ones(m.size), m, n, edf_allantools, "gyro", True)
+        P = prob.correlation(terms, x, ())
+        sims = np.array([oavar(gen(), 1.0, m)[1] for _ in range(reps)])
+        E = np.corrcoef(sims.T)
+        # adjacent octaves: 0.5 (white) and 0.9 (random walk); Monte Carlo se ~ (1-rho^2)/sqrt(reps)
+        np.testing.assert_allclose(np.diag(P, 1)[1:], np.diag(E, 1)[1:], atol=0.1)
+        np.testing.assert_allclose(np.diag(P, 2)[1:], np.diag(E, 2)[1:], atol=0.12)
+
+
+def test_short_record_gives_upper_bound_for_k(rng: np.random.Generator) -> None:
+    fs, n = 100.0, 2 * 60 * 100  # 2 minutes; K = 3e-5 dominates N = 2e-3 beyond sqrt(3) N/K = 115 s
+    N, K = 2e-3, 3e-5
+    m = octave_m(n)
+    for g in rng.spawn(5):
+        tau, av = oavar(_white_plus_rw(g, n, fs, N, K), fs, m)
+        fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
+        assert fit.status["N"] == "fitted"
+        assert fit.status["K"] == "upper-bound"
+        assert "record too short to reach the rate-random-walk region" in fit.message["K"]
+        # the bound is a bound: above the truth it cannot see, and finite
+        assert math.isfinite(fit.value["K"]) and fit.value["K"] > 0
+        assert fit.ci68["K"][0] == 0.0 and fit.ci68["K"][1] < fit.value["K"]
+
+
+def test_accel_wording() -> None:
+    fs, n = 100.0, 120_000
+    m = octave_m(n)
+    tau = m / fs
+    fit = fit_avar(tau, closed_form(tau, N=1e-3), m, n, edf_func=edf_allantools, kind="accel")
+    assert "acceleration-random-walk" in fit.message["K"]
+
+
+# --------------------------------------------------------------------------------------
+# Gauss-Markov
+# --------------------------------------------------------------------------------------
+
+
+def test_gauss_markov_fit_on_closed_form() -> None:
+    fs, n = 100.0, 2_000_000
+    m = octave_m(n)
+    tau = m / fs
+    sigma, tc, N = 2e-4, 30.0, 1e-3
+    av = N**2 / tau + gauss_markov_avar(tau, sigma, tc)
+    fit = fit_avar(tau, av, m, n, terms=("N",), gauss_markov=1, edf_func=edf_allantools)
+    (gm,) = fit.gauss_markov
+    assert gm["sigma"] == pytest.approx(sigma, rel=1e-3)
+    assert gm["tau_c_s"] == pytest.approx(tc, rel=1e-3)
+    assert fit.value["N"] == pytest.approx(N, rel=1e-4)
+
+
+# --------------------------------------------------------------------------------------
+# classic read-offs
+# --------------------------------------------------------------------------------------
+
+
+def test_ieee_points_exact_on_single_terms_and_biased_on_overlap() -> None:
+    tau = np.logspace(-2, 4, 121)  # dense grid, as the MATLAB example uses
+    # white noise alone: the -1/2 line through any point is N
+    pts = ieee_points(tau, np.sqrt(closed_form(tau, N=2e-3)))
+    assert pts["N"][0] == pytest.approx(2e-3, rel=1e-12)
+    assert pts["N"][2] == "fitted"
+    # nothing slopes like +1/2: K comes back as an upper bound, not a number
+    assert pts["K"][2] == "upper-bound"
+    # overlapping terms: the plateau read-off overestimates B (survey 6.2: +26 % on this case)
+    truth = dict(N=2e-3, B=5e-4, K=3e-5)
+    pts = ieee_points(tau, np.sqrt(closed_form(tau, **truth)))
+    assert 1.1 < pts["B"][0] / truth["B"] < 1.5
+    fs, n = 100.0, 2_160_000
+    m = octave_m(n)
+    fit = fit_avar(m / fs, closed_form(m / fs, **truth), m, n, edf_func=edf_allantools)
+    assert fit.value["B"] == pytest.approx(truth["B"], rel=1e-6)
