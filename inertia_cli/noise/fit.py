@@ -9,26 +9,33 @@ It is linear in theta = (Q^2, N^2, B^2, K^2, R^2) (and in sigma_k^2 for fixed ta
 
 Estimator (``method="weighted"``)
 ---------------------------------
-1. Overlapping AVAR at octave averaging factors m = 1, 2, 4, ... (NIST SP 1065 s. 5.2.4), the
-   set of tau whose AVAR values are closest to independent (Schlossberger & Howe), so a
-   diagonal weight matrix is adequate.
-2. Weighted non-negative least squares (Lawson-Hanson NNLS) with the weight of each point the
-   inverse of its variance, Var(AVAR_i) = 2 model_i^2 / EDF_i, where EDF_i is Greenhall's
-   equivalent degrees of freedom (Greenhall & Riley, PTTI 2003) for the power-law exponent
-   alpha of the term that dominates the *current model* at tau_i. Weights and model are
-   iterated to a fixed point (iteratively reweighted least squares; weights taken from the
-   model, not the measured values, so low-fluctuating points do not pull the fit down).
-3. Covariance of theta: (A^T W A)^-1 on the terms kept, multiplied by max(1, reduced chi^2)
-   (Birge ratio: an unmodelled effect widens the intervals instead of being ignored).
-   68 % interval of a coefficient c = sqrt(theta): [sqrt(max(theta - s, 0)), sqrt(theta + s)]
-   (the sqrt is monotone, so the interval keeps the coverage of the theta interval).
-4. Observability. A term is ``fitted`` only when its 95 % interval excludes zero
-   (theta / s >= 1.96). Otherwise it is removed (backward elimination, least significant
-   first, the rest refitted) and reported as ``upper-bound``: the value is the one-sided 95 %
-   profile upper bound, the theta at which chi^2 (other terms refitted, non-negative) rises by
-   1.645^2 = 2.706 above its minimum; its ``ci68`` is [0, theta at delta chi^2 = 1]. The
-   message says why the data cannot see it (the tau range where the term at its bound would
-   dominate lies beyond the longest tau, below the shortest tau, or nowhere).
+1. Overlapping AVAR at octave averaging factors m = 1, 2, 4, ... (NIST SP 1065 s. 5.2.4).
+2. Generalised non-negative least squares: minimise r^T C^-1 r (r = measured - model AVAR)
+   subject to theta >= 0 (Lawson-Hanson NNLS on the whitened problem). The covariance C of the
+   AVAR points has
+   - variances Var(AVAR_i) = 2 model_i^2 / EDF_i, EDF_i Greenhall's equivalent degrees of
+     freedom (Greenhall & Riley, PTTI 2003) for the power-law exponent alpha of the term that
+     dominates the *current model* at tau_i;
+   - correlations from the model spectrum: for Gaussian data the AVAR estimates are quadratic
+     forms, Cov(AVAR_a, AVAR_b) ~ int |H_a|^2 |H_b|^2 S^2 df. Octave points are far from
+     independent (adjacent-octave correlation 0.5 for white noise, 0.9 for a random walk;
+     checked against simulation in the tests); ignoring it makes the 68 % intervals cover
+     the truth only ~45 % of the time (survey s. 6.2 set-up), with it ~65-70 %.
+   Weights and model are iterated to a fixed point (iteratively reweighted, damped after five
+   steps). Weights come from the model, not the measured values, so points that happen to
+   fluctuate low do not pull the fit down.
+3. Covariance of theta: (J^T C^-1 J)^-1, multiplied by max(1, reduced chi^2) (Birge ratio:
+   an unmodelled effect widens the intervals instead of being ignored). 68 % interval of a
+   coefficient c = sqrt(theta): [sqrt(max(theta - s, 0)), sqrt(theta + s)] (the sqrt is
+   monotone, so the interval keeps the coverage of the theta interval).
+4. Observability. Backward elimination: while the least significant kept term has
+   theta / s < sqrt(2) (it does not lower Akaike's information criterion: for one linear
+   parameter the chi^2 drop is z^2), it is removed and the rest refitted. A removed term is
+   ``upper-bound``: it is refitted together with the kept ones, and its value is the one-sided
+   95 % bound max(theta, 0) + 1.645 s, its ``ci68`` [0, sqrt(max(theta, 0) + s)]. The message
+   says why the data cannot see it: K and R are limited by the record length (the tau beyond
+   which the term at its bound would exceed the rest of the model, and the degrees of freedom
+   there), Q by the sample rate, N and B by their neighbours.
 
 Gauss-Markov terms (``gauss_markov=1|2``) are fitted by variable projection: for fixed
 correlation times the model is linear (NNLS), and chi^2 is minimised over log tau_c (grid, then
@@ -52,6 +59,9 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize, nnls
 
 from ..errors import FitError, InsufficientDataError
+from .model import FLICKER_AVAR_FACTOR as _TWO_LN2_PI
+from .model import TERM_NAMES, ChannelNoise, GaussMarkov, NoiseModel, Term
+from .model import _avar_basis as _model_basis
 
 __all__ = [
     "FIT_TERMS",
@@ -61,10 +71,15 @@ __all__ = [
     "AvarFit",
     "fit_avar",
     "ieee_points",
+    "fit_noise_model",
+    "METHODS",
 ]
 
-#: Term names in model order (the same as ``inertia_cli.noise.model.TERM_NAMES``).
-FIT_TERMS: tuple[str, ...] = ("Q", "N", "B", "K", "R")
+#: Fit methods of :func:`fit_noise_model`.
+METHODS: tuple[str, ...] = ("weighted", "ieee-points")
+
+#: Term names in model order.
+FIT_TERMS: tuple[str, ...] = TERM_NAMES
 
 #: Power-law exponent alpha (S_y ~ f^alpha) used for the EDF of a point that a term dominates.
 #: R (rate ramp, S ~ f^-3) has no convergent overlapping-AVAR EDF; alpha = -2 (random walk) is
@@ -72,7 +87,6 @@ FIT_TERMS: tuple[str, ...] = ("Q", "N", "B", "K", "R")
 #: conservative choice.
 TERM_ALPHA: dict[str, int] = {"Q": 2, "N": 0, "B": -1, "K": -2, "R": -2}
 
-_TWO_LN2_PI = 2.0 * math.log(2.0) / math.pi
 #: one-sided 95 % and two-sided 95 % normal quantiles
 _Z95_ONE = 1.6448536269514722
 _Z95_TWO = 1.959963984540054
@@ -99,52 +113,26 @@ def avar_basis(tau_s: NDArray[np.float64], terms: Sequence[str] = FIT_TERMS) -> 
     -------
     (k, len(terms)) array
         Column j is d AVAR / d (c_j^2): ``3/tau^2, 1/tau, 2 ln2/pi, tau/3, tau^2/2``
-        (IEEE Std 952-1997 Annex C).
+        (IEEE Std 952-1997 Annex C; the rows of :mod:`inertia_cli.noise.model`).
     """
     tau = np.asarray(tau_s, dtype=np.float64)
-    cols = {
-        "Q": lambda t: 3.0 / t**2,
-        "N": lambda t: 1.0 / t,
-        "B": lambda t: np.full_like(t, _TWO_LN2_PI),
-        "K": lambda t: t / 3.0,
-        "R": lambda t: t**2 / 2.0,
-    }
+    if not terms:
+        return np.zeros((tau.size, 0))
+    basis = _model_basis(tau)
     try:
-        return np.column_stack([cols[name](tau) for name in terms]) if terms else np.zeros((tau.size, 0))
+        return np.column_stack([basis[name] for name in terms])
     except KeyError as exc:
         raise ValueError(f"unknown noise term {exc.args[0]!r}: expected one of Q, N, B, K, R") from None
 
 
-def _gm_shape(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """1 - (1 - e^-x)(3 - e^-x)/(2x), with its Taylor series for small x (no cancellation)."""
-    x = np.asarray(x, dtype=np.float64)
-    out = np.empty_like(x)
-    small = x < 1e-2
-    xs = x[small]
-    out[small] = xs**2 / 3 - xs**3 / 4 + 7 * xs**4 / 60 - xs**5 / 24
-    xl = x[~small]
-    e = np.exp(-xl)
-    out[~small] = 1.0 - (-np.expm1(-xl)) * (3.0 - e) / (2.0 * xl)
-    return out
-
-
 def gauss_markov_avar(tau_s: NDArray[np.float64], sigma: float, tau_c_s: float) -> NDArray[np.float64]:
-    """AVAR of a first-order Gauss-Markov rate process (continuous time).
+    """AVAR of a first-order Gauss-Markov rate process of stationary sd ``sigma`` [unit^2].
 
-    ``AVAR = (2 sigma^2 T/tau) [1 - (T/2tau)(3 - 4 e^{-tau/T} + e^{-2tau/T})]`` with T the
-    correlation time and sigma the stationary standard deviation (driving-noise PSD
-    q_c^2 = 2 sigma^2/T); IEEE Std 952-1997 Annex C, El-Sheimy et al. IEEE TIM 57(1) 2008.
-    Limits: K^2 tau/3 with K^2 = 2 sigma^2/T for tau << T, N^2/tau with N^2 = 2 sigma^2 T for
+    The exact closed form of :meth:`inertia_cli.noise.model.GaussMarkov.avar`; limits
+    K^2 tau/3 with K^2 = 2 sigma^2/T for tau << T and N^2/tau with N^2 = 2 sigma^2 T for
     tau >> T; peak 0.617 sigma (deviation) at tau = 1.893 T.
-
-    Parameters
-    ----------
-    tau_s : (k,) array [s]
-    sigma : float [rate unit]
-    tau_c_s : float [s]
     """
-    tau = np.asarray(tau_s, dtype=np.float64)
-    return 2.0 * sigma**2 * tau_c_s / tau * _gm_shape(tau / tau_c_s)
+    return GaussMarkov(float(sigma), float(tau_c_s), status="fitted").avar(tau_s)
 
 
 # -----------------------------------------------------------------------------------------
@@ -218,6 +206,9 @@ def _chi2(A: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]
     return float(r @ r)
 
 
+_SPECTRAL_CACHE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
+
+
 class _Problem:
     """One channel's data plus the EDF table and the spectral grid, shared by the fit steps."""
 
@@ -232,8 +223,17 @@ class _Problem:
         self._edf_func = edf_func
         self._edf: dict[int, NDArray[np.float64]] = {}
         if correlated:
-            self.f, self.df = _freq_grid(self.n)
-            self.h2 = np.array([_avar_filter_gain(self.f, int(mi)) for mi in self.m])
+            # spectral quantities depend only on (n, fs, m): shared by every channel and seed
+            key = (self.n, self.fs, tuple(int(v) for v in self.m))
+            cached = _SPECTRAL_CACHE.get(key)
+            if cached is None:
+                f, df = _freq_grid(self.n)
+                h2 = np.array([_avar_filter_gain(f, int(mi)) for mi in self.m])
+                cached = (f, df, h2, {})
+                if len(_SPECTRAL_CACHE) > 32:
+                    _SPECTRAL_CACHE.clear()
+                _SPECTRAL_CACHE[key] = cached
+            self.f, self.df, self.h2, self._pairs = cached
 
     def edf(self, alpha: NDArray[np.int64]) -> NDArray[np.float64]:
         out = np.empty(self.tau.size)
@@ -245,6 +245,16 @@ class _Problem:
             sel = alpha == a
             out[sel] = self._edf[a][sel]
         return out
+
+    def _pair(self, a: str, b: str) -> NDArray[np.float64]:
+        key = (a, b) if a <= b else (b, a)
+        M = self._pairs.get(key)
+        if M is None:
+            sa = _discrete_psd(self.f, self.fs, (a,), np.ones(1), ())
+            sb = _discrete_psd(self.f, self.fs, (b,), np.ones(1), ())
+            M = (self.h2 * (sa * sb * self.df)) @ self.h2.T
+            self._pairs[key] = M
+        return M
 
     def correlation(self, terms: Sequence[str], x: NDArray[np.float64], tau_c: Sequence[float]) -> NDArray[np.float64]:
         """Correlation matrix of the AVAR estimates at the fitted taus under the current model.
@@ -258,10 +268,20 @@ class _Problem:
         k = self.tau.size
         if not self.correlated:
             return np.eye(k)
-        S = _discrete_psd(self.f, self.fs, terms, x, tau_c)
-        if not np.any(S > 0):
-            return np.eye(k)
-        G = (self.h2 * (S**2 * self.df)) @ self.h2.T
+        if tau_c:
+            S = _discrete_psd(self.f, self.fs, terms, x, tau_c)
+            if not np.any(S > 0):
+                return np.eye(k)
+            G = (self.h2 * (S**2 * self.df)) @ self.h2.T
+        else:
+            # S = sum_a x_a s_a, so G = sum_ab x_a x_b M_ab with M_ab cached per term pair
+            act = [(name, float(x[j])) for j, name in enumerate(terms) if name in _PSD_TERMS and x[j] > 0]
+            if not act:
+                return np.eye(k)
+            G = np.zeros((k, k))
+            for i, (a, xa) in enumerate(act):
+                for b, xb in act[i:]:
+                    G += (1.0 if a == b else 2.0) * xa * xb * self._pair(a, b)
         d = np.sqrt(np.diag(G))
         d[d == 0] = 1.0
         P = G / np.outer(d, d)
@@ -288,6 +308,10 @@ def _freq_grid(n_samples: int, per_octave: int = 256) -> tuple[NDArray[np.float6
 def _avar_filter_gain(f: NDArray[np.float64], m: int) -> NDArray[np.float64]:
     """|H_m(f)|^2 = 4 sin^4(pi f m) / (m^2 sin^2(pi f)) of d_k = mean_m(y)_{k+m} - mean_m(y)_k."""
     return 4.0 * np.sin(np.pi * f * m) ** 4 / (m**2 * np.sin(np.pi * f) ** 2)
+
+
+#: terms with a stationary spectrum (R, a deterministic ramp, adds no estimation variance)
+_PSD_TERMS = ("Q", "N", "B", "K")
 
 
 def _discrete_psd(f, fs, terms, x, tau_c):  # type: ignore[no-untyped-def]
@@ -381,7 +405,7 @@ def _best_tau_c(prob, terms, wh, tau_c0, n_gm):  # type: ignore[no-untyped-def]
     return tuple(float(v) for v in np.exp(np.sort(np.clip(res.x, lo, hi))))
 
 
-def _irls(prob, terms, n_gm, *, max_iter=60, rtol=1e-7):  # type: ignore[no-untyped-def]
+def _irls(prob, terms, n_gm, *, max_iter=60, rtol=1e-6):  # type: ignore[no-untyped-def]
     """Iterate weights <- model to a fixed point. Returns (x, tau_c, wh, alpha, edf, n_iter, ok)."""
     y = prob.y
     # start: relative (1/AVAR^2) weights, i.e. a log-scale fit (nmayorov/allan-variance)
@@ -766,3 +790,151 @@ def ieee_points(
             ci = (read(float(t_i), float(lo_i)), read(float(t_i), float(hi_i)))
         out[name] = (val, ci, "fitted", None)
     return out
+
+
+# -----------------------------------------------------------------------------------------
+# the team API: Recording or AllanResult -> NoiseModel
+# -----------------------------------------------------------------------------------------
+
+
+def _channel_from_fit(kind: str, fit: AvarFit, *, extra: dict[str, Any]) -> ChannelNoise:
+    terms = {
+        name: Term(fit.value[name], fit.ci68[name], fit.status[name], fit.message[name])  # type: ignore[arg-type]
+        for name in FIT_TERMS
+    }
+    gms = tuple(
+        GaussMarkov(
+            g["sigma"], g["tau_c_s"], g["sigma_ci68"], g["tau_c_ci68"], "fitted",
+            None if g["significant"] else "not significant at 95 %",
+        )
+        for g in fit.gauss_markov
+        if g["sigma"] > 0
+    )
+    info = fit.fit_info()
+    info.update(extra)
+    return ChannelNoise(kind, terms, gms, 0.0, info)  # type: ignore[arg-type]
+
+
+def _channel_from_points(kind: str, pts: dict[str, Any], tau_s: NDArray[np.float64], extra: dict[str, Any]) -> ChannelNoise:
+    terms = {name: Term(v, ci, st, msg) for name, (v, ci, st, msg) in pts.items()}
+    info: dict[str, Any] = {"method": "ieee-points", "taus_used": [float(t) for t in tau_s]}
+    info.update(extra)
+    return ChannelNoise(kind, terms, (), 0.0, info)  # type: ignore[arg-type]
+
+
+def fit_noise_model(
+    recording_or_allan: Any,
+    *,
+    method: str = "weighted",
+    gauss_markov: int = 0,
+    terms: Sequence[str] = TERM_NAMES,
+    rng: np.random.Generator | None = None,
+    channels: Sequence[str] | None = None,
+    correlated: bool = True,
+    source: str | None = None,
+) -> NoiseModel:
+    """Fit the IEEE Std 952 noise model of every channel.
+
+    Parameters
+    ----------
+    recording_or_allan : Recording or AllanResult
+        A static recording (rate in SI units), or an overlapping Allan result
+        (``estimator="oadev"``) computed from one. From a recording, the weighted fit uses the
+        octave grid and the ieee-points read-offs a 10-per-decade grid.
+    method : {"weighted", "ieee-points"}
+        ``weighted``: the EDF-weighted, correlated, non-negative, iterated least-squares fit
+        (module docstring). ``ieee-points``: the classic single-point read-offs.
+    gauss_markov : 0, 1 or 2
+        First-order Gauss-Markov terms to add (weighted method only).
+    terms : sequence of str
+        The IEEE terms to fit; the others are ``absent``.
+    rng : numpy.random.Generator, optional
+        Unused by the covariance intervals (kept in the signature for a bootstrap).
+    channels : sequence of str, optional
+        Channels to fit (default all).
+    correlated : bool
+        Weighted method: use the correlation between AVAR points (default True).
+    source : str, optional
+        Written to the model's ``source``.
+
+    Returns
+    -------
+    NoiseModel
+        One :class:`ChannelNoise` per channel with ``fit`` info (method, reduced chi^2,
+        taus used, ...). ``bias`` is 0: a static record's mean mixes bias with Earth rate
+        and gravity; the mean is reported as ``fit["mean"]`` instead.
+    """
+    from ..model import Recording, channel_kind
+    from .allan import AllanResult, compute_allan, deviations_from_phase, phase_from_rates
+    from .taus import tau_grid
+
+    if method not in METHODS:
+        from ..errors import UsageError
+
+        raise UsageError(f"method={method!r}: expected one of {', '.join(METHODS)}")
+    terms = tuple(terms)
+    bad = [t for t in terms if t not in FIT_TERMS]
+    if bad:
+        from ..errors import UsageError
+
+        raise UsageError(f"terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
+    if method == "ieee-points" and gauss_markov:
+        from ..errors import UsageError
+
+        raise UsageError("gauss_markov: only the weighted method fits Gauss-Markov terms")
+
+    out: dict[str, ChannelNoise] = {}
+    if isinstance(recording_or_allan, Recording):
+        rec = recording_or_allan
+        names = [c for c in rec.channel_names if channels is None or c in channels]
+        if channels is not None and set(channels) - set(names):
+            from ..errors import UsageError
+
+            raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the recording")
+        fs, n, dur = rec.sample_rate_hz, rec.n_samples, rec.duration_s
+        if method == "weighted":
+            m = tau_grid("octave", n, fs, "oadev")
+            x = phase_from_rates([rec.channels[c] for c in names], 1.0 / fs)
+            dev, _ = deviations_from_phase(x, 1.0 / fs, m, "oadev")
+            del x
+            for c, name in enumerate(names):
+                fit = fit_avar(m / fs, dev[:, c] ** 2, m, n, terms=terms, gauss_markov=gauss_markov,
+                               kind=channel_kind(name), correlated=correlated)
+                out[name] = _channel_from_fit(channel_kind(name), fit,
+                                              extra={"mean": float(np.mean(rec.channels[name]))})
+        else:
+            allan = compute_allan(rec, taus="log:10", channels=names)
+            for name, ch in allan.channels.items():
+                pts = ieee_points(ch.tau_s, ch.dev, ch.dev_lo, ch.dev_hi, terms=terms)
+                out[name] = _channel_from_points(channel_kind(name), pts, ch.tau_s,
+                                                 {"mean": float(np.mean(rec.channels[name]))})
+    elif isinstance(recording_or_allan, AllanResult):
+        al = recording_or_allan
+        fs, n = al.sample_rate_hz, al.n_samples
+        dur = n / fs
+        names = [c for c in al.channels if channels is None or c in channels]
+        for name in names:
+            ch = al.channels[name]
+            if method == "weighted":
+                if al.estimator != "oadev":
+                    from ..errors import UsageError
+
+                    raise UsageError(f"the weighted fit needs the overlapping Allan deviation (oadev), got {al.estimator}")
+                m = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
+                fit = fit_avar(ch.tau_s, np.asarray(ch.dev) ** 2, m, n, terms=terms, gauss_markov=gauss_markov,
+                               kind=channel_kind(name), correlated=correlated)
+                out[name] = _channel_from_fit(channel_kind(name), fit, extra={})
+            else:
+                pts = ieee_points(ch.tau_s, ch.dev, ch.dev_lo, ch.dev_hi, terms=terms)
+                out[name] = _channel_from_points(channel_kind(name), pts, ch.tau_s, {})
+    else:
+        from ..errors import UsageError
+
+        raise UsageError(
+            f"fit_noise_model: expected a Recording or an AllanResult, got {type(recording_or_allan).__name__}"
+        )
+    if not out:
+        from ..errors import UsageError
+
+        raise UsageError("fit_noise_model: no channel selected")
+    return NoiseModel(out, fs, dur, source)

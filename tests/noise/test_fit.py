@@ -222,3 +222,60 @@ def test_ieee_points_exact_on_single_terms_and_biased_on_overlap() -> None:
     m = octave_m(n)
     fit = fit_avar(m / fs, closed_form(m / fs, **truth), m, n, edf_func=edf_allantools)
     assert fit.value["B"] == pytest.approx(truth["B"], rel=1e-6)
+
+
+# --------------------------------------------------------------------------------------
+# synthesized truth through the team synthesizer (issue 4 acceptance test)
+# --------------------------------------------------------------------------------------
+
+
+def _synth_avar(truth: dict[str, float], n: int, fs: float, m: np.ndarray, seed: int, n_seeds: int) -> np.ndarray:
+    """Overlapping AVAR at ``m`` of ``n_seeds`` synthesized series (rows), in batches."""
+    from inertia_cli.noise.allan import allan_deviation
+    from inertia_cli.noise.model import NoiseModel
+    from inertia_cli.noise.synth import synthesize_channel
+
+    ch = NoiseModel.from_coefficients("gyro", **truth)["gyro_x"]
+    out = []
+    for i, ss in enumerate(np.random.SeedSequence(seed).spawn(n_seeds)):
+        y = synthesize_channel(ch, n, fs, rng=np.random.default_rng(ss), include_bias=False)
+        dev, _ = allan_deviation(y, fs, m)
+        out.append(dev**2)
+    return np.array(out)
+
+
+@pytest.mark.slow
+def test_six_hours_n_b_k_bias_and_coverage_over_20_seeds() -> None:
+    """Survey 6.2 case: 6 h at 100 Hz, N = 2e-3, B = 5e-4, K = 3e-5 (SI), all visible.
+
+    Default fitter (Greenhall EDF weights, model correlation between octave points). Over 60
+    other seeds we measured mean ratios 1.000 / 1.001 / 0.983 (sd 0.0005 / 0.048 / 0.21) and
+    68 % coverage 65 / 70 / 65 %.
+
+    Mean ratios: the issue's 2 / 5 / 10 % (4.5 / 2.3 / 2.1 standard errors of a 20-seed mean).
+    Coverage: the issue's 55-80 % band is applied to the 60 intervals pooled over N, B and K
+    (sd of a pooled proportion near 0.66 is 0.06); each term alone must lie in the 99 %
+    binomial range of 20 draws at p = 0.68, [0.40, 0.90] - a band of 55-80 % on one term
+    with 20 seeds would fail a correct fitter about one time in five.
+    """
+    from inertia_cli.noise.taus import tau_grid
+
+    fs, n = 100.0, 6 * 3600 * 100
+    truth = dict(N=2e-3, B=5e-4, K=3e-5)
+    m = tau_grid("octave", n, fs, "oadev")
+    avars = _synth_avar(truth, n, fs, m, seed=952, n_seeds=20)
+    ratios = {k: [] for k in truth}
+    inside = {k: [] for k in truth}
+    for av in avars:
+        fit = fit_avar(m / fs, av, m, n)
+        for k, v in truth.items():
+            ratios[k].append(fit.value[k] / v)
+            lo, hi = fit.ci68[k]
+            inside[k].append(lo <= v <= hi)
+        assert fit.status["N"] == "fitted" and fit.status["B"] == "fitted"
+    tol = {"N": 0.02, "B": 0.05, "K": 0.10}
+    for k in truth:
+        assert abs(np.mean(ratios[k]) - 1) < tol[k], (k, np.mean(ratios[k]))
+        assert 0.40 <= np.mean(inside[k]) <= 0.90, (k, np.mean(inside[k]))
+    pooled = np.mean([inside[k] for k in truth])
+    assert 0.55 <= pooled <= 0.80, pooled
