@@ -1,0 +1,82 @@
+"""Rotation helpers vectorised over Monte Carlo runs (leading axes are runs / samples).
+
+Attitude of the platform p relative to ENU n is the direction-cosine matrix ``C`` = C_p^n
+(``v_n = C @ v_p``). The three error angles are those of ``docs/conventions.md``:
+``C = R_z(heading) R_x(pitch) R_y(roll)`` (pitch about East, roll about North, heading about Up),
+which to first order is ``C = I + [alpha x]`` with ``alpha = (pitch, roll, heading)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["skew", "exp_so3", "dcm_from_angles", "angles_from_dcm", "rot_x", "rot_y"]
+
+Array = NDArray[np.float64]
+
+
+def skew(v: Array) -> Array:
+    """Cross-product matrix ``[v x]``; ``v`` shape (..., 3) -> (..., 3, 3)."""
+    v = np.asarray(v, dtype=float)
+    z = np.zeros(v.shape[:-1])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack(
+        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2
+    )
+
+
+def exp_so3(rotvec_rad: Array) -> Array:
+    """Rotation matrix of a rotation vector (Rodrigues), shape (..., 3) -> (..., 3, 3).
+
+    Accurate for any angle; below 1e-4 rad the series of sin(a)/a and (1 - cos a)/a^2 is used.
+    """
+    v = np.asarray(rotvec_rad, dtype=float)
+    a2 = np.einsum("...i,...i->...", v, v)
+    a = np.sqrt(a2)
+    small = a < 1e-4
+    a_safe = np.where(small, 1.0, a)
+    s = np.where(small, 1.0 - a2 / 6.0, np.sin(a_safe) / a_safe)
+    c = np.where(small, 0.5 - a2 / 24.0, (1.0 - np.cos(a_safe)) / (a_safe * a_safe))
+    k = skew(v)
+    eye = np.broadcast_to(np.eye(3), k.shape)
+    return eye + s[..., None, None] * k + c[..., None, None] * (k @ k)
+
+
+def rot_x(a: Array) -> Array:
+    """Active rotation about x by angle ``a`` [rad], shape (...) -> (..., 3, 3)."""
+    a = np.asarray(a, dtype=float)
+    c, s, o, z = np.cos(a), np.sin(a), np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+
+
+def rot_y(a: Array) -> Array:
+    """Active rotation about y by angle ``a`` [rad], shape (...) -> (..., 3, 3)."""
+    a = np.asarray(a, dtype=float)
+    c, s, o, z = np.cos(a), np.sin(a), np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def rot_z(a: Array) -> Array:
+    """Active rotation about z by angle ``a`` [rad], shape (...) -> (..., 3, 3)."""
+    a = np.asarray(a, dtype=float)
+    c, s, o, z = np.cos(a), np.sin(a), np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+def dcm_from_angles(angles_rad: Array) -> Array:
+    """C_p^n from error angles ``(pitch, roll, heading)`` [rad], shape (..., 3) -> (..., 3, 3)."""
+    a = np.asarray(angles_rad, dtype=float)
+    return rot_z(a[..., 2]) @ rot_x(a[..., 0]) @ rot_y(a[..., 1])
+
+
+def angles_from_dcm(c: Array) -> Array:
+    """Error angles ``(pitch, roll, heading)`` [rad] of C_p^n, shape (..., 3, 3) -> (..., 3).
+
+    Inverse of :func:`dcm_from_angles` for |pitch| < 90 deg.
+    """
+    c = np.asarray(c, dtype=float)
+    pitch = np.arcsin(np.clip(c[..., 2, 1], -1.0, 1.0))
+    roll = np.arctan2(-c[..., 2, 0], c[..., 2, 2])
+    heading = np.arctan2(-c[..., 0, 1], c[..., 1, 1])
+    return np.stack([pitch, roll, heading], -1)
