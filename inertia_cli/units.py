@@ -42,3 +42,7 @@ G_TO_M_S2: float = G0_M_S2
 MG_TO_M_S2: float = 1e-3 * G0_M_S2
 #: micro-g -> m/s^2
 UG_TO_M_S2: float = 1e-6 * G0_M_S2
+
+# --- alignment (issue 5) -----------------------------------------------------------------
+#: part per million -> dimensionless fraction (scale-factor errors)
+PPM_TO_UNIT: float = 1e-6

@@ -263,7 +263,7 @@ def run_optimization(
     dt_s : float [s]
         Sample interval of the readings (and of the recorded truth history).
     n_steps : int
-    gyro_noise_rad_s, accel_noise_m_s2 : (runs, 3, >= n_steps) or None
+    gyro_noise_rad_s, accel_noise_m_s2 : (>= n_steps, runs, 3) or None, time-major
         The same noise arrays as the two-stage aligner gets (common random numbers).
     actuator_unit_errors : (runs, max_cycles, 3) or None
         Standard-normal draws for the execution error of each cycle's step; ``None`` executes
@@ -282,8 +282,8 @@ def run_optimization(
     def cumulative(noise: Array | None) -> Array | None:
         if noise is None:
             return None
-        cs = np.zeros((runs, 3, n_steps + 1))
-        np.cumsum(noise[:, :, :n_steps], axis=2, dtype=float, out=cs[:, :, 1:])
+        cs = np.zeros((n_steps + 1, runs, 3))
+        np.cumsum(noise[:n_steps], axis=0, dtype=float, out=cs[1:])
         return cs
 
     cs_a, cs_g = cumulative(accel_noise_m_s2), cumulative(gyro_noise_rad_s)
@@ -317,9 +317,9 @@ def run_optimization(
         fbar = accel_reading(ci, site, errors)
         wbar = gyro_reading_geo_held(ci, site, errors)
         if cs_a is not None:
-            fbar = fbar + (cs_a[idx, :, a1] - cs_a[idx, :, a0]) / n_avg[:, None]
+            fbar = fbar + (cs_a[a1, idx] - cs_a[a0, idx]) / n_avg[:, None]
         if cs_g is not None:
-            wbar = wbar + (cs_g[idx, :, a1] - cs_g[idx, :, a0]) / n_avg[:, None]
+            wbar = wbar + (cs_g[a1, idx] - cs_g[a0, idx]) / n_avg[:, None]
         hd = heading[idx]
         grad = _gradient(fbar, wbar, hd, omega_n, mu)
         restart = np.zeros(idx.size, dtype=bool)

@@ -175,9 +175,9 @@ def run_two_stage(
     dt_s : float [s]
         Step of the truth and of the controller (forward Euler for the loop states).
     n_steps : int
-    gyro_noise_rad_s, accel_noise_m_s2 : (runs, 3, >= n_steps) or None
-        Additive sensor noise per sample (the same arrays drive the optimization aligner:
-        common random numbers).
+    gyro_noise_rad_s, accel_noise_m_s2 : (>= n_steps, runs, 3) or None
+        Additive sensor noise per sample, time-major (the same arrays drive the optimization
+        aligner: common random numbers).
     """
     c = np.array(c0, dtype=float, copy=True)
     runs = c.shape[0]
@@ -205,8 +205,8 @@ def run_two_stage(
     time_s = np.arange(n_steps + 1) * dt_s
     for k in range(n_steps):
         t = k * dt_s
-        na = None if accel_noise_m_s2 is None else accel_noise_m_s2[:, :, k]
-        ng = None if gyro_noise_rad_s is None else gyro_noise_rad_s[:, :, k]
+        na = None if accel_noise_m_s2 is None else accel_noise_m_s2[k]
+        ng = None if gyro_noise_rad_s is None else gyro_noise_rad_s[k]
         f = accel_reading(c, site, errors, na)
         # ---- stage hand-over ----------------------------------------------------------
         if params.handover == "time":

@@ -1,0 +1,287 @@
+"""Monte Carlo driver: scenario -> noise -> both aligners -> metrics -> :class:`AlignmentResult`.
+
+Runs are vectorised in batches (loop over time, vectorise over runs). Every run r has its own
+stream ``SeedSequence(seed).spawn(runs)[r]``, split into a sensor-noise stream and an
+actuator stream; the same noise realisation drives both aligners of a run (common random
+numbers), so the paired comparison has low variance and results do not depend on the batch
+size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..units import RAD_TO_DEG
+from .earth import Site
+from .metrics import TimeSummary, alignment_times, heading_information_limit_rad, summarize_times, total_std, window_stats
+from .optimization import max_cycles, run_optimization
+from .rotation import dcm_from_angles
+from .scenario import Scenario
+from .two_stage import run_two_stage
+
+__all__ = ["simulate_alignment", "AlignmentResult", "AlignerResult", "CHANNELS", "SCHEMA"]
+
+Array = NDArray[np.float64]
+SCHEMA = "inertia.alignment/1"
+#: Channel names in array order (index 0 = pitch about East, 1 = roll about North, 2 = heading).
+CHANNELS: tuple[str, str, str] = ("pitch", "roll", "heading")
+_JSON_ORDER = ("roll", "pitch", "heading")
+_SENSOR_CHANNELS = ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
+#: Decimation of the stored transients (for plots) [s].
+HISTORY_STEP_S = 1.0
+#: Target memory per batch [bytes] (noise + histories).
+_BATCH_BYTES = 1.6e8
+
+
+class _Advance(Protocol):
+    def advance(self, k: int = 1) -> None: ...
+
+
+@dataclass(frozen=True)
+class AlignerResult:
+    """Per-run outcomes of one aligner (arrays over runs; channel axis = :data:`CHANNELS`)."""
+
+    name: str
+    t_align_s: Array  # (runs, 3), censored runs at T_end
+    censored: NDArray[np.bool_]  # (runs, 3)
+    final_error_rad: Array  # (runs, 3)
+    window_mean_rad: Array  # (runs, 3)
+    window_std_rad: Array  # (runs, 3)
+    history_rad: NDArray[np.float32]  # (runs, m, 3) decimated transients
+    extra: dict[str, Array] = field(default_factory=dict)  # e.g. stage2_start_s (runs,)
+
+    @property
+    def runs(self) -> int:
+        return int(self.t_align_s.shape[0])
+
+    def time_summary(self, channel: str) -> TimeSummary:
+        i = CHANNELS.index(channel)
+        return summarize_times(self.t_align_s[:, i], self.censored[:, i])
+
+    def heading_time_from_stage2(self) -> TimeSummary | None:
+        """Two-stage heading time counted from the start of gyrocompassing."""
+        start = self.extra.get("stage2_start_s")
+        if start is None:
+            return None
+        t = np.where(np.isfinite(start), np.maximum(self.t_align_s[:, 2] - start, 0.0), self.t_align_s[:, 2])
+        return summarize_times(t, self.censored[:, 2])
+
+    def steady_std_rad(self) -> Array:
+        return total_std(self.window_mean_rad, self.window_std_rad)
+
+    def to_dict(self, window_s: tuple[float, float]) -> dict[str, Any]:
+        chans: dict[str, Any] = {}
+        sstd = self.steady_std_rad()
+        n = self.runs
+        for name in _JSON_ORDER:
+            i = CHANNELS.index(name)
+            ts = self.time_summary(name)
+            fe = self.final_error_rad[:, i]
+            entry: dict[str, Any] = {
+                "alignment_time_s": _time_dict(ts),
+                "final_error_deg": {
+                    "mean": float(fe.mean()) * RAD_TO_DEG,
+                    "std": float(fe.std(ddof=1)) * RAD_TO_DEG if n > 1 else None,
+                },
+                "steady_state_deg": {
+                    "window_s": list(window_s),
+                    "mean": float(self.window_mean_rad[:, i].mean()) * RAD_TO_DEG,
+                    "std": float(sstd[i]) * RAD_TO_DEG,
+                },
+            }
+            if name == "heading" and "stage2_start_s" in self.extra:
+                entry["alignment_time_from_stage2_s"] = _time_dict(self.heading_time_from_stage2())  # type: ignore[arg-type]
+            chans[name] = entry
+        out: dict[str, Any] = {"channels": chans, "runs": n}
+        for key, arr in self.extra.items():
+            finite = arr[np.isfinite(arr)]
+            out[key] = {"median": float(np.median(finite)) if finite.size else None, "never": int(arr.size - finite.size)}
+        return out
+
+
+def _time_dict(ts: TimeSummary) -> dict[str, Any]:
+    return {
+        "median": ts.median_s,
+        "p95": ts.p95_s,
+        "ci95_median": list(ts.ci95_median_s),
+        "ci95_p95": list(ts.ci95_p95_s),
+        "censored": ts.censored,
+        "median_censored": ts.median_censored,
+        "p95_censored": ts.p95_censored,
+    }
+
+
+@dataclass(frozen=True)
+class AlignmentResult:
+    """Outcome of :func:`simulate_alignment`; :meth:`to_dict` gives ``inertia.alignment/1``."""
+
+    scenario: Scenario
+    seed: int
+    aligners: dict[str, AlignerResult]
+    history_time_s: Array
+    white_gyro_n_rad_rt_s: float
+
+    def information_limit(self) -> dict[str, Any]:
+        """Heading information limit N / (Omega cos L sqrt(t)) against each aligner's steady std."""
+        sc = self.scenario
+        n = self.white_gyro_n_rad_rt_s
+        w0, w1 = sc.window_s
+        t_mid = 0.5 * (w0 + w1)
+        out: dict[str, Any] = {
+            "formula": "sigma_psi(t) = N / (Omega cos L sqrt(t)), N the white (ARW) coefficient of the east gyro",
+            "gyro_white_n_rad_rt_s": n,
+            "heading_std_deg_at_t_max": float(heading_information_limit_rad(n, sc.lat_rad, sc.t_max_s)) * RAD_TO_DEG if n > 0 else None,
+            "aligners": {},
+        }
+        for name, res in self.aligners.items():
+            start = res.extra.get("stage2_start_s")
+            t0 = float(np.median(start[np.isfinite(start)])) if start is not None and np.isfinite(start).any() else 0.0
+            t_eff = max(t_mid - t0, sc.dt_s)
+            achieved = float(res.steady_std_rad()[2])
+            limit = float(heading_information_limit_rad(n, sc.lat_rad, t_eff)) if n > 0 else None
+            eq_t = (n / (achieved * sc.site.omega_n)) ** 2 if (n > 0 and achieved > 0) else None
+            out["aligners"][name] = {
+                "gyrocompassing_time_s": t_eff,
+                "limit_deg": None if limit is None else limit * RAD_TO_DEG,
+                "achieved_std_deg": achieved * RAD_TO_DEG,
+                "ratio": None if not limit else achieved / limit,
+                "equivalent_averaging_time_s": eq_t,
+            }
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        sc = self.scenario
+        return {
+            "schema": SCHEMA,
+            "scenario": {**sc.to_dict(), "seed": self.seed},
+            "aligners": {name: res.to_dict(sc.window_s) for name, res in self.aligners.items()},
+            "information_limit": self.information_limit(),
+        }
+
+
+# ----------------------------------------------------------------------------------------
+def _white_gyro_n(sc: Scenario) -> float:
+    nz = sc.noise
+    if nz.kind == "color" and nz.color == "white":
+        return nz.level * nz.gyro_level_rad_s / math.sqrt(sc.sample_rate_hz)  # per-sample std = N sqrt(fs)
+    if nz.kind == "model":
+        ch = nz.model.channels.get("gyro_x")
+        return float(ch.value("N")) if ch is not None else 0.0
+    return 0.0
+
+
+def _run_noise(sc: Scenario, rng: np.random.Generator, n: int) -> tuple[Array, Array]:
+    """Noise of one run: gyro (n, 3) [rad/s], accel (n, 3) [m/s^2] (six independent series)."""
+    nz = sc.noise
+    fs = sc.sample_rate_hz
+    gyro = np.zeros((n, 3))
+    accel = np.zeros((n, 3))
+    if nz.kind == "color":
+        from ..noise.synth import color_noise
+
+        for i in range(3):
+            gyro[:, i] = color_noise(nz.color, n, fs, nz.level * nz.gyro_level_rad_s, rng=rng)
+        for i in range(3):
+            accel[:, i] = color_noise(nz.color, n, fs, nz.level * nz.accel_level_m_s2, rng=rng)
+    elif nz.kind == "model":
+        from ..noise.synth import synthesize_channel
+
+        for j, name in enumerate(_SENSOR_CHANNELS):
+            ch = nz.model.channels.get(name)
+            if ch is None:
+                continue
+            series = synthesize_channel(ch, n, fs, rng=rng, include_bias=nz.include_model_bias)
+            (gyro if j < 3 else accel)[:, j % 3] = series
+    return gyro, accel
+
+
+def _metrics(time_s: Array, ang: Array, sc: Scenario, stride: int) -> tuple[Array, ...]:
+    t_a, cens = alignment_times(time_s, ang, sc.tolerance_rad)
+    m, s = window_stats(time_s, ang, sc.window_s)
+    return t_a, cens, ang[:, -1, :].copy(), m, s, ang[:, ::stride, :].astype(np.float32)
+
+
+def simulate_alignment(
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    rng: np.random.Generator | None = None,
+    progress: _Advance | None = None,
+) -> AlignmentResult:
+    """Simulate the scenario's aligners over ``scenario.runs`` Monte Carlo runs.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    seed : int, optional
+        Root seed (overrides ``scenario.seed``). Without any seed a fresh one is drawn (from
+        ``rng`` if given, else from OS entropy) and reported in the result.
+    rng : numpy.random.Generator, optional
+        Used only to draw the root seed when no seed is given.
+    progress : object with ``advance(k)``, optional
+        Advanced by the number of runs finished.
+
+    Returns
+    -------
+    AlignmentResult
+    """
+    sc = scenario
+    if seed is None:
+        seed = sc.seed
+    if seed is None:
+        seed = int(rng.integers(0, 2**63)) if rng is not None else int(np.random.SeedSequence().entropy % (2**63))
+    site = sc.site
+    n = sc.n_steps
+    dt = sc.dt_s
+    time_s = np.arange(n + 1) * dt
+    stride = max(1, int(round(HISTORY_STEP_S / dt)))
+    run_ss = np.random.SeedSequence(seed).spawn(sc.runs)
+    noisy = sc.noise.kind != "none"
+    bytes_per_run = (n + 1) * (48 + 48 + (48 + 48 if noisy else 0))
+    batch = max(1, min(sc.runs, int(_BATCH_BYTES // bytes_per_run)))
+    n_cyc = max_cycles(sc.optimization, sc.t_max_s)
+    parts: dict[str, list[tuple[Array, ...]]] = {a: [] for a in sc.aligners}
+    extras: dict[str, dict[str, list[Array]]] = {"two-stage": {"stage2_start_s": []},
+                                                 "optimization": {"declared_s": [], "heading_phase_s": []}}
+    for b0 in range(0, sc.runs, batch):
+        ss = run_ss[b0 : b0 + batch]
+        r = len(ss)
+        streams = [s.spawn(2) for s in ss]
+        gyro_n = accel_n = None
+        if noisy:
+            gyro_n = np.empty((n, r, 3))
+            accel_n = np.empty((n, r, 3))
+            for i, (noise_ss, _) in enumerate(streams):
+                gyro_n[:, i], accel_n[:, i] = _run_noise(sc, np.random.default_rng(noise_ss), n)
+        c0 = np.broadcast_to(dcm_from_angles(np.asarray(sc.initial_rad)), (r, 3, 3)).copy()
+        if "two-stage" in parts:
+            tr = run_two_stage(c0, site, sc.sensors, sc.two_stage, dt_s=dt, n_steps=n,
+                               gyro_noise_rad_s=gyro_n, accel_noise_m_s2=accel_n)
+            parts["two-stage"].append(_metrics(time_s, tr.angles_rad, sc, stride))
+            extras["two-stage"]["stage2_start_s"].append(tr.handover_s)
+            del tr
+        if "optimization" in parts:
+            ue = np.stack([np.random.default_rng(a_ss).standard_normal((n_cyc, 3)) for _, a_ss in streams])
+            to = run_optimization(c0, site, sc.sensors, sc.optimization, dt_s=dt, n_steps=n,
+                                  gyro_noise_rad_s=gyro_n, accel_noise_m_s2=accel_n, actuator_unit_errors=ue)
+            parts["optimization"].append(_metrics(time_s, to.angles_rad, sc, stride))
+            extras["optimization"]["declared_s"].append(to.declared_s)
+            extras["optimization"]["heading_phase_s"].append(to.heading_phase_s)
+            del to
+        if progress is not None:
+            progress.advance(r)
+    aligners: dict[str, AlignerResult] = {}
+    for name, lst in parts.items():
+        cols = [np.concatenate([p[k] for p in lst]) for k in range(6)]
+        aligners[name] = AlignerResult(
+            name=name, t_align_s=cols[0], censored=cols[1], final_error_rad=cols[2], window_mean_rad=cols[3],
+            window_std_rad=cols[4], history_rad=cols[5],
+            extra={k: np.concatenate(v) for k, v in extras[name].items()},
+        )
+    return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=time_s[::stride],
+                           white_gyro_n_rad_rt_s=_white_gyro_n(sc))
