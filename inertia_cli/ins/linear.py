@@ -4,7 +4,7 @@ Independent test oracle for the non-linear simulator (design note 1.2-1.4). Stat
 ``x = [a_E, a_N, a_U, V_E, V_N, I_E, I_N, zeta]`` (angles in rad, V in m/s), inputs
 ``w = [eps_E, eps_N, eps_U, nabla_E, nabla_N]`` (platform drift rate = -gyro bias [rad/s] and
 accelerometer bias [m/s^2]); the platform error obeys ``da/dt = a x omega_ie^n + eps + u``.
-Propagation is exact for piecewise-constant inputs (matrix exponential).
+Propagation: analog loops (matrix exponential) or the simulator's digital controller.
 """
 
 from __future__ import annotations
@@ -55,29 +55,73 @@ def two_stage_matrices(site: Site, params: TwoStageParams, stage: int) -> tuple[
 
 
 def simulate_linear_two_stage(
-    x0: Array, w: Array, site: Site, params: TwoStageParams, *, dt_s: float, n_steps: int
+    x0: Array, w: Array, site: Site, params: TwoStageParams, *, dt_s: float, n_steps: int,
+    controller: str = "discrete",
 ) -> Array:
     """States (n_steps+1, 8) of the linear two-stage model, hand-over by time at ``params.handover_s``.
 
-    ``w`` (5,) is a constant input. At the hand-over V_N and I_N are reset to 0 (as in the simulator).
+    ``w`` (5,) is a constant input. At the hand-over V_N, I_N and zeta are reset to 0 (as in the
+    simulator).
+
+    ``controller="continuous"``: the analog loops, exact matrix exponential of (A, B).
+    ``controller="discrete"``: a digital controller at ``dt_s`` (readings from the current
+    angles, forward Euler for V and I, backward Euler for zeta, command held over the step),
+    with the angle dynamics ``da/dt = a x omega_ie + eps + u`` integrated exactly over each
+    step - the same discretisation the non-linear simulator uses, so the two differ only by
+    the non-linear terms.
     """
     out = np.empty((n_steps + 1, 8))
     x = np.array(x0, dtype=float)
     out[0] = x
-    disc = {}
-    for stage in (1, 2):
-        a, b = two_stage_matrices(site, params, stage)
-        m = np.zeros((13, 13))
-        m[:8, :8], m[:8, 8:] = a * dt_s, b * dt_s
-        e = expm(m)
-        disc[stage] = (e[:8, :8], e[:8, 8:])
-    stage = 1
+    w = np.asarray(w, dtype=float)
+    if controller == "continuous":
+        disc = {}
+        for stage in (1, 2):
+            a, b = two_stage_matrices(site, params, stage)
+            m = np.zeros((13, 13))
+            m[:8, :8], m[:8, 8:] = a * dt_s, b * dt_s
+            e = expm(m)
+            disc[stage] = (e[:8, :8], e[:8, 8:])
+        stage = 1
+        for k in range(n_steps):
+            if stage == 1 and k * dt_s >= params.handover_s:
+                stage = 2
+                x[4] = x[6] = x[7] = 0.0
+            ad, bd = disc[stage]
+            x = ad @ x + bd @ w
+            out[k + 1] = x
+        return out
+    if controller != "discrete":
+        raise ValueError(f"controller must be 'discrete' or 'continuous', got {controller!r}")
+    g, on, ou = site.g, site.omega_n, site.omega_u
+    a_aa = np.array([[0.0, ou, -on], [-ou, 0.0, 0.0], [on, 0.0, 0.0]])
+    m = np.zeros((6, 6))
+    m[:3, :3], m[:3, 3:] = a_aa * dt_s, np.eye(3) * dt_s
+    e = expm(m)
+    phi, gam = e[:3, :3], e[:3, 3:]
+    lg1 = level_gains(params.sigma_level_per_s, site, params.damping)
+    lg2 = level_gains(params.sigma_gyrocompass_per_s, site, params.damping)
+    az = azimuth_gains(params.sigma_gyrocompass_per_s, site)
+    eps, nab = w[:3], w[3:]
+    stage2 = False
     for k in range(n_steps):
-        if stage == 1 and k * dt_s >= params.handover_s:
-            stage = 2
-            x[4] = x[6] = 0.0
-        ad, bd = disc[stage]
-        x = ad @ x + bd @ w
+        if not stage2 and k * dt_s >= params.handover_s:
+            stage2 = True
+            x[4] = x[6] = x[7] = 0.0
+        al = x[:3]
+        f = np.array([-g * al[1], g * al[0]]) + nab
+        k1x, k1y = (lg2.k1, az.kz1) if stage2 else (lg1.k1, lg1.k1)
+        x[3] += (f[0] - k1x * x[3]) * dt_s
+        x[4] += (f[1] - k1y * x[4]) * dt_s
+        x[5] += (lg2.k3 if stage2 else lg1.k3) * x[3] * dt_s
+        if stage2:
+            x[6] = 0.0
+            x[7] = (x[7] + x[4] * az.kz3 * dt_s / on) / (1.0 + az.kz4 * dt_s)
+            u = np.array([-az.Kz * x[4], lg2.K * x[3] + x[5], x[7]])
+        else:
+            x[6] += lg1.k3 * x[4] * dt_s
+            u = np.array([-lg1.K * x[4] - x[6], lg1.K * x[3] + x[5], 0.0])
+        x[:3] = phi @ al + gam @ (eps + u)
         out[k + 1] = x
     return out
 

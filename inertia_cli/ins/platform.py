@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,8 +47,8 @@ _MOUNT_INDEX = {"xy": (0, 1), "xz": (0, 2), "yx": (1, 0), "zy": (2, 1), "zx": (2
 
 def _vec3(v: object, name: str) -> Array:
     a = np.asarray(v, dtype=float)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be 3 finite numbers, got {v!r}")
+    if a.ndim not in (1, 2) or a.shape[-1] != 3 or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be 3 finite numbers (or one triple per run), got {v!r}")
     return a
 
 
@@ -57,9 +58,10 @@ class SensorErrors:
 
     Parameters
     ----------
-    gyro_bias_rad_s : (3,) [rad/s]
-        Constant gyro biases along platform x (East), y (North), z (Up).
-    accel_bias_m_s2 : (3,) [m/s^2]
+    gyro_bias_rad_s : (3,) or (runs, 3) [rad/s]
+        Constant gyro biases along platform x (East), y (North), z (Up); one triple per run is
+        allowed when the runners are called directly.
+    accel_bias_m_s2 : (3,) or (runs, 3) [m/s^2]
         Constant accelerometer biases.
     gyro_scale : (3,) [-]
         Gyro scale-factor errors dS/S (also the torquer scale error of the torqued mode).
@@ -76,8 +78,13 @@ class SensorErrors:
     mounting_rad: Array = field(default_factory=lambda: np.zeros(5))
 
     def __post_init__(self) -> None:
-        for name in ("gyro_bias_rad_s", "accel_bias_m_s2", "gyro_scale", "accel_scale"):
+        for name in ("gyro_bias_rad_s", "accel_bias_m_s2"):
             object.__setattr__(self, name, _vec3(getattr(self, name), name))
+        for name in ("gyro_scale", "accel_scale"):
+            a = _vec3(getattr(self, name), name)
+            if a.shape != (3,):
+                raise ValueError(f"{name} must be 3 numbers, got shape {a.shape}")
+            object.__setattr__(self, name, a)
         m = np.asarray(self.mounting_rad, dtype=float)
         if m.shape != (5,) or not np.all(np.isfinite(m)):
             raise ValueError(f"mounting_rad must be 5 finite angles, got {self.mounting_rad!r}")
@@ -95,6 +102,16 @@ class SensorErrors:
     def accel_matrix(self) -> Array:
         """T_a = (I + diag(accel_scale)) (I + Theta), shape (3, 3)."""
         return np.diag(1.0 + self.accel_scale) @ self.mounting_matrix
+
+    @cached_property
+    def accel_matrix_t(self) -> Array:
+        """Transpose of :attr:`accel_matrix` (cached; used in the inner loops)."""
+        return self.accel_matrix.T.copy()
+
+    @cached_property
+    def gyro_matrix_t(self) -> Array:
+        """Transpose of :attr:`gyro_matrix` (cached)."""
+        return self.gyro_matrix.T.copy()
 
     @property
     def gyro_matrix(self) -> Array:
@@ -116,7 +133,7 @@ def accel_reading(c: Array, site: Site, errors: SensorErrors, noise_m_s2: Array 
     (runs, 3) [m/s^2]
     """
     f_p = site.g * c[:, 2, :]  # C^T [0, 0, g] is g times the third row of C
-    out = f_p @ errors.accel_matrix.T + errors.accel_bias_m_s2
+    out = f_p @ errors.accel_matrix_t + errors.accel_bias_m_s2
     return out if noise_m_s2 is None else out + noise_m_s2
 
 
@@ -126,7 +143,7 @@ def gyro_reading_geo_held(c: Array, site: Site, errors: SensorErrors, noise_rad_
     The platform then turns with the Earth: w_ip^p = C^T omega_ie^n.
     """
     w_p = np.einsum("rji,j->ri", c, site.omega_ie_n)
-    out = w_p @ errors.gyro_matrix.T + errors.gyro_bias_rad_s
+    out = w_p @ errors.gyro_matrix_t + errors.gyro_bias_rad_s
     return out if noise_rad_s is None else out + noise_rad_s
 
 
@@ -153,7 +170,10 @@ def propagate_torqued(c: Array, w_ip_rad_s: Array, earth_step: Array, dt_s: floa
     earth_step : (3, 3) ``exp(-[omega_ie^n dt x])`` (precomputed)
     dt_s : float [s]
     """
-    return earth_step @ (c @ exp_so3(w_ip_rad_s * dt_s))
+    body = c @ exp_so3(w_ip_rad_s * dt_s)
+    # earth_step @ body for every run as one (3, 3) x (3, 3 runs) product
+    runs = body.shape[0]
+    return (earth_step @ body.transpose(1, 0, 2).reshape(3, 3 * runs)).reshape(3, runs, 3).transpose(1, 0, 2)
 
 
 @dataclass(frozen=True)

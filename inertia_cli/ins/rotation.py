@@ -29,18 +29,36 @@ def skew(v: Array) -> Array:
 def exp_so3(rotvec_rad: Array) -> Array:
     """Rotation matrix of a rotation vector (Rodrigues), shape (..., 3) -> (..., 3, 3).
 
-    Accurate for any angle; below 1e-4 rad the series of sin(a)/a and (1 - cos a)/a^2 is used.
+    ``R = I + s [v x] + c [v x]^2`` with s = sin(a)/a, c = (1 - cos a)/a^2; accurate for any
+    angle (below 1e-4 rad the series of s and c is used). Written component-wise: it is the
+    inner step of the simulators.
     """
     v = np.asarray(rotvec_rad, dtype=float)
-    a2 = np.einsum("...i,...i->...", v, v)
-    a = np.sqrt(a2)
-    small = a < 1e-4
-    a_safe = np.where(small, 1.0, a)
-    s = np.where(small, 1.0 - a2 / 6.0, np.sin(a_safe) / a_safe)
-    c = np.where(small, 0.5 - a2 / 24.0, (1.0 - np.cos(a_safe)) / (a_safe * a_safe))
-    k = skew(v)
-    eye = np.broadcast_to(np.eye(3), k.shape)
-    return eye + s[..., None, None] * k + c[..., None, None] * (k @ k)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    xx, yy, zz = x * x, y * y, z * z
+    a2 = xx + yy + zz
+    small = a2 < 1e-8
+    if small.all():
+        s = 1.0 - a2 / 6.0
+        c = 0.5 - a2 / 24.0
+    else:
+        a = np.sqrt(a2)
+        a_safe = np.where(small, 1.0, a)
+        s = np.where(small, 1.0 - a2 / 6.0, np.sin(a_safe) / a_safe)
+        c = np.where(small, 0.5 - a2 / 24.0, (1.0 - np.cos(a_safe)) / (a_safe * a_safe))
+    out = np.empty(v.shape[:-1] + (3, 3))
+    cxy, cxz, cyz = c * x * y, c * x * z, c * y * z
+    sx, sy, sz = s * x, s * y, s * z
+    out[..., 0, 0] = 1.0 - c * (yy + zz)
+    out[..., 0, 1] = cxy - sz
+    out[..., 0, 2] = cxz + sy
+    out[..., 1, 0] = cxy + sz
+    out[..., 1, 1] = 1.0 - c * (xx + zz)
+    out[..., 1, 2] = cyz - sx
+    out[..., 2, 0] = cxz - sy
+    out[..., 2, 1] = cyz + sx
+    out[..., 2, 2] = 1.0 - c * (xx + yy)
+    return out
 
 
 def rot_x(a: Array) -> Array:

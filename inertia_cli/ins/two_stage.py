@@ -226,6 +226,7 @@ def run_two_stage(
             # carrying the leveling transient's V_y over would kick the azimuth integrator
             v[start, 1] = 0.0
             integ[start, 1] = 0.0
+            zeta[start] = 0.0
             stage2 |= start
         # ---- loop states (forward Euler) ------------------------------------------------
         k1x = np.where(stage2, lg2.k1, lg1.k1)
