@@ -23,7 +23,7 @@ from .platform import MOUNTING_ANGLE_NAMES, GimbalActuator, SensorErrors
 from .earth import Site
 from .two_stage import TwoStageParams
 
-__all__ = ["NoiseSpec", "Scenario", "ALIGNERS", "COLORS", "TOML_KEYS"]
+__all__ = ["NoiseSpec", "Scenario", "ALIGNERS", "COLORS", "TOML_KEYS", "apply_overrides"]
 
 ALIGNERS = ("two-stage", "optimization", "both")
 COLORS = ("violet", "blue", "white", "pink", "red")
@@ -384,3 +384,63 @@ def _optimization(d: dict[str, Any], a: dict[str, Any]) -> OptimizationParams:
     out = OptimizationParams(**kw)
     out.resolved()  # validate now (exit 3), not in the middle of a run
     return out
+
+
+def apply_overrides(
+    sc: Scenario,
+    *,
+    lat_rad: float | None = None,
+    initial_rad: tuple[float, float, float] | None = None,
+    tolerance_rad: float | None = None,
+    t_max_s: float | None = None,
+    sample_rate_hz: float | None = None,
+    runs: int | None = None,
+    seed: int | None = None,
+    aligner: str | None = None,
+    optimizer: str | None = None,
+    priority: str | None = None,
+    gyro_bias_rad_s: Any = None,
+    accel_bias_m_s2: Any = None,
+    noise_model: Any = None,
+    noise_model_path: str | None = None,
+    noise_color: str | None = None,
+    noise_level: float | None = None,
+) -> Scenario:
+    """Scenario with CLI-style overrides applied (``None`` keeps the scenario's value).
+
+    ``initial_rad`` is (pitch, roll, heading). ``noise_model`` (a NoiseModel) or
+    ``noise_color`` switch the noise source; ``noise_level`` scales the colour levels.
+    """
+    if noise_model is not None and noise_color is not None:
+        raise InputDataError("give either a noise model or a noise colour, not both")
+    opt = sc.optimization
+    if optimizer is not None:
+        if optimizer not in OPTIMIZERS:
+            raise InputDataError(f"optimizer must be one of {'|'.join(OPTIMIZERS)}, got {optimizer!r}")
+        opt = replace(opt, optimizer=optimizer)
+    if priority is not None:
+        if priority not in PRIORITY_PRESETS:
+            raise InputDataError(f"priority must be one of {'|'.join(PRIORITY_PRESETS)}, got {priority!r}")
+        opt = replace(opt, priority=priority)
+    sens = sc.sensors
+    try:
+        if gyro_bias_rad_s is not None:
+            sens = replace(sens, gyro_bias_rad_s=np.asarray(gyro_bias_rad_s, dtype=float))
+        if accel_bias_m_s2 is not None:
+            sens = replace(sens, accel_bias_m_s2=np.asarray(accel_bias_m_s2, dtype=float))
+    except ValueError as exc:
+        raise InputDataError(str(exc)) from exc
+    noise = sc.noise
+    if noise_model is not None:
+        noise = replace(noise, kind="model", model=noise_model, model_path=noise_model_path)
+    if noise_color is not None:
+        noise = replace(noise, kind="color", color=noise_color)
+    if noise_level is not None:
+        if noise.kind == "none":
+            noise = replace(noise, kind="color")
+        noise = replace(noise, level=float(noise_level))
+    return sc.with_overrides(
+        lat_rad=lat_rad, initial_rad=None if initial_rad is None else tuple(float(a) for a in initial_rad),
+        tolerance_rad=tolerance_rad, t_max_s=t_max_s, sample_rate_hz=sample_rate_hz, runs=runs, seed=seed,
+        aligner=aligner, optimization=opt, sensors=sens, noise=noise,
+    )
