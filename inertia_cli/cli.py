@@ -156,6 +156,115 @@ def info_cmd(
 # =========================================================================================
 
 
+def _triple(text: Optional[str], what: str) -> Optional[tuple[float, float, float]]:
+    """Parse "X,Y,Z" into three floats (None passes through)."""
+    if text is None:
+        return None
+    from .errors import UsageError
+
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        raise UsageError(f"{what}: expected three comma-separated numbers, got {text!r}") from None
+    if len(vals) != 3:
+        raise UsageError(f"{what}: expected three comma-separated numbers, got {text!r}")
+    return vals  # type: ignore[return-value]
+
+
+@app.command("align")
+def align_cmd(
+    scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Scenario file (TOML, keys in docs/alignment.md).")] = None,
+    aligner: Annotated[Optional[str], typer.Option("--aligner", help="two-stage | optimization | both.")] = None,
+    optimizer: Annotated[Optional[str], typer.Option("--optimizer", help="sd | fr | pr | hs | dfp | bfgs.")] = None,
+    priority: Annotated[Optional[str], typer.Option("--priority", help="speed | accuracy | balance.")] = None,
+    noise_model: Annotated[Optional[Path], typer.Option("--noise-model", help="NoiseModel JSON driving the sensor noise.")] = None,
+    noise_color: Annotated[Optional[str], typer.Option("--noise-color", help="violet | blue | white | pink | red.")] = None,
+    noise_level: Annotated[Optional[float], typer.Option("--noise-level", help="Multiplier of the paper levels (1e-3 deg/h, 1e-5 m/s^2).")] = None,
+    lat_deg: Annotated[Optional[float], typer.Option("--lat-deg", help="Latitude [deg], negative south (default 45).")] = None,
+    initial_deg: Annotated[Optional[str], typer.Option("--initial-deg", help="Initial errors ROLL,PITCH,HEADING [deg] (default 4,4,-4).")] = None,
+    tolerance_deg: Annotated[Optional[float], typer.Option("--tolerance-deg", help="Half-width of the tube [deg] (0.05).")] = None,
+    t_max_s: Annotated[Optional[float], typer.Option("--t-max-s", help="Simulated time [s] (900).")] = None,
+    sample_rate_hz: Annotated[Optional[float], typer.Option("--sample-rate-hz", help="Simulation rate [Hz] (10).")] = None,
+    runs: Annotated[Optional[int], typer.Option("--runs", help="Monte Carlo runs (1).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Root seed (default: fresh, reported).")] = None,
+    gyro_bias_deg_h: Annotated[Optional[str], typer.Option("--gyro-bias-deg-h", help="Gyro biases X,Y,Z [deg/h] (E, N, U).")] = None,
+    accel_bias_m_s2: Annotated[Optional[str], typer.Option("--accel-bias-m-s2", help="Accelerometer biases X,Y,Z [m/s^2].")] = None,
+    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Write the inertia.alignment/1 JSON here.")] = None,
+    plot: Annotated[Optional[Path], typer.Option("--plot", help="Write the transients figure (PNG, PDF or SVG).")] = None,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Simulate platform-INS initial alignment (two-stage and optimization aligners) on a static pad."""
+    from .api import align
+    from .io.output import atomic_write_text, check_writable
+    from .report.align_report import alignment_text
+    from .report.json import dumps_json
+    from .report.progress import Progress
+    from .units import DEG_TO_RAD, DPH_TO_RAD_S
+
+    for p in (output, plot):
+        if p is not None:
+            check_writable(p, force=force)
+    ini = _triple(initial_deg, "--initial-deg")
+    gb, ab = _triple(gyro_bias_deg_h, "--gyro-bias-deg-h"), _triple(accel_bias_m_s2, "--accel-bias-m-s2")
+    with Progress(runs, "align", quiet=quiet) as prog:
+        res = align(
+            scenario, noise_model_path=noise_model, progress=prog, aligner=aligner, optimizer=optimizer,
+            priority=priority, noise_color=noise_color, noise_level=noise_level,
+            lat_rad=None if lat_deg is None else lat_deg * DEG_TO_RAD,
+            initial_rad=None if ini is None else (ini[1] * DEG_TO_RAD, ini[0] * DEG_TO_RAD, ini[2] * DEG_TO_RAD),
+            tolerance_rad=None if tolerance_deg is None else tolerance_deg * DEG_TO_RAD, t_max_s=t_max_s,
+            sample_rate_hz=sample_rate_hz, runs=runs, seed=seed,
+            gyro_bias_rad_s=None if gb is None else [v * DPH_TO_RAD_S for v in gb], accel_bias_m_s2=ab,
+        )
+    d = res.to_dict()
+    text = dumps_json(d)
+    if output is not None:
+        atomic_write_text(output, text, force=force)
+    if plot is not None:
+        from .report.align_plot import plot_transients
+
+        plot_transients(res, plot, force=force)
+    _echo(text if json_ else alignment_text(d))
+    return 0
+
+
+reproduce_app = typer.Typer(help="Reproduce published results.", no_args_is_help=True)
+app.add_typer(reproduce_app, name="reproduce")
+
+
+@reproduce_app.command("paper")
+def reproduce_paper_cmd(
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output folder.")] = Path("paper-reproduction"),
+    runs: Annotated[int, typer.Option("--runs", help="Monte Carlo runs per noise case.")] = 30,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Root seed (default 20261212).")] = None,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """The paper's set-up (no noise and five colours) through both aligners: Tables 2 and 3 beside the paper's."""
+    from .api import reproduce_paper
+    from .ins.reproduce import write_reproduction
+    from .report.json import dumps_json
+    from .report.progress import Progress
+
+    if runs < 1:
+        from .errors import UsageError
+
+        raise UsageError(f"--runs: expected >= 1, got {runs}")
+    with Progress(6 * runs, "reproduce", quiet=quiet) as prog:
+        rep = reproduce_paper(runs=runs, seed=seed, progress=prog)
+    files = write_reproduction(rep, output, force=force)
+    if json_:
+        _echo(dumps_json({"tables": rep.to_dict()["table2"], "table3": rep.to_dict()["table3"],
+                          "checks": rep.checks(), "files": [str(f) for f in files]}))
+    else:
+        _echo((output / "tables.md").read_text(encoding="utf-8") + "\nwritten: " + ", ".join(str(f) for f in files))
+    return 0
+
+
 # =========================================================================================
 # predict / qualify / report (issue 6)
 # =========================================================================================

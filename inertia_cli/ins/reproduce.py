@@ -11,6 +11,7 @@ aligners with their documented defaults; latitude 45 deg; 900 s runs; steady sta
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,7 @@ from ..units import RAD_TO_DEG
 from .scenario import NoiseSpec, Scenario
 from .simulate import CHANNELS, AlignmentResult, simulate_alignment
 
-__all__ = ["CASES", "PAPER_TABLE2_S", "PAPER_TABLE3_DEG", "PaperReproduction", "reproduce_paper", "DEFAULT_SEED"]
+__all__ = ["CASES", "PAPER_TABLE2_S", "PAPER_TABLE3_DEG", "PaperReproduction", "reproduce_paper", "write_reproduction", "DEFAULT_SEED"]
 
 #: Noise cases in the paper's row order.
 CASES: tuple[str, ...] = ("none", "white", "pink", "red", "blue", "violet")
@@ -158,3 +159,29 @@ def reproduce_paper(*, runs: int = 30, seed: int | None = None, progress: Any = 
     for case in cases:
         results[case] = simulate_alignment(paper_scenario(case, runs, seed), progress=progress)
     return PaperReproduction(runs=runs, seed=seed, results=results)
+
+
+def write_reproduction(rep: PaperReproduction, folder: str | Path, *, force: bool = False) -> list[Path]:
+    """Write ``tables.md``, ``table2.csv``, ``table3.csv``, ``reproduction.json`` and one
+    ``transients_<case>.png`` per case into ``folder`` (created); existing files need ``force``."""
+    from ..io.output import atomic_write_text, check_writable
+    from ..report.align_plot import plot_transients
+    from ..report.align_report import reproduction_markdown, rows_csv
+    from ..report.json import dumps_json
+
+    out = Path(folder)
+    names = ["tables.md", "table2.csv", "table3.csv", "reproduction.json"] + [f"transients_{c}.png" for c in rep.results]
+    for n in names:  # refuse before writing anything
+        check_writable(out / n, force=force)
+    out.mkdir(parents=True, exist_ok=True)
+    d = rep.to_dict()
+    written = [
+        atomic_write_text(out / "tables.md", reproduction_markdown(d), force=force),
+        atomic_write_text(out / "table2.csv", rows_csv(d["table2"]), force=force),
+        atomic_write_text(out / "table3.csv", rows_csv(d["table3"]), force=force),
+        atomic_write_text(out / "reproduction.json", dumps_json(d), force=force),
+    ]
+    for case, res in rep.results.items():
+        written.append(plot_transients(res, out / f"transients_{case}.png", force=force,
+                                       title=f"paper set-up, noise: {case} ({rep.runs} runs)"))
+    return written
