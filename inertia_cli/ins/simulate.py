@@ -35,7 +35,7 @@ _SENSOR_CHANNELS = ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z
 #: Decimation of the stored transients (for plots) [s].
 HISTORY_STEP_S = 1.0
 #: Target memory per batch [bytes] (noise + histories).
-_BATCH_BYTES = 1.6e8
+_BATCH_BYTES = 4.0e8
 
 
 class _Advance(Protocol):

@@ -229,17 +229,34 @@ def run_two_stage(
             zeta[start] = 0.0
             stage2 |= start
         # ---- loop states (forward Euler) ------------------------------------------------
-        k1x = np.where(stage2, lg2.k1, lg1.k1)
-        k1y = np.where(stage2, az.kz1, lg1.k1)
-        v[:, 0] += (f[:, 0] - k1x * v[:, 0]) * dt_s
-        v[:, 1] += (f[:, 1] - k1y * v[:, 1]) * dt_s
-        integ[:, 0] += np.where(stage2, lg2.k3, lg1.k3) * v[:, 0] * dt_s
-        integ[:, 1] = np.where(stage2, 0.0, integ[:, 1] + lg1.k3 * v[:, 1] * dt_s)
-        zeta = np.where(stage2, (zeta + v[:, 1] * az.kz3 * dt_s / om_n) / (1.0 + az.kz4 * dt_s), 0.0)
         u = np.empty((runs, 3))
-        u[:, 0] = np.where(stage2, -az.Kz * v[:, 1], -lg1.K * v[:, 1] - integ[:, 1])
-        u[:, 1] = np.where(stage2, lg2.K, lg1.K) * v[:, 0] + integ[:, 0]
-        u[:, 2] = zeta
+        n2 = int(np.count_nonzero(stage2))
+        if n2 in (0, runs):  # every run in the same stage: scalar gains (the common case)
+            if n2:
+                v[:, 0] += (f[:, 0] - lg2.k1 * v[:, 0]) * dt_s
+                v[:, 1] += (f[:, 1] - az.kz1 * v[:, 1]) * dt_s
+                integ[:, 0] += lg2.k3 * v[:, 0] * dt_s
+                zeta = (zeta + v[:, 1] * (az.kz3 * dt_s / om_n)) / (1.0 + az.kz4 * dt_s)
+                u[:, 0] = -az.Kz * v[:, 1]
+                u[:, 1] = lg2.K * v[:, 0] + integ[:, 0]
+                u[:, 2] = zeta
+            else:
+                v += (f[:, :2] - lg1.k1 * v) * dt_s
+                integ += lg1.k3 * v * dt_s
+                u[:, 0] = -lg1.K * v[:, 1] - integ[:, 1]
+                u[:, 1] = lg1.K * v[:, 0] + integ[:, 0]
+                u[:, 2] = 0.0
+        else:
+            k1x = np.where(stage2, lg2.k1, lg1.k1)
+            k1y = np.where(stage2, az.kz1, lg1.k1)
+            v[:, 0] += (f[:, 0] - k1x * v[:, 0]) * dt_s
+            v[:, 1] += (f[:, 1] - k1y * v[:, 1]) * dt_s
+            integ[:, 0] += np.where(stage2, lg2.k3, lg1.k3) * v[:, 0] * dt_s
+            integ[:, 1] = np.where(stage2, 0.0, integ[:, 1] + lg1.k3 * v[:, 1] * dt_s)
+            zeta = np.where(stage2, (zeta + v[:, 1] * az.kz3 * dt_s / om_n) / (1.0 + az.kz4 * dt_s), 0.0)
+            u[:, 0] = np.where(stage2, -az.Kz * v[:, 1], -lg1.K * v[:, 1] - integ[:, 1])
+            u[:, 1] = np.where(stage2, lg2.K, lg1.K) * v[:, 0] + integ[:, 0]
+            u[:, 2] = zeta
         w_ip = torqued_rate(w_nom + u, tg_inv, bias_g, ng)
         c = propagate_torqued(c, w_ip, earth_step, dt_s)
         out[:, k + 1] = angles_from_dcm(c)
