@@ -171,9 +171,9 @@ def write_reproduction(rep: PaperReproduction, folder: str | Path, *, force: boo
 
     out = Path(folder)
     names = ["tables.md", "table2.csv", "table3.csv", "reproduction.json"] + [f"transients_{c}.png" for c in rep.results]
+    out.mkdir(parents=True, exist_ok=True)
     for n in names:  # refuse before writing anything
         check_writable(out / n, force=force)
-    out.mkdir(parents=True, exist_ok=True)
     d = rep.to_dict()
     written = [
         atomic_write_text(out / "tables.md", reproduction_markdown(d), force=force),

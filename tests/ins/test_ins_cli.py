@@ -1,0 +1,138 @@
+"""Scenario files and CLI wiring of ``inertia align`` / ``inertia reproduce paper``:
+defaults, overrides, unknown keys (exit 3), JSON schema, output files, metrics helpers."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from inertia_cli.errors import InputDataError
+from inertia_cli.ins.metrics import alignment_times, quantile_with_ci, summarize_times
+from inertia_cli.ins.scenario import Scenario, apply_overrides
+
+
+def test_scenario_defaults_are_the_paper_setup() -> None:
+    sc = Scenario()
+    assert math.degrees(sc.lat_rad) == pytest.approx(45.0)
+    np.testing.assert_allclose(np.degrees(sc.initial_rad), [4.0, 4.0, -4.0])
+    assert math.degrees(sc.tolerance_rad) == pytest.approx(0.05)
+    assert sc.noise.kind == "none" and sc.runs == 1
+
+
+def test_toml_keys_units_and_unknown_keys(tmp_path) -> None:
+    p = tmp_path / "s.toml"
+    p.write_text(
+        """
+[site]
+lat_deg = -33.9
+[initial]
+roll_deg = 2.0
+pitch_deg = 3.0
+heading_deg = -5.0
+[run]
+runs = 4
+seed = 9
+t_max_s = 600.0
+[sensors]
+gyro_bias_deg_h = [0.01, 0.0, 0.0]
+accel_bias_m_s2 = [1e-4, 0.0, 0.0]
+mounting_arcsec = {xy = 10.0}
+[noise]
+color = "pink"
+level = 2.0
+[optimization]
+optimizer = "pr"
+priority = "speed"
+[actuator]
+error_sigma_arcsec = 1.0
+"""
+    )
+    sc = Scenario.from_toml(p)
+    assert math.degrees(sc.lat_rad) == pytest.approx(-33.9)
+    np.testing.assert_allclose(np.degrees(sc.initial_rad), [3.0, 2.0, -5.0])  # (pitch, roll, heading)
+    assert sc.sensors.gyro_bias_rad_s[0] == pytest.approx(0.01 * math.pi / 180 / 3600)
+    assert sc.sensors.mounting_rad[0] == pytest.approx(10 * math.pi / 180 / 3600)
+    assert sc.noise.kind == "color" and sc.noise.color == "pink" and sc.noise.level == 2.0
+    assert sc.optimization.resolved().avg_level_s == 10.0
+    assert sc.optimization.actuator.error_sigma_rad == pytest.approx(math.radians(1 / 3600))
+    for bad in ("[run]\nrunz = 3\n", "[sited]\nlat_deg = 1\n", "[run]\nruns = 'x'\n", "[site]\nlat_deg = 95\n",
+                "[noise]\ncolor = 'green'\n", "[optimization]\noptimizer = 'lbfgs'\n"):
+        p.write_text(bad)
+        with pytest.raises(InputDataError):
+            Scenario.from_toml(p)
+
+
+def test_overrides_replace_file_values() -> None:
+    sc = apply_overrides(Scenario(runs=5), runs=2, optimizer="hs", noise_color="red", noise_level=0.5,
+                         accel_bias_m_s2=[0.0, 1e-4, 0.0])
+    assert sc.runs == 2 and sc.optimization.optimizer == "hs"
+    assert sc.noise.kind == "color" and sc.noise.color == "red" and sc.noise.level == 0.5
+    assert sc.sensors.accel_bias_m_s2[1] == 1e-4
+
+
+def test_cli_align_json_schema_and_outputs(cli, tmp_path) -> None:
+    out = tmp_path / "r.json"
+    r = cli("align", "--runs", "2", "--seed", "5", "--t-max-s", "600", "--json", "-q", "-o", str(out))
+    assert r.exit_code == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d == json.loads(out.read_text())
+    assert d["schema"] == "inertia.alignment/1" and d["scenario"]["seed"] == 5
+    for name in ("two-stage", "optimization"):
+        a = d["aligners"][name]
+        assert a["runs"] == 2
+        for ch in ("roll", "pitch", "heading"):
+            t = a["channels"][ch]["alignment_time_s"]
+            assert set(t) >= {"median", "p95", "ci95_median", "censored"}
+            assert set(a["channels"][ch]["final_error_deg"]) == {"mean", "std"}
+    assert "information_limit" in d
+    # existing output is not overwritten without --force (exit 5), and is left untouched
+    before = out.read_bytes()
+    r2 = cli("align", "--runs", "1", "--seed", "6", "-q", "-o", str(out))
+    assert r2.exit_code == 5 and out.read_bytes() == before
+    assert cli("align", "--runs", "1", "--seed", "6", "-q", "-o", str(out), "--force").exit_code == 0
+
+
+def test_cli_align_flags_and_errors(cli, tmp_path) -> None:
+    r = cli("align", "--aligner", "optimization", "--initial-deg", "1,2,-3", "--lat-deg", "-45", "--seed", "1",
+            "--t-max-s", "300", "--json", "-q", "--plot", str(tmp_path / "t.png"))
+    assert r.exit_code == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert list(d["aligners"]) == ["optimization"]
+    assert d["scenario"]["initial_rad"]["roll"] == pytest.approx(math.radians(1.0))
+    assert d["scenario"]["initial_rad"]["pitch"] == pytest.approx(math.radians(2.0))
+    assert (tmp_path / "t.png").stat().st_size > 1000
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[run]\nnope = 1\n")
+    assert cli("align", "--scenario", str(bad), "-q").exit_code == 3
+    assert cli("align", "--optimizer", "newton", "-q").exit_code == 3
+    assert cli("align", "--initial-deg", "1,2", "-q").exit_code == 2
+    assert cli("align", "--scenario", str(tmp_path / "missing.toml"), "-q").exit_code == 3
+
+
+def test_alignment_time_enter_and_stay_and_censoring() -> None:
+    t = np.arange(11.0)
+    e = np.zeros((3, 11, 1))
+    e[0, :4, 0] = 1.0  # leaves the tube for the last time at t = 3 -> aligned at 4
+    e[1, [2, 7], 0] = 1.0  # re-exits at 7 -> aligned at 8
+    e[2, -1, 0] = 1.0  # outside at the end -> censored at T_end
+    ta, cens = alignment_times(t, e, 0.5)
+    np.testing.assert_array_equal(ta[:, 0], [4.0, 8.0, 10.0])
+    np.testing.assert_array_equal(cens[:, 0], [False, False, True])
+    s = summarize_times(ta[:, 0], cens[:, 0])
+    assert s.censored == 1 and s.median_s == 8.0 and s.p95_s == 10.0 and s.p95_censored
+
+
+def test_order_statistic_ci_coverage(rng) -> None:
+    # distribution-free CI of the median: coverage >= 95 % for any continuous distribution
+    n, trials, hits = 30, 2000, 0
+    true_median = math.log(2.0)  # Exp(1)
+    for _ in range(trials):
+        _, lo, hi = quantile_with_ci(rng.exponential(size=n), 0.5)
+        hits += lo <= true_median <= hi
+    cover = hits / trials
+    assert 0.94 <= cover <= 0.99  # exact coverage for n = 30 is 0.957 (ranks 10 and 21)
+    med, lo, hi = quantile_with_ci(np.array([3.0]), 0.5)
+    assert med == 3.0 and lo is None and hi is None
