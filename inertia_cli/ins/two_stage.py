@@ -54,10 +54,11 @@ class TwoStageParams:
         ``|f~_h| / g`` (time constant ``criterion_tau_s``) has stayed below
         ``criterion_tilt_rad`` for ``criterion_hold_s``, not before ``criterion_min_s``.
     psi0_estimate : bool
-        At the hand-over, estimate the heading from the stage-1 integrators,
-        ``psi0 = atan2(-I_y, Omega_N + I_x)``, and turn the platform by ``-psi0`` about its vertical
-        (the paper's ``psi0 = arctan(V_y / V_x)`` step, third-order form). Valid only after the
-        leveling transient has died (about 300 s with the defaults).
+        At the hand-over, estimate the heading from the stage-1 level commands, which in steady
+        state supply the Earth rate in platform axes: ``psi0 = atan2(u_x, Omega_N + u_y)`` with
+        ``u_x = -K V_y - I_y``, ``u_y = K V_x + I_x`` (the paper's ``psi0 = arctan(V_y / V_x)``
+        step in third-order form), and turn the platform by ``-psi0`` about its vertical. Valid
+        only after the leveling transient has died (>= 300 s with the defaults).
     """
 
     sigma_level_per_s: float = 0.021
@@ -197,7 +198,7 @@ def run_two_stage(
     stage2 = np.zeros(runs, dtype=bool)
     handover = np.full(runs, np.inf)
     psi0 = np.full(runs, np.nan)
-    lp_tilt = np.full(runs, np.inf)
+    lp_tilt: Array | None = None
     below_s = np.zeros(runs)
 
     out = np.empty((runs, n_steps + 1, 3))
@@ -213,13 +214,15 @@ def run_two_stage(
             start = (~stage2) & (t >= params.handover_s)
         else:
             tilt = np.hypot(f[:, 0], f[:, 1]) / g
-            lp_tilt = np.where(np.isfinite(lp_tilt), lp_tilt + (tilt - lp_tilt) * dt_s / params.criterion_tau_s, tilt)
+            lp_tilt = tilt if lp_tilt is None else lp_tilt + (tilt - lp_tilt) * (dt_s / params.criterion_tau_s)
             below_s = np.where(lp_tilt < params.criterion_tilt_rad, below_s + dt_s, 0.0)
             start = (~stage2) & (below_s >= params.criterion_hold_s) & (t >= params.criterion_min_s)
         if start.any():
             handover[start] = t
             if params.psi0_estimate:
-                est = np.arctan2(-integ[start, 1], om_n + integ[start, 0])
+                ux = -lg1.K * v[start, 1] - integ[start, 1]
+                uy = lg1.K * v[start, 0] + integ[start, 0]
+                est = np.arctan2(ux, om_n + uy)
                 psi0[start] = est
                 c[start] = c[start] @ rot_z(-est)
             # the north channel is re-initialised as the gyrocompass loop (V_y = I_y = zeta = 0);
