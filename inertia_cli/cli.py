@@ -90,6 +90,72 @@ def _echo(text: str) -> None:
 # =========================================================================================
 
 
+def _command_line() -> str:
+    """The command line as typed, for reports (``inertia ...``); in-process calls say so."""
+    import shlex
+
+    if Path(sys.argv[0]).name not in ("inertia", "__main__.py"):
+        return "inertia (called in-process)"
+    return " ".join(["inertia"] + [shlex.quote(a) for a in sys.argv[1:]])
+
+
+@app.command("qualify")
+def qualify_cmd(
+    inputs: Annotated[list[str], typer.Argument(help="Recordings: files, folders (searched for .csv, .csv.gz, .h5, .hdf5) or globs.")],
+    spec: Annotated[Path, typer.Option("--spec", help="Qualification spec (TOML, docs/lot.md).")],
+    junit: Annotated[Optional[Path], typer.Option("--junit", help="Write JUnit XML (one test case per sensor and check).")] = None,
+    json_file: Annotated[Optional[str], typer.Option("--json", metavar="FILE", help="Write the full summary (inertia.qualify/1) to FILE; '-' for stdout.")] = None,
+    report: Annotated[Optional[Path], typer.Option("--report", help="Write the self-contained HTML report.")] = None,
+    workers: Annotated[Optional[int], typer.Option("--workers", min=1, help="Local worker processes (default: all cores).")] = None,
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Lot seed (default: fresh, printed).")] = None,
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Qualify a lot of sensors against a spec: exit 0 all pass, 1 any fail or error, 3 all unreadable."""
+    from . import api
+    from .io.output import atomic_write_text, check_writable
+    from .report.json import dumps_json
+    from .report.junit import junit_xml
+    from .report.lot_text import qualify_text
+    from .report.progress import Progress
+
+    outs = [p for p in (junit, None if json_file in (None, "-") else Path(json_file), report) if p is not None]
+    for p in outs:
+        check_writable(p, force=force)
+    with Progress(None, "qualify", quiet=quiet) as bar:
+        summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler,
+                              command=_command_line(), progress=bar)
+    if junit is not None:
+        atomic_write_text(junit, junit_xml(summary), force=force)
+    if json_file is not None and json_file != "-":
+        atomic_write_text(json_file, dumps_json(summary), force=force)
+    if report is not None:
+        atomic_write_text(report, api.render_report([summary], command=summary["command"]), force=force)
+    _echo(dumps_json(summary) if json_file == "-" else qualify_text(summary))
+    return int(summary["exit_code"])
+
+
+@app.command("report")
+def report_cmd(
+    results: Annotated[list[Path], typer.Argument(help="inertia.qualify/1 or inertia.predict/1 JSON files, or predict output folders.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The HTML file to write.")],
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Render results as one self-contained HTML report (no network, images embedded)."""
+    from . import api
+    from .io.output import atomic_write_text, check_writable
+
+    check_writable(output, force=force)
+    docs = api.load_results(results)
+    atomic_write_text(output, api.render_report(docs, command=_command_line()), force=force)
+    if not quiet:
+        sys.stderr.write(f"inertia: wrote {output}\n")
+    return 0
+
+
+
 # =========================================================================================
 # entry point
 # =========================================================================================

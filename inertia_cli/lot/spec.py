@@ -29,6 +29,8 @@ __all__ = [
     "QualitySpec",
     "Status",
     "COEFFICIENT_UNITS",
+    "DISPLAY_UNITS",
+    "display_unit",
     "judge_alignment",
     "judge_coefficient",
     "load_spec",
@@ -74,6 +76,18 @@ COEFFICIENT_UNITS: Mapping[str, Mapping[str, Mapping[str, tuple[str, float]]]] =
         "R": {"m_s3": ("m/s^3", 1.0), "ug_s": ("ug/s", u.UG_TO_M_S2), "ug_h": ("ug/h", u.UG_TO_M_S2 / u.HOUR_TO_S)},
     },
 }
+
+#: The display unit shown beside SI in reports (a key of :data:`COEFFICIENT_UNITS`) per kind and term.
+DISPLAY_UNITS: Mapping[str, Mapping[str, str]] = {
+    "gyro": {"Q": "arcsec", "N": "deg_rt_h", "B": "deg_h", "K": "deg_h_rt_h", "R": "deg_h2"},
+    "accel": {"Q": "m_s", "N": "ug_rt_hz", "B": "ug", "K": "ug_rt_h", "R": "ug_h"},
+}
+
+
+def display_unit(kind: str, term: str) -> tuple[str, float]:
+    """``(label, factor)`` of the report display unit of a term: display value = SI / factor."""
+    return COEFFICIENT_UNITS[kind][term][DISPLAY_UNITS[kind][term]]
+
 
 _COEF_KEY = re.compile(r"^([QNBKR])_max_([a-z0-9_]+)$")
 _ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(median_s|p95_s|std_deg|mean_abs_deg|censored_fraction)_max$")

@@ -1,0 +1,377 @@
+"""One self-contained HTML report for ``inertia predict``, ``qualify --report`` and ``report``.
+
+The page needs no network: styles are inline, every figure is a base64 PNG in a ``data:`` URI.
+It renders documents of schema ``inertia.qualify/1`` (a lot) and ``inertia.predict/1`` (one
+sensor's prediction); see ``docs/lot.md``. Per sensor: the Allan deviation with its CI and the
+fitted model, the coefficient table in SI and display units with 68 % CIs, the checks, the
+alignment budget and transients, data-quality notes. Per lot: the summary table, pass/fail and
+the distribution of each coefficient across the lot. Every document's command, tool version,
+seed and input SHA-256 are stated so the report can be regenerated. Renders only.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from ..lot.spec import display_unit
+
+__all__ = ["render_html"]
+
+_CSS = """
+body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:2em auto;max-width:1100px;
+color:#222;line-height:1.4;padding:0 1em}
+h1{font-size:1.6em;border-bottom:2px solid #444}h2{font-size:1.3em;margin-top:2em;border-bottom:1px solid #aaa}
+h3{font-size:1.1em}table{border-collapse:collapse;margin:.5em 0 1em;font-size:.9em}
+th,td{border:1px solid #bbb;padding:.2em .5em;text-align:left;vertical-align:top}th{background:#eee}
+td.num{text-align:right;font-variant-numeric:tabular-nums}
+.pass{background:#d9f2d9}.fail{background:#f7d4d4}.marginal{background:#fcefc7}.error{background:#e3d4f2}
+.status{font-weight:bold;text-transform:uppercase}code,pre{font-family:ui-monospace,Consolas,monospace;font-size:.85em}
+pre{background:#f5f5f5;padding:.5em;white-space:pre-wrap;word-break:break-all}
+img{max-width:100%;height:auto}.sensor{page-break-before:always;break-before:page}
+.note{color:#555;font-size:.9em}
+@media print{body{margin:0;max-width:none;font-size:10pt}h2{page-break-after:avoid}
+table,img{page-break-inside:avoid;break-inside:avoid}a{color:inherit;text-decoration:none}
+.noprint{display:none}}
+"""
+
+
+# =========================================================================================
+# helpers
+# =========================================================================================
+
+
+def _e(x: Any) -> str:
+    return html.escape("" if x is None else str(x))
+
+
+def _num(x: Any, fmt: str = ".4g") -> str:
+    if x is None:
+        return "&ndash;"
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return _e(x)
+    return "&ndash;" if not math.isfinite(f) else format(f, fmt)
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]], row_class: Sequence[str] | None = None) -> str:
+    out = ["<table><thead><tr>" + "".join(f"<th>{h}</th>" for h in header) + "</tr></thead><tbody>"]
+    for i, r in enumerate(rows):
+        cls = f' class="{row_class[i]}"' if row_class and row_class[i] else ""
+        out.append(f"<tr{cls}>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>")
+    out.append("</tbody></table>")
+    return "".join(out)
+
+
+def _png(fig: Any) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=96, bbox_inches="tight")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    data = base64.b64encode(buf.getvalue()).decode("ascii")
+    return f'<img alt="figure" src="data:image/png;base64,{data}">'
+
+
+def _figure(width: float = 7.0, height: float = 4.0) -> tuple[Any, Any]:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(figsize=(width, height))
+
+
+# =========================================================================================
+# per-sensor parts
+# =========================================================================================
+
+
+def _allan_plot(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> str:
+    if not allan or not allan.get("channels"):
+        return '<p class="note">No Allan deviation curves in the results.</p>'
+    import numpy as np
+
+    noise_model = None
+    if model:
+        from ..noise.model import NoiseModel
+
+        noise_model = NoiseModel.from_dict(model)
+    html_parts = []
+    for kind in ("gyro", "accel"):
+        chans = {n: c for n, c in allan["channels"].items() if n.startswith(kind)}
+        if not chans:
+            continue
+        fig, ax = _figure()
+        for i, (name, c) in enumerate(chans.items()):
+            color = f"C{i}"
+            tau = np.asarray(c["tau_s"], dtype=float)
+            dev = np.asarray(c["dev"], dtype=float)
+            if c.get("dev_lo") is not None and c.get("dev_hi") is not None:
+                lo = np.asarray([np.nan if v is None else v for v in c["dev_lo"]], dtype=float)
+                hi = np.asarray([np.nan if v is None else v for v in c["dev_hi"]], dtype=float)
+                ax.fill_between(tau, lo, hi, color=color, alpha=0.2, lw=0)
+            ax.loglog(tau, dev, "o", ms=3, color=color, label=f"{name} measured")
+            if noise_model is not None and name in noise_model.channels:
+                t = np.geomspace(tau.min(), tau.max(), 200)
+                ax.loglog(t, np.sqrt(noise_model.channels[name].avar(t)), "-", color=color, lw=1, label=f"{name} fit")
+        ax.set_xlabel("averaging time tau [s]")
+        ax.set_ylabel(f"Allan deviation [{next(iter(chans.values())).get('unit', '')}]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+        ax.set_title(f"{kind}: overlapping Allan deviation, CI band, fitted model")
+        html_parts.append(_png(fig))
+    return "".join(html_parts)
+
+
+def _coefficient_table(model: Mapping[str, Any] | None) -> str:
+    if not model:
+        return '<p class="note">No noise model (the fit did not run or failed).</p>'
+    rows, classes = [], []
+    for name, ch in model["channels"].items():
+        kind = ch["kind"]
+        si_units = ch.get("units") or {}
+        for term, t in ch["terms"].items():
+            if t.get("status") == "absent":
+                continue
+            label, f = display_unit(kind, term)
+            ci = t.get("ci68")
+            ci_si = f"[{_num(ci[0])}, {_num(ci[1])}]" if ci else "&ndash;"
+            ci_d = f"[{_num(ci[0] / f)}, {_num(ci[1] / f)}]" if ci and None not in ci else "&ndash;"
+            rows.append([_e(name), _e(term), f'<span class="num">{_num(t["value"])}</span>', ci_si,
+                         _e(si_units.get(term, "")), _num(t["value"] / f), ci_d, _e(label),
+                         _e(t.get("status")), _e(t.get("message") or "")])
+            classes.append("marginal" if t.get("status") == "upper-bound" else "")
+    head = ["channel", "term", "value (SI)", "68 % CI (SI)", "SI unit", "value", "68 % CI", "unit", "status", "note"]
+    fit_rows = [[_e(n), _num((c.get("fit") or {}).get("reduced_chi2"))] for n, c in model["channels"].items()]
+    return (_table(head, rows, classes)
+            + _table(["channel", "reduced chi-square"], fit_rows))
+
+
+def _checks_table(checks: Sequence[Mapping[str, Any]]) -> str:
+    if not checks:
+        return ""
+    rows = [[_e(c["check"]), f'<span class="status">{_e(c["status"])}</span>', _num(c.get("measured")),
+             _num(c.get("limit")), _e(c.get("unit", "")), _e(c.get("message", ""))] for c in checks]
+    return "<h3>Checks</h3>" + _table(["check", "result", "measured", "limit", "unit", "detail"], rows,
+                                       [c["status"] for c in checks])
+
+
+def _budget_table(alignment: Mapping[str, Any]) -> str:
+    rows = []
+    for aligner, a in alignment.get("aligners", {}).items():
+        for ch, c in a.get("channels", {}).items():
+            t = c.get("alignment_time_s", {})
+            fe = c.get("final_error_deg", {})
+            ci = t.get("ci95_median")
+            rows.append([_e(aligner), _e(ch), _num(t.get("median"), ".1f"),
+                         f"[{_num(ci[0], '.1f')}, {_num(ci[1], '.1f')}]" if ci else "&ndash;",
+                         _num(t.get("p95"), ".1f"), _e(t.get("censored", 0)), _num(fe.get("mean")),
+                         _num(fe.get("std")), _e(a.get("runs", ""))])
+    return _table(["aligner", "channel", "median time [s]", "95 % CI of median [s]", "p95 time [s]", "censored",
+                   "final error mean [deg]", "final error std [deg]", "runs"], rows)
+
+
+def _contributions_table(contrib: Mapping[str, Any] | None) -> str:
+    if not contrib:
+        return ""
+    rows = []
+    for aligner, c in contrib.get("aligners", {}).items():
+        for item in c.get("terms", []):
+            rows.append([_e(aligner), _e(item["term"]), _num(item.get("heading_std_deg")),
+                         _num(100 * item["share"], ".1f") if item.get("share") is not None else "&ndash;",
+                         "dominant" if item["term"] == c.get("dominant") else ""])
+    return ("<h3>Which noise term drives the heading error</h3>"
+            f'<p class="note">{_e(contrib.get("method", ""))}</p>'
+            + _table(["aligner", "noise term", "heading std with this term only [deg]", "share of variance [%]", ""],
+                     rows))
+
+
+def _transients_plot(alignment: Mapping[str, Any]) -> str:
+    """Plot error transients if the alignment result carries them (``transients`` key)."""
+    tr = alignment.get("transients")
+    if not tr:
+        return ""
+    import numpy as np
+
+    fig, axes = _figure(8.0, 6.0)
+    fig.clf()
+    axs = fig.subplots(3, 1, sharex=True)
+    tol = (alignment.get("scenario") or {}).get("tolerance_deg")
+    for aligner, d in tr.items():
+        t = np.asarray(d.get("time_s", []), dtype=float)
+        for ax, ch in zip(axs, ("roll", "pitch", "heading")):
+            if ch in d:
+                y = np.asarray(d[ch], dtype=float)
+                ax.plot(t[: y.shape[-1]], y.T if y.ndim > 1 else y, lw=0.8, label=aligner)
+                ax.set_ylabel(f"{ch} [deg]")
+    for ax in axs:
+        if tol:
+            ax.axhline(tol, color="k", ls=":", lw=0.8)
+            ax.axhline(-tol, color="k", ls=":", lw=0.8)
+            ax.set_ylim(-10 * tol, 10 * tol)
+        ax.grid(True, alpha=0.3)
+    axs[0].legend(fontsize=7)
+    axs[-1].set_xlabel("time [s]")
+    return _png(fig)
+
+
+def _sensor_section(s: Mapping[str, Any], anchor: str) -> str:
+    parts = [f'<section class="sensor" id="{_e(anchor)}"><h2>Sensor {_e(s["id"])}'
+             + (f' &mdash; <span class="status {_e(s.get("status"))}">{_e(s.get("status"))}</span>'
+                if s.get("status") else "") + "</h2>"]
+    rec = s.get("recording") or {}
+    info = [["file", f"<code>{_e(s.get('file'))}</code>"], ["SHA-256", f"<code>{_e(s.get('sha256'))}</code>"],
+            ["seed", f"<code>{_e(s.get('seed'))}</code>"]]
+    if rec:
+        info += [["channels", _e(", ".join(rec.get("channels", [])))],
+                 ["sample rate", f"{_num(rec.get('sample_rate_hz'))} Hz"],
+                 ["duration", f"{_num(rec.get('duration_s'))} s ({_e(rec.get('n_samples'))} samples)"],
+                 ["gaps", _e(len(rec.get("gaps", [])))]]
+    parts.append(_table(["", ""], info))
+    parts.append(_checks_table(s.get("checks", [])))
+    parts.append("<h3>Allan deviation and fitted model</h3>" + _allan_plot(s.get("allan"), s.get("model")))
+    parts.append("<h3>Noise coefficients</h3>" + _coefficient_table(s.get("model")))
+    if s.get("alignment"):
+        parts.append("<h3>Predicted alignment budget</h3>" + _budget_table(s["alignment"]))
+        parts.append(_contributions_table(s.get("contributions")))
+        parts.append(_transients_plot(s["alignment"]))
+    notes = list(s.get("notes", []))
+    if rec.get("gaps"):
+        notes.append(f"{len(rec['gaps'])} sampling gap(s): "
+                     + ", ".join(f"{_num(g['duration_s'])} s at {_num(g['start_s'])} s" for g in rec["gaps"][:10]))
+    parts.append("<h3>Data-quality notes</h3>" + ("<ul>" + "".join(f"<li>{_e(n)}</li>" for n in notes) + "</ul>"
+                                                if notes else '<p class="note">None.</p>'))
+    parts.append("</section>")
+    return "".join(parts)
+
+
+# =========================================================================================
+# lot parts
+# =========================================================================================
+
+
+def _distribution_plots(lot: Mapping[str, Any], sensors: Sequence[Mapping[str, Any]]) -> str:
+    coefs = lot.get("coefficients") or {}
+    panels = [(ch, term, e) for ch, terms in coefs.items() for term, e in terms.items() if e.get("n")]
+    if not panels:
+        return '<p class="note">No fitted coefficients to compare across the lot.</p>'
+    import numpy as np
+
+    ncol = 3
+    nrow = math.ceil(len(panels) / ncol)
+    fig, _ = _figure(9.0, 2.4 * nrow)
+    fig.clf()
+    axs = fig.subplots(nrow, ncol, squeeze=False)
+    thr = float(lot.get("outlier_threshold", 3.5))
+    for ax, (ch, term, e) in zip(axs.flat, panels):
+        kind = "gyro" if ch.startswith("gyro") else "accel"
+        label, f = display_unit(kind, term)
+        ids = list(e["values"])
+        x = np.array([e["values"][i] for i in ids]) / f
+        out = {o["sensor"] for o in e.get("outliers", [])}
+        jitter = np.linspace(-0.25, 0.25, len(x)) if len(x) > 1 else np.zeros(1)
+        colors = ["C3" if i in out else "C0" for i in ids]
+        ax.scatter(x, jitter, c=colors, s=14)
+        med = e["median"] / f
+        ax.axvline(med, color="k", lw=1)
+        if e.get("sigma_mad"):
+            sm = e["sigma_mad"] / f
+            ax.axvspan(med - thr * sm, med + thr * sm, color="0.85", zorder=0)
+        ax.set_yticks([])
+        ax.set_ylim(-1, 1)
+        ax.set_title(f"{ch} {term} [{label}]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in list(axs.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle(f"coefficients across the lot: median (line), +/- {thr:g} robust sigma (grey), outliers red",
+                 fontsize=9)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def _lot_stats_table(lot: Mapping[str, Any]) -> str:
+    rows = []
+    for ch, terms in (lot.get("coefficients") or {}).items():
+        kind = "gyro" if ch.startswith("gyro") else "accel"
+        for term, e in terms.items():
+            label, f = display_unit(kind, term)
+            scale = (lambda v: None if v is None else v / f)
+            rows.append([_e(ch), _e(term), _e(label), _e(e.get("n")), _e(e.get("n_upper_bound", 0)),
+                         _num(scale(e.get("median"))), _num(scale(e.get("sigma_mad"))),
+                         _num(scale(e.get("min"))), _num(scale(e.get("max"))),
+                         _e(", ".join(o["sensor"] for o in e.get("outliers", [])) or "none")])
+    return _table(["channel", "term", "unit", "n fitted", "n upper-bound", "median", "robust sigma (1.4826 MAD)",
+                   "min", "max", "outliers"], rows)
+
+
+def _provenance(doc: Mapping[str, Any], sensors: Sequence[Mapping[str, Any]]) -> str:
+    tool = doc.get("tool") or {}
+    rows = [["command", f"<code>{_e(doc.get('command') or '(library call)')}</code>"],
+            ["tool version", _e(f"{tool.get('name', 'inertia')} {tool.get('version', '?')}")],
+            ["seed", f"<code>{_e(doc.get('seed'))}</code>"]]
+    if doc.get("spec"):
+        rows.append(["spec", _e(doc["spec"].get("source") or doc["spec"].get("name") or "")])
+    hashes = _table(["input", "SHA-256", "sensor seed"],
+                    [[f"<code>{_e(s.get('file'))}</code>", f"<code>{_e(s.get('sha256'))}</code>",
+                      f"<code>{_e(s.get('seed'))}</code>"] for s in sensors])
+    return "<h3>How to regenerate</h3>" + _table(["", ""], rows) + hashes
+
+
+def _lot_section(doc: Mapping[str, Any], index: int) -> tuple[str, list[tuple[Mapping[str, Any], str]]]:
+    sensors = doc.get("sensors", [])
+    anchors = [(s, f"lot{index}-s{i}") for i, s in enumerate(sensors)]
+    c = doc.get("counts", {})
+    title = (doc.get("spec") or {}).get("name") or "Sensor lot"
+    parts = [f"<h2>{_e(title)} &mdash; <span class=\"status {_e(doc.get('status'))}\">{_e(doc.get('status'))}</span></h2>",
+             f"<p>{_e(c.get('sensors', len(sensors)))} sensors: {_e(c.get('pass', 0))} pass, "
+             f"{_e(c.get('marginal', 0))} marginal, {_e(c.get('fail', 0))} fail, {_e(c.get('error', 0))} error "
+             f"(exit code {_e(doc.get('exit_code'))}).</p>"]
+    rows, classes = [], []
+    for s, a in anchors:
+        bad = [ch["check"] for ch in s.get("checks", []) if ch["status"] in ("fail", "error", "marginal")]
+        rows.append([f'<a href="#{a}">{_e(s["id"])}</a>', f'<span class="status">{_e(s["status"])}</span>',
+                     _e(", ".join(bad) or "all checks pass"), f"<code>{_e(s.get('file'))}</code>"])
+        classes.append(s["status"])
+    parts.append(_table(["sensor", "result", "checks not passed", "file"], rows, classes))
+    lot = doc.get("lot") or {}
+    parts.append("<h3>Coefficients across the lot</h3>" + _lot_stats_table(lot) + _distribution_plots(lot, sensors))
+    parts.append(_provenance(doc, sensors))
+    return "".join(parts), anchors
+
+
+def render_html(documents: Sequence[Mapping[str, Any]], *, title: str = "inertia report",
+                command: str | None = None) -> str:
+    """Render ``inertia.qualify/1`` and ``inertia.predict/1`` documents as one HTML page."""
+    from .. import __version__
+
+    body: list[str] = []
+    sensor_parts: list[str] = []
+    for i, doc in enumerate(documents):
+        schema = doc.get("schema")
+        if schema == "inertia.qualify/1":
+            text, anchors = _lot_section(doc, i)
+            body.append(text)
+            sensor_parts += [_sensor_section(s, a) for s, a in anchors]
+        elif schema == "inertia.predict/1":
+            s = dict(doc["sensor"])
+            s["contributions"] = doc.get("contributions")
+            anchor = f"pred{i}"
+            body.append(f'<h2>Prediction for <a href="#{anchor}">{_e(s["id"])}</a></h2>'
+                        + _provenance(doc, [s]))
+            if doc.get("budget_text"):
+                body.append(f"<pre>{_e(doc['budget_text'])}</pre>")
+            sensor_parts.append(_sensor_section(s, anchor))
+        else:
+            raise ValueError(f"cannot render a document of schema {schema!r}")
+    header = (f"<h1>{_e(title)}</h1><p class=\"note\">Generated by inertia {_e(__version__)}"
+              + (f" with <code>{_e(command)}</code>" if command else "") + ". Self-contained: no network access "
+              "needed; print it for sign-off.</p>")
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
+            + header + "".join(body) + "".join(sensor_parts) + "</body></html>\n")

@@ -1,0 +1,70 @@
+"""Plain-text rendering of ``inertia qualify`` and ``inertia predict`` results (stdout)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from ..lot.spec import display_unit
+
+__all__ = ["qualify_text", "budget_text"]
+
+
+def _grid(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)] if rows else [len(h) for h in header]
+    line = lambda r: "  ".join(str(x).ljust(w) for x, w in zip(r, widths)).rstrip()  # noqa: E731
+    return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
+
+
+def _g(x: Any) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
+def qualify_text(summary: Mapping[str, Any]) -> str:
+    """The sensor table, every check that did not pass, and the lot statistics with outliers."""
+    rows = []
+    for s in summary["sensors"]:
+        st = [c["status"] for c in s["checks"]]
+        rows.append([s["id"], s["status"].upper(),
+                     f"{st.count('pass')}/{st.count('marginal')}/{st.count('fail')}/{st.count('error')}"])
+    out = [_grid(["sensor", "result", "checks pass/marginal/fail/error"], rows), ""]
+    bad = [(s["id"], c) for s in summary["sensors"] for c in s["checks"] if c["status"] != "pass"]
+    if bad:
+        out.append("checks not passed:")
+        out += [f"  {sid}  {c['check']}  {c['status'].upper()}: {c['message']}" for sid, c in bad]
+        out.append("")
+    srows = []
+    for ch, terms in summary["lot"]["coefficients"].items():
+        for term, e in terms.items():
+            label, f = display_unit("gyro" if ch.startswith("gyro") else "accel", term)
+            sc = lambda v: None if v is None else v / f  # noqa: E731
+            srows.append([ch, term, label, str(e["n"]), _g(sc(e["median"])), _g(sc(e["sigma_mad"])),
+                          ", ".join(o["sensor"] for o in e["outliers"]) or "-"])
+    if srows:
+        out.append(f"lot statistics (outlier: |x - median| > {summary['lot']['outlier_threshold']:g} x 1.4826 MAD):")
+        out.append(_grid(["channel", "term", "unit", "n", "median", "robust sigma", "outliers"], srows))
+        out.append("")
+    c = summary["counts"]
+    out.append(f"{c['sensors']} sensors: {c['pass']} pass, {c['marginal']} marginal, {c['fail']} fail, "
+               f"{c['error']} error -> {summary['status'].upper()} (exit {summary['exit_code']}); seed {summary['seed']}")
+    return "\n".join(out) + "\n"
+
+
+def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] | None = None) -> str:
+    """The alignment budget: per aligner and channel, median / p95 time and final error std."""
+    rows = []
+    for aligner, a in alignment.get("aligners", {}).items():
+        for ch, c in a.get("channels", {}).items():
+            t, fe = c.get("alignment_time_s", {}), c.get("final_error_deg", {})
+            rows.append([aligner, ch, _g(t.get("median")), _g(t.get("p95")), str(t.get("censored", 0)),
+                         _g(fe.get("std")), _g(fe.get("mean"))])
+    out = [_grid(["aligner", "channel", "median time [s]", "p95 time [s]", "censored", "final std [deg]",
+                  "final mean [deg]"], rows)]
+    if contributions:
+        for aligner, c in contributions.get("aligners", {}).items():
+            share = {i["term"]: i.get("share") for i in c.get("terms", [])}
+            dom = c.get("dominant")
+            if dom:
+                out.append(f"{aligner}: heading error dominated by {dom} ({100 * (share.get(dom) or 0):.0f} % of the "
+                           "noise variance)")
+    return "\n".join(out) + "\n"

@@ -1,0 +1,42 @@
+"""Input discovery and per-sensor seeds of `inertia qualify`."""
+
+from __future__ import annotations
+
+import pytest
+
+from inertia_cli.errors import InputDataError
+from inertia_cli.lot.qualify import discover_inputs, file_sha256, sensor_seed
+
+
+def test_discovery_of_files_folders_and_globs(tmp_path) -> None:
+    (tmp_path / "lot" / "sub").mkdir(parents=True)
+    for name in ("a.csv", "b.csv.gz", "sub/c.h5", "sub/d.hdf5", "notes.txt", ".hidden.csv"):
+        (tmp_path / "lot" / name).write_text("x")
+    (tmp_path / "other.dat").write_text("x")
+    lot = tmp_path / "lot"
+    names = [p.name for p in discover_inputs([lot])]
+    assert names == ["a.csv", "b.csv.gz", "c.h5", "d.hdf5"]
+    # an explicit file is always taken; duplicates collapse; output sorted
+    got = discover_inputs([tmp_path / "other.dat", lot / "a.csv", lot])
+    assert [p.name for p in got] == ["a.csv", "b.csv.gz", "c.h5", "d.hdf5", "other.dat"]
+    assert [p.name for p in discover_inputs([str(lot / "**" / "*.h*")])] == ["c.h5", "d.hdf5"]
+    with pytest.raises(InputDataError, match="no such file"):
+        discover_inputs([tmp_path / "missing.csv"])
+    with pytest.raises(InputDataError, match="matches no file"):
+        discover_inputs([str(tmp_path / "*.nothing")])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputDataError, match="no recordings found"):
+        discover_inputs([tmp_path / "empty"])
+
+
+def test_sensor_seed_depends_on_content_and_lot_seed_only(tmp_path) -> None:
+    a, b, c = tmp_path / "a.csv", tmp_path / "b.csv", tmp_path / "c.csv"
+    a.write_text("same")
+    b.write_text("same")
+    c.write_text("other")
+    ha, hb, hc = (file_sha256(p) for p in (a, b, c))
+    assert ha == "0967115f2813a3541eaef77de9d9d5773f1c0c04314b0bbfe4ff3b3b1c55b5d5"  # sha256(b"same")
+    assert ha == hb and sensor_seed(7, ha) == sensor_seed(7, hb)
+    assert sensor_seed(7, ha) != sensor_seed(7, hc)
+    assert sensor_seed(7, ha) != sensor_seed(8, ha)
+    assert 0 <= sensor_seed(7, ha) < 2**64
