@@ -100,4 +100,67 @@ def render_report(documents: Sequence[dict[str, Any]], *, command: str | None = 
     return render_html(documents, command=command)
 
 
-__all__ += ["qualify", "load_results", "render_report"]
+def predict(
+    recording: str | os.PathLike[str],
+    *,
+    outdir: str | os.PathLike[str],
+    scenario: str | os.PathLike[str] | None = None,
+    runs: int = 100,
+    seed: int | None = None,
+    force: bool = False,
+    attribute: bool = True,
+    command: str | None = None,
+) -> dict[str, Any]:
+    """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
+
+    Reads and checks the recording, fits its noise model, runs both aligners in a Monte Carlo
+    whose runs each draw their coefficients from the fit's confidence intervals, attributes
+    the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
+    ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
+    ``outdir`` atomically (``docs/lot.md``). Returns the ``inertia.predict/1`` document.
+    """
+    import numpy as np
+
+    from .io import read_recording
+    from .lot.outdir import atomic_output_dir, check_output_dir
+    from .lot.predict import analyse_recording, job_streams, predict_alignment
+    from .lot.qualify import file_sha256, recording_summary
+    from .report.html import allan_figures, render_html
+    from .report.json import dumps_json
+
+    check_output_dir(outdir, force=force)
+    seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
+    rec = read_recording(recording, quiet=True)
+    fit_rng, align_seed = job_streams(seed)
+    allan, model = analyse_recording(rec, rng=fit_rng)
+    pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute)
+    from pathlib import Path
+
+    sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
+              "sha256": file_sha256(recording), "seed": seed, "status": None, "checks": [],
+              "recording": recording_summary(rec), "model": model.to_dict(), "allan": allan.to_dict(),
+              "alignment": pred.alignment, "notes": pred.notes}
+    doc = {"schema": "inertia.predict/1", "tool": {"name": "inertia", "version": _version()},
+           "command": command, "seed": seed, "runs": runs,
+           "scenario": os.fspath(scenario) if scenario is not None else None,
+           "sensor": sensor, "contributions": pred.contributions}
+    with atomic_output_dir(outdir, force=force) as tmp:
+        (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
+        (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
+        (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
+        for kind, png in allan_figures(sensor["allan"], sensor["model"]).items():
+            (tmp / f"allan_{kind}.png").write_bytes(png)
+        for name, png in pred.figures.items():
+            (tmp / name).write_bytes(png)
+        (tmp / "report.html").write_text(render_html([doc], title=f"inertia predict: {sensor['id']}",
+                                                     command=command), encoding="utf-8")
+    return doc
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+__all__ += ["qualify", "load_results", "render_report", "predict"]

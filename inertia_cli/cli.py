@@ -99,6 +99,29 @@ def _command_line() -> str:
     return " ".join(["inertia"] + [shlex.quote(a) for a in sys.argv[1:]])
 
 
+@app.command("predict")
+def predict_cmd(
+    recording: Annotated[Path, typer.Argument(help="A static recording (CSV, CSV.gz or HDF5).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Output folder (model.json, alignment.json, plots, report.html).")],
+    scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Alignment scenario (TOML, docs/alignment.md).")] = None,
+    runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
+    seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Predict the alignment budget of a sensor from its recording (fit + both aligners)."""
+    from . import api
+    from .report.json import dumps_json
+    from .report.lot_text import budget_text
+
+    doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force,
+                      command=_command_line())
+    _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"])
+          + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
+    return 0
+
+
 @app.command("qualify")
 def qualify_cmd(
     inputs: Annotated[list[str], typer.Argument(help="Recordings: files, folders (searched for .csv, .csv.gz, .h5, .hdf5) or globs.")],

@@ -40,6 +40,7 @@ __all__ = [
     "NOMINAL_GYRO",
     "Prediction",
     "analyse_recording",
+    "job_streams",
     "complete_model",
     "draw_models",
     "predict_alignment",
@@ -71,6 +72,14 @@ def analyse_recording(recording: Any, *, method: str = "weighted", rng: np.rando
     allan = compute_allan(recording)
     model = fit_noise_model(allan, method=method, rng=rng)
     return allan, model
+
+
+def job_streams(seed: int) -> tuple[np.random.Generator, int]:
+    """The two independent streams of one sensor's job: the fit's generator and the alignment
+    Monte Carlo's integer seed, ``SeedSequence(seed).spawn(2)``. ``qualify`` and ``predict`` use
+    the same derivation, so ``inertia predict FILE --seed S`` repeats a qualify job of seed S."""
+    fit_ss, align_ss = np.random.SeedSequence(int(seed)).spawn(2)
+    return np.random.default_rng(fit_ss), int(align_ss.generate_state(1, dtype=np.uint64)[0])
 
 
 # =========================================================================================
@@ -164,6 +173,7 @@ class Prediction:
     model: Any
     notes: list[str] = field(default_factory=list)
     contributions: dict[str, Any] | None = None
+    figures: dict[str, bytes] = field(default_factory=dict)
 
 
 def predict_alignment(model: Any, *, scenario: str | Path | None = None, runs: int = 100, seed: int,

@@ -24,6 +24,7 @@ from typing import Any
 
 from .. import __version__
 from ..errors import ExitCode, InertiaError, InputDataError, UsageError
+from .predict import analyse_recording, job_streams
 from .spec import CheckResult, QualificationSpec, judge_alignment, judge_coefficient
 from .stats import lot_statistics
 
@@ -156,6 +157,17 @@ def _error_text(exc: BaseException) -> str:
     return f"internal error ({type(exc).__name__}: {exc})"
 
 
+def recording_summary(rec: Any) -> dict[str, Any]:
+    """What the summary keeps about a recording: identification, channels, rate, gaps."""
+    return {
+        "sensor_id": rec.meta.sensor_id, "serial": rec.meta.serial, "lot": rec.meta.lot,
+        "channels": list(rec.channel_names), "sample_rate_hz": rec.sample_rate_hz,
+        "n_samples": rec.n_samples, "duration_s": rec.duration_s,
+        "gaps": [{"index": g.index, "start_s": g.start_s, "duration_s": g.duration_s} for g in rec.gaps],
+        "input_units": dict(rec.meta.input_units),
+    }
+
+
 def _quality_checks(rec: Any, spec: QualificationSpec) -> list[CheckResult]:
     q = spec.quality
     out: list[CheckResult] = []
@@ -235,8 +247,6 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
 
     Returns the sensor's entry of ``inertia.qualify/1`` (plain JSON types).
     """
-    import numpy as np
-
     spec = job.spec
     entry: dict[str, Any] = {"id": _sensor_id_from_path(job.path), "file": job.path, "sha256": job.sha256,
                              "seed": job.seed, "status": "error", "checks": [], "recording": None,
@@ -254,23 +264,15 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
         if rec is not None:
             if rec.meta.sensor_id:
                 entry["id"] = str(rec.meta.sensor_id)
-            entry["recording"] = {
-                "sensor_id": rec.meta.sensor_id, "serial": rec.meta.serial, "lot": rec.meta.lot,
-                "channels": list(rec.channel_names), "sample_rate_hz": rec.sample_rate_hz,
-                "n_samples": rec.n_samples, "duration_s": rec.duration_s,
-                "gaps": [{"index": g.index, "start_s": g.start_s, "duration_s": g.duration_s} for g in rec.gaps],
-                "input_units": dict(rec.meta.input_units),
-            }
+            entry["recording"] = recording_summary(rec)
             checks.append(CheckResult("read", "pass", f"{rec.n_samples} samples at {rec.sample_rate_hz:.6g} Hz, "
                                       f"{rec.duration_s:.6g} s, channels {', '.join(rec.channel_names)}"))
             checks += _quality_checks(rec, spec)
-            fit_rng, align_seed = np.random.SeedSequence(job.seed).spawn(2)
+            fit_rng, align_seed = job_streams(job.seed)
             model = None
             fit_error = None
             try:
-                from .predict import analyse_recording
-
-                allan, model = analyse_recording(rec, method=spec.fit_method, rng=np.random.default_rng(fit_rng))
+                allan, model = analyse_recording(rec, method=spec.fit_method, rng=fit_rng)
                 entry["model"] = model.to_dict()
                 if job.keep_curves:
                     entry["allan"] = allan.to_dict()
@@ -281,7 +283,7 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
                 checks += _fit_quality_checks(entry["model"], spec)
             checks += _coefficient_checks(entry["model"], spec, fit_error)
             if spec.needs_alignment:
-                checks += _alignment_checks(model, spec, int(align_seed.generate_state(1)[0]), entry, fit_error)
+                checks += _alignment_checks(model, spec, align_seed, entry, fit_error)
     entry["notes"] = sorted({str(w.message) for w in caught})
     entry["checks"] = [c.to_dict() for c in checks]
     entry["status"] = sensor_status(checks, spec.marginal_is_failure)

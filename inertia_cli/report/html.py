@@ -20,7 +20,7 @@ from typing import Any
 
 from ..lot.spec import display_unit
 
-__all__ = ["render_html"]
+__all__ = ["allan_figures", "png_bytes", "render_html"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:2em auto;max-width:1100px;
@@ -68,14 +68,22 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]], row_class: Sequ
     return "".join(out)
 
 
-def _png(fig: Any) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=96, bbox_inches="tight")
+def png_bytes(fig: Any) -> bytes:
+    """Render a matplotlib figure to PNG bytes and close it."""
     import matplotlib.pyplot as plt
 
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=96, bbox_inches="tight")
     plt.close(fig)
-    data = base64.b64encode(buf.getvalue()).decode("ascii")
-    return f'<img alt="figure" src="data:image/png;base64,{data}">'
+    return buf.getvalue()
+
+
+def _img(png: bytes, alt: str = "figure") -> str:
+    return f'<img alt="{_e(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}">'
+
+
+def _png(fig: Any) -> str:
+    return _img(png_bytes(fig))
 
 
 def _figure(width: float = 7.0, height: float = 4.0) -> tuple[Any, Any]:
@@ -92,9 +100,14 @@ def _figure(width: float = 7.0, height: float = 4.0) -> tuple[Any, Any]:
 # =========================================================================================
 
 
-def _allan_plot(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> str:
+def allan_figures(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> dict[str, bytes]:
+    """PNG per sensor kind: measured Allan deviation with its CI band and the fitted model curve.
+
+    ``allan`` is an ``inertia.allan/1`` dict, ``model`` an ``inertia.noise-model/1`` dict (the
+    curve is the model's closed-form AVAR, :meth:`~inertia_cli.noise.model.ChannelNoise.avar`).
+    """
     if not allan or not allan.get("channels"):
-        return '<p class="note">No Allan deviation curves in the results.</p>'
+        return {}
     import numpy as np
 
     noise_model = None
@@ -102,7 +115,7 @@ def _allan_plot(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None
         from ..noise.model import NoiseModel
 
         noise_model = NoiseModel.from_dict(model)
-    html_parts = []
+    out = {}
     for kind in ("gyro", "accel"):
         chans = {n: c for n, c in allan["channels"].items() if n.startswith(kind)}
         if not chans:
@@ -125,8 +138,15 @@ def _allan_plot(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
         ax.set_title(f"{kind}: overlapping Allan deviation, CI band, fitted model")
-        html_parts.append(_png(fig))
-    return "".join(html_parts)
+        out[kind] = png_bytes(fig)
+    return out
+
+
+def _allan_plot(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> str:
+    figs = allan_figures(allan, model)
+    if not figs:
+        return '<p class="note">No Allan deviation curves in the results.</p>'
+    return "".join(_img(png, f"Allan deviation, {kind}") for kind, png in figs.items())
 
 
 def _coefficient_table(model: Mapping[str, Any] | None) -> str:
