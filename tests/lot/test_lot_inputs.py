@@ -40,3 +40,30 @@ def test_sensor_seed_depends_on_content_and_lot_seed_only(tmp_path) -> None:
     assert sensor_seed(7, ha) != sensor_seed(7, hc)
     assert sensor_seed(7, ha) != sensor_seed(8, ha)
     assert 0 <= sensor_seed(7, ha) < 2**64
+
+
+def test_atomic_output_dir_refuses_replaces_and_cleans_up(tmp_path) -> None:
+    from inertia_cli.errors import OutputError
+    from inertia_cli.lot.outdir import atomic_output_dir
+
+    out = tmp_path / "pred"
+    with atomic_output_dir(out) as tmp:
+        (tmp / "a.txt").write_text("1")
+        assert not out.exists()
+    assert (out / "a.txt").read_text() == "1"
+    with pytest.raises(OutputError, match="not empty"):
+        with atomic_output_dir(out):
+            pass
+    with pytest.raises(RuntimeError):
+        with atomic_output_dir(out, force=True) as tmp:
+            (tmp / "b.txt").write_text("2")
+            raise RuntimeError("boom")
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt"]  # old folder untouched
+    with atomic_output_dir(out, force=True) as tmp:
+        (tmp / "b.txt").write_text("2")
+    assert sorted(p.name for p in out.iterdir()) == ["b.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pred"]  # no temporary folders left
+    (tmp_path / "empty").mkdir()
+    with atomic_output_dir(tmp_path / "empty") as tmp:  # an empty folder may be filled
+        (tmp / "c.txt").write_text("3")
+    assert (tmp_path / "empty" / "c.txt").exists()
