@@ -125,7 +125,7 @@ def predict(
     from .lot.outdir import atomic_output_dir, check_output_dir
     from .lot.predict import analyse_recording, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
-    from .report.html import allan_figures, render_html
+    from .report.html import allan_figures, render_html, transients_figure
     from .report.json import dumps_json
 
     check_output_dir(outdir, force=force)
@@ -139,7 +139,7 @@ def predict(
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
               "sha256": file_sha256(recording), "seed": seed, "status": None, "checks": [],
               "recording": recording_summary(rec), "model": model.to_dict(), "allan": allan.to_dict(),
-              "alignment": pred.alignment, "notes": pred.notes}
+              "alignment": pred.alignment, "transients": pred.transients, "notes": pred.notes}
     doc = {"schema": "inertia.predict/1", "tool": {"name": "inertia", "version": _version()},
            "command": command, "seed": seed, "runs": runs,
            "scenario": os.fspath(scenario) if scenario is not None else None,
@@ -150,8 +150,9 @@ def predict(
         (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
         for kind, png in allan_figures(sensor["allan"], sensor["model"]).items():
             (tmp / f"allan_{kind}.png").write_bytes(png)
-        for name, png in pred.figures.items():
-            (tmp / name).write_bytes(png)
+        png = transients_figure(sensor["transients"])
+        if png is not None:
+            (tmp / "transients.png").write_bytes(png)
         (tmp / "report.html").write_text(render_html([doc], title=f"inertia predict: {sensor['id']}",
                                                      command=command), encoding="utf-8")
     return doc

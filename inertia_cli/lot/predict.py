@@ -33,7 +33,6 @@ from typing import Any
 import numpy as np
 
 from .. import units as u
-from ..errors import InsufficientDataError
 
 __all__ = [
     "NOMINAL_ACCEL",
@@ -173,16 +172,158 @@ class Prediction:
     model: Any
     notes: list[str] = field(default_factory=list)
     contributions: dict[str, Any] | None = None
-    figures: dict[str, bytes] = field(default_factory=dict)
+    transients: dict[str, Any] | None = None
 
 
-def predict_alignment(model: Any, *, scenario: str | Path | None = None, runs: int = 100, seed: int,
-                      propagate_uncertainty: bool = True, attribute: bool = False) -> Prediction:
-    """Monte Carlo prediction of both aligners driven by noise from ``model``."""
-    try:
-        from ..ins import simulate_alignment  # noqa: F401
-    except ImportError as exc:
-        raise InsufficientDataError(
-            "alignment prediction needs inertia_cli.ins.simulate_alignment (issue 5), not in this build"
-        ) from exc
-    raise InsufficientDataError("alignment prediction: the aligner API of issue 5 is not wired in yet")
+#: Number of coefficient draws (batches) when propagating the fit's uncertainty: the aligner
+#: simulator takes one noise model per call, so runs are split into this many batches, each with
+#: its own drawn model (module notes); the per-run outcomes of all batches are pooled.
+UNCERTAINTY_DRAWS = 10
+
+
+def _scenario(scenario: str | Path | Any | None) -> Any:
+    from ..ins.scenario import Scenario
+
+    if scenario is None:
+        return Scenario.paper()
+    if isinstance(scenario, Scenario):
+        return scenario
+    return Scenario.from_toml(scenario)
+
+
+def _with_model(sc: Any, model: Any, runs: int) -> Any:
+    from dataclasses import replace
+
+    from ..ins.scenario import NoiseSpec
+
+    noise = NoiseSpec(kind="model", model=model, model_path=None,
+                      include_model_bias=False)  # a fitted bias contains Earth rate and gravity
+    return replace(sc, noise=noise, runs=int(runs))
+
+
+def _pool(results: Sequence[Any], sc: Any, seed: int) -> Any:
+    """One AlignmentResult from several (runs concatenated in order)."""
+    from ..ins.simulate import AlignerResult, AlignmentResult
+
+    aligners = {}
+    for name in results[0].aligners:
+        parts = [r.aligners[name] for r in results]
+        cat = lambda attr: np.concatenate([getattr(p, attr) for p in parts])  # noqa: E731
+        extra = {k: np.concatenate([p.extra[k] for p in parts]) for k in parts[0].extra}
+        aligners[name] = AlignerResult(name=name, t_align_s=cat("t_align_s"), censored=cat("censored"),
+                                       final_error_rad=cat("final_error_rad"), window_mean_rad=cat("window_mean_rad"),
+                                       window_std_rad=cat("window_std_rad"), history_rad=cat("history_rad"), extra=extra)
+    return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=results[0].history_time_s,
+                           white_gyro_n_rad_rt_s=results[0].white_gyro_n_rad_rt_s)
+
+
+def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
+    """Median and 5 / 95 % envelopes of the error transients [deg], every ``step_s`` seconds."""
+    from ..ins.simulate import CHANNELS
+
+    t = np.asarray(result.history_time_s)
+    k = max(1, int(round(step_s / (t[1] - t[0])))) if t.size > 1 else 1
+    out: dict[str, Any] = {"time_s": t[::k].tolist(),
+                           "tolerance_deg": float(result.scenario.tolerance_rad) * u.RAD_TO_DEG, "aligners": {}}
+    for name, res in result.aligners.items():
+        h = np.asarray(res.history_rad[:, ::k, :], dtype=np.float64) * u.RAD_TO_DEG
+        q = np.percentile(h, [5.0, 50.0, 95.0], axis=0)  # (3, m, 3)
+        out["aligners"][name] = {ch: {"p05": q[0, :, i].tolist(), "p50": q[1, :, i].tolist(), "p95": q[2, :, i].tolist()}
+                                 for i, ch in enumerate(CHANNELS)}
+    return out
+
+
+def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, runs: int = 100, seed: int,
+                      propagate_uncertainty: bool = True, attribute: bool = False,
+                      draws: int = UNCERTAINTY_DRAWS) -> Prediction:
+    """Monte Carlo prediction of both aligners driven by noise from a fitted ``model``.
+
+    Parameters
+    ----------
+    model : NoiseModel
+        The fitted model (any subset of channels; completed by :func:`complete_model`).
+    scenario : path, Scenario or None
+        The alignment scenario (``docs/alignment.md``); default the paper's set-up. Its noise is
+        replaced by the model's; a noise model in the scenario serves only to fill a sensor kind
+        the recording lacks.
+    runs : int
+        Monte Carlo runs (overrides the scenario's).
+    seed : int
+        Root seed; the batch seeds and coefficient draws are spawned from it.
+    propagate_uncertainty : bool
+        Draw each batch's coefficients from their CIs (module notes); else use the fit as is.
+    attribute : bool
+        Also attribute the heading error to the noise terms (:func:`heading_contributions`).
+    draws : int
+        Number of coefficient draws (batches), at most ``runs``.
+    """
+    from ..ins.simulate import simulate_alignment
+
+    sc0 = _scenario(scenario)
+    fallback = sc0.noise.model if sc0.noise.kind == "model" else None
+    full, notes = complete_model(model, fallback=fallback)
+    draw_ss, batch_ss, attr_ss = np.random.SeedSequence(int(seed)).spawn(3)
+    if propagate_uncertainty:
+        n_draws = max(1, min(int(draws), int(runs)))
+        models = draw_models(full, n_draws, rng=np.random.default_rng(draw_ss))
+        notes.append(f"coefficient uncertainty propagated: {n_draws} models drawn from the 68 % CIs, "
+                     f"{runs} runs split over them (docs/lot.md)")
+    else:
+        n_draws, models = 1, [full]
+    sizes = [runs // n_draws + (1 if i < runs % n_draws else 0) for i in range(n_draws)]
+    seeds = [int(s.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for s in batch_ss.spawn(n_draws)]
+    parts = [simulate_alignment(_with_model(sc0, m, k), seed=sd) for m, k, sd in zip(models, sizes, seeds) if k > 0]
+    sc = _with_model(sc0, full, runs)
+    pooled = _pool(parts, sc, seed) if len(parts) > 1 else parts[0]
+    alignment = pooled.to_dict()
+    alignment["scenario"]["seed"] = int(seed)
+    alignment["uncertainty"] = {"propagated": bool(propagate_uncertainty), "draws": n_draws, "batch_runs": sizes,
+                                "batch_seeds": seeds}
+    pred = Prediction(alignment=alignment, model=full, notes=notes)
+    pred.transients = transients_summary(pooled)
+    if attribute:
+        attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+        pred.contributions = heading_contributions(full, sc0, runs=runs, seed=attr_seed)
+    return pred
+
+
+def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int) -> dict[str, Any]:
+    """Final heading error std with the model reduced to each noise term in turn (module notes).
+
+    Also a run with no sensor noise at all (the remaining randomness is the gimbal execution
+    error of the optimization aligner). ``share`` is each row's variance over the sum of all
+    rows' variances.
+    """
+    from ..ins.scenario import NoiseSpec
+    from ..ins.simulate import CHANNELS, simulate_alignment
+    from dataclasses import replace
+
+    rows: list[tuple[str, Any]] = []
+    for kind in ("gyro", "accel"):
+        for term in ("Q", "N", "B", "K", "R"):
+            chans = [c for c in model.channels.values() if c.kind == kind]
+            if any(c.terms.get(term) is not None and c.terms[term].effective > 0 for c in chans):
+                rows.append((f"{kind} {term}", single_term_model(model, kind, term)))
+    i_head = CHANNELS.index("heading")
+    std: dict[str, dict[str, float]] = {}
+    for label, m in rows:
+        res = simulate_alignment(_with_model(scenario, m, runs), seed=seed)
+        std[label] = {a: float(np.std(r.final_error_rad[:, i_head], ddof=1)) * u.RAD_TO_DEG if runs > 1 else 0.0
+                      for a, r in res.aligners.items()}
+    quiet = simulate_alignment(replace(scenario, noise=NoiseSpec(kind="none"), runs=int(runs)), seed=seed)
+    std["no sensor noise"] = {a: float(np.std(r.final_error_rad[:, i_head], ddof=1)) * u.RAD_TO_DEG if runs > 1 else 0.0
+                              for a, r in quiet.aligners.items()}
+    out: dict[str, Any] = {
+        "method": "final heading error std of the Monte Carlo re-run with the fitted model reduced to one noise "
+                  "term (all channels of that sensor kind), same seeds; share = variance / sum of variances; "
+                  "'no sensor noise' is the randomness left without sensor noise (gimbal execution error)",
+        "runs": int(runs), "seed": int(seed), "aligners": {},
+    }
+    for aligner in quiet.aligners:
+        var = {label: std[label][aligner] ** 2 for label in std}
+        total = sum(var.values())
+        terms = [{"term": label, "heading_std_deg": std[label][aligner],
+                  "share": (var[label] / total) if total > 0 else None} for label in std]
+        dominant = max(var, key=lambda k: var[k]) if total > 0 else None
+        out["aligners"][aligner] = {"dominant": dominant, "terms": terms}
+    return out

@@ -20,7 +20,7 @@ from typing import Any
 
 from ..lot.spec import display_unit
 
-__all__ = ["allan_figures", "png_bytes", "render_html"]
+__all__ = ["allan_figures", "png_bytes", "render_html", "transients_figure"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:2em auto;max-width:1100px;
@@ -212,33 +212,34 @@ def _contributions_table(contrib: Mapping[str, Any] | None) -> str:
                      rows))
 
 
-def _transients_plot(alignment: Mapping[str, Any]) -> str:
-    """Plot error transients if the alignment result carries them (``transients`` key)."""
-    tr = alignment.get("transients")
-    if not tr:
-        return ""
+def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
+    """PNG of the Monte Carlo error transients: median and 5-95 % band per aligner and channel,
+    with the tolerance tube (from :func:`inertia_cli.lot.predict.transients_summary`)."""
+    if not transients or not transients.get("aligners"):
+        return None
     import numpy as np
 
-    fig, axes = _figure(8.0, 6.0)
+    fig, _ = _figure(8.0, 6.5)
     fig.clf()
     axs = fig.subplots(3, 1, sharex=True)
-    tol = (alignment.get("scenario") or {}).get("tolerance_deg")
-    for aligner, d in tr.items():
-        t = np.asarray(d.get("time_s", []), dtype=float)
+    t = np.asarray(transients["time_s"], dtype=float)
+    tol = transients.get("tolerance_deg")
+    for k, (aligner, d) in enumerate(transients["aligners"].items()):
         for ax, ch in zip(axs, ("roll", "pitch", "heading")):
-            if ch in d:
-                y = np.asarray(d[ch], dtype=float)
-                ax.plot(t[: y.shape[-1]], y.T if y.ndim > 1 else y, lw=0.8, label=aligner)
-                ax.set_ylabel(f"{ch} [deg]")
-    for ax in axs:
+            q = d[ch]
+            ax.fill_between(t, q["p05"], q["p95"], color=f"C{k}", alpha=0.25, lw=0)
+            ax.plot(t, q["p50"], color=f"C{k}", lw=1, label=f"{aligner} median, 5-95 %")
+    for ax, ch in zip(axs, ("roll", "pitch", "heading")):
         if tol:
-            ax.axhline(tol, color="k", ls=":", lw=0.8)
-            ax.axhline(-tol, color="k", ls=":", lw=0.8)
-            ax.set_ylim(-10 * tol, 10 * tol)
+            for sgn in (1, -1):
+                ax.axhline(sgn * tol, color="k", ls=":", lw=0.8)
+            ax.set_ylim(-8 * tol, 8 * tol)
+        ax.set_ylabel(f"{ch} error [deg]")
         ax.grid(True, alpha=0.3)
     axs[0].legend(fontsize=7)
+    axs[0].set_title("error transients (tolerance tube dotted; zoomed to +/- 8 tolerances)", fontsize=9)
     axs[-1].set_xlabel("time [s]")
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def _sensor_section(s: Mapping[str, Any], anchor: str) -> str:
@@ -260,7 +261,9 @@ def _sensor_section(s: Mapping[str, Any], anchor: str) -> str:
     if s.get("alignment"):
         parts.append("<h3>Predicted alignment budget</h3>" + _budget_table(s["alignment"]))
         parts.append(_contributions_table(s.get("contributions")))
-        parts.append(_transients_plot(s["alignment"]))
+        png = transients_figure(s.get("transients"))
+        if png is not None:
+            parts.append("<h3>Error transients</h3>" + _img(png, "alignment error transients"))
     notes = list(s.get("notes", []))
     if rec.get("gaps"):
         notes.append(f"{len(rec['gaps'])} sampling gap(s): "
