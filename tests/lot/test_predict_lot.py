@@ -1,0 +1,125 @@
+"""`inertia predict`: fit -> both aligners, against `simulate_alignment` on the true model.
+
+A one-hour 10 Hz six-channel recording is synthesized from a known model (gyro N and B,
+accelerometer N and B; all visible in an hour). Predicting from it must give the same budget as
+simulating the aligners on the true model directly, within Monte Carlo error: with 30 runs a
+standard deviation is known to about 1/sqrt(2 * 29) = 13 %, the ratio of two independent ones to
+~19 %, and the fitted coefficients (a few % off) and their propagated CI add a little more, so
+the heading std ratio must lie in [0.55, 1.8] (about 3 sigma). The tilt alignment times are
+set by the loop dynamics (noise barely moves them): medians within 5 %.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS
+
+pytest.importorskip("inertia_cli.noise.synth", reason="needs the synthesizer (issue 4)")
+pytest.importorskip("inertia_cli.ins.simulate", reason="needs the aligners (issue 5)")
+
+RUNS = 30
+GYRO_N = 2e-3 * DEG_TO_RAD / RTHOUR_TO_RTS
+GYRO_B = 2e-3 * DPH_TO_RAD_S
+ACCEL_N = 2e-5
+ACCEL_B = 2e-5
+
+
+def _true_model():
+    from inertia_cli.noise.model import NoiseModel
+
+    return NoiseModel.merge(NoiseModel.from_coefficients("gyro", N=GYRO_N, B=GYRO_B),
+                            NoiseModel.from_coefficients("accel", N=ACCEL_N, B=ACCEL_B))
+
+
+@pytest.fixture(scope="module")
+def recording_path(tmp_path_factory):
+    from inertia_cli.io import write_hdf5
+    from inertia_cli.noise.synth import synthesize_recording
+
+    p = tmp_path_factory.mktemp("pred") / "imu.h5"
+    rec = synthesize_recording(_true_model(), 3600.0, 10.0, rng=np.random.default_rng(77), lat_rad=45 * DEG_TO_RAD)
+    write_hdf5(rec, p)
+    return p
+
+
+@pytest.mark.slow
+def test_predict_budget_matches_simulation_on_the_true_model(recording_path, tmp_path) -> None:
+    from inertia_cli import api
+    from inertia_cli.ins.scenario import NoiseSpec, Scenario
+    from inertia_cli.ins.simulate import simulate_alignment
+
+    doc = api.predict(recording_path, outdir=tmp_path / "out", runs=RUNS, seed=5, attribute=False)
+    direct = simulate_alignment(Scenario.paper(runs=RUNS, noise=NoiseSpec(kind="model", model=_true_model())),
+                                seed=11).to_dict()
+    pred = doc["sensor"]["alignment"]
+    for aligner in ("two-stage", "optimization"):
+        p, d = pred["aligners"][aligner]["channels"], direct["aligners"][aligner]["channels"]
+        ratio = p["heading"]["final_error_deg"]["std"] / d["heading"]["final_error_deg"]["std"]
+        assert 0.55 < ratio < 1.8, (aligner, ratio)
+        for ch in ("roll", "pitch"):
+            assert p[ch]["alignment_time_s"]["median"] == pytest.approx(d[ch]["alignment_time_s"]["median"], rel=0.05)
+    assert pred["aligners"]["two-stage"]["runs"] == RUNS
+    assert pred["uncertainty"]["draws"] == 10 and sum(pred["uncertainty"]["batch_runs"]) == RUNS
+    # the fitted white gyro noise is the truth
+    n_fit = doc["sensor"]["model"]["channels"]["gyro_x"]["terms"]["N"]["value"]
+    assert n_fit == pytest.approx(GYRO_N, rel=0.05)
+    out = tmp_path / "out"
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["alignment.json", "allan_accel.png", "allan_gyro.png", "model.json", "predict.json",
+                     "report.html", "transients.png"]
+    assert json.loads((out / "model.json").read_text())["schema"] == "inertia.noise-model/1"
+    assert json.loads((out / "alignment.json").read_text())["schema"] == "inertia.alignment/1"
+
+
+@pytest.mark.slow
+def test_predict_cli_prints_budget_and_dominant_term_and_refuses_overwrite(recording_path, tmp_path, cli) -> None:
+    out = tmp_path / "o"
+    r = cli("predict", recording_path, "-o", out, "--runs", "4", "--seed", "1", "--quiet")
+    assert r.exit_code == 0, r.stderr
+    for word in ("two-stage", "optimization", "heading", "median time", "p95 time", "dominated by"):
+        assert word in r.stdout
+    # the white gyro noise, well above the other terms at this grade, drives the heading error
+    doc = json.loads((out / "predict.json").read_text())
+    assert doc["contributions"]["aligners"]["two-stage"]["dominant"] == "gyro N"
+    again = cli("predict", recording_path, "-o", out, "--runs", "4", "--quiet")
+    assert again.exit_code == 5 and "--force" in again.stderr
+    rep = tmp_path / "r.html"
+    assert cli("report", out, "-o", rep, "--quiet").exit_code == 0
+    assert "data:image/png;base64," in rep.read_text()
+
+
+def test_gyro_only_models_are_completed_with_documented_nominal_values() -> None:
+    from inertia_cli.lot.predict import NOMINAL_ACCEL, complete_model
+    from inertia_cli.noise.model import NoiseModel
+
+    g = NoiseModel.from_coefficients("gyro", N=GYRO_N, channels=["gyro_z"])
+    full, notes = complete_model(g)
+    assert full.channel_names == ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
+    assert full.channels["gyro_x"].value("N") == GYRO_N
+    assert full.channels["accel_y"].value("N") == NOMINAL_ACCEL["N"]
+    assert full.channels["accel_y"].value("B") == NOMINAL_ACCEL["B"]
+    assert any("nominal accel" in n for n in notes) and any("copied from gyro_z" in n for n in notes)
+    fallback = NoiseModel.from_coefficients("accel", N=3e-4)
+    full2, _ = complete_model(g, fallback=fallback)
+    assert full2.channels["accel_x"].value("N") == 3e-4
+
+
+def test_coefficient_draws_follow_the_confidence_interval(rng) -> None:
+    """Log-normal draws: median = value, 16-84 % quantiles = the 68 % CI (to MC error)."""
+    from inertia_cli.lot.predict import draw_models
+    from inertia_cli.noise.model import ChannelNoise, NoiseModel, Term
+
+    ch = ChannelNoise("gyro", {"N": Term(1.0, (0.8, 1.25), "fitted"), "B": Term(2.0, (1.0, 3.0), "upper-bound"),
+                               "K": Term(0.5, None, "given")})
+    models = draw_models(NoiseModel({"gyro_x": ch}), 4000, rng=rng)
+    n = np.array([m.channels["gyro_x"].value("N") for m in models])
+    # quantile SE at p=0.16 with n=4000: sqrt(p(1-p)/n)/pdf ~ 0.011 in ln units -> 3 SE ~ 0.035
+    assert np.log(np.median(n)) == pytest.approx(0.0, abs=0.035)
+    assert np.log(np.quantile(n, 0.16)) == pytest.approx(np.log(0.8), abs=0.035)
+    assert np.log(np.quantile(n, 0.84)) == pytest.approx(np.log(1.25), abs=0.035)
+    assert all(m.channels["gyro_x"].value("B") == 2.0 for m in models)  # upper bound kept (conservative)
+    assert all(m.channels["gyro_x"].value("K") == 0.5 for m in models)
