@@ -5,8 +5,10 @@ accelerometer N and B; all visible in an hour). Predicting from it must give the
 simulating the aligners on the true model directly, within Monte Carlo error: with 30 runs a
 standard deviation is known to about 1/sqrt(2 * 29) = 13 %, the ratio of two independent ones to
 ~19 %, and the fitted coefficients (a few % off) and their propagated CI add a little more, so
-the heading std ratio must lie in [0.55, 1.8] (about 3 sigma). The tilt alignment times are
-set by the loop dynamics (noise barely moves them): medians within 5 %.
+the heading std ratio must lie in [0.55, 1.8] (about 3 sigma). Alignment-time medians are
+compared through their distribution-free 95 % confidence intervals (order statistics, reported
+by the simulator): the two intervals must overlap. The two-stage tilt times are set by the loop
+dynamics (noise barely moves them): those medians agree within 5 %.
 """
 
 from __future__ import annotations
@@ -19,13 +21,15 @@ import pytest
 from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS
 
 pytest.importorskip("inertia_cli.noise.synth", reason="needs the synthesizer (issue 4)")
+if not hasattr(pytest.importorskip("inertia_cli.noise.fit", reason="needs the fit (issue 4)"), "fit_noise_model"):
+    pytest.skip("needs inertia_cli.noise.fit.fit_noise_model (issue 4)", allow_module_level=True)
 pytest.importorskip("inertia_cli.ins.simulate", reason="needs the aligners (issue 5)")
 
 RUNS = 30
-GYRO_N = 2e-3 * DEG_TO_RAD / RTHOUR_TO_RTS
-GYRO_B = 2e-3 * DPH_TO_RAD_S
-ACCEL_N = 2e-5
-ACCEL_B = 2e-5
+GYRO_N = 5e-4 * DEG_TO_RAD / RTHOUR_TO_RTS  # a navigation-grade FOG (alignment design note s. 7)
+GYRO_B = 1e-3 * DPH_TO_RAD_S
+ACCEL_N = 1e-5
+ACCEL_B = 1e-5
 
 
 def _true_model():
@@ -60,8 +64,13 @@ def test_predict_budget_matches_simulation_on_the_true_model(recording_path, tmp
         p, d = pred["aligners"][aligner]["channels"], direct["aligners"][aligner]["channels"]
         ratio = p["heading"]["final_error_deg"]["std"] / d["heading"]["final_error_deg"]["std"]
         assert 0.55 < ratio < 1.8, (aligner, ratio)
-        for ch in ("roll", "pitch"):
-            assert p[ch]["alignment_time_s"]["median"] == pytest.approx(d[ch]["alignment_time_s"]["median"], rel=0.05)
+        for ch in ("roll", "pitch", "heading"):
+            (lo_p, hi_p), (lo_d, hi_d) = p[ch]["alignment_time_s"]["ci95_median"], d[ch]["alignment_time_s"]["ci95_median"]
+            assert lo_p <= hi_d and lo_d <= hi_p, (aligner, ch, (lo_p, hi_p), (lo_d, hi_d))
+    for ch in ("roll", "pitch"):
+        p_t = pred["aligners"]["two-stage"]["channels"][ch]["alignment_time_s"]["median"]
+        d_t = direct["aligners"]["two-stage"]["channels"][ch]["alignment_time_s"]["median"]
+        assert p_t == pytest.approx(d_t, rel=0.05)
     assert pred["aligners"]["two-stage"]["runs"] == RUNS
     assert pred["uncertainty"]["draws"] == 10 and sum(pred["uncertainty"]["batch_runs"]) == RUNS
     # the fitted white gyro noise is the truth
@@ -78,18 +87,39 @@ def test_predict_budget_matches_simulation_on_the_true_model(recording_path, tmp
 @pytest.mark.slow
 def test_predict_cli_prints_budget_and_dominant_term_and_refuses_overwrite(recording_path, tmp_path, cli) -> None:
     out = tmp_path / "o"
-    r = cli("predict", recording_path, "-o", out, "--runs", "4", "--seed", "1", "--quiet")
+    scenario = tmp_path / "short.toml"
+    scenario.write_text("[run]\nt_max_s = 600\n")
+    r = cli("predict", recording_path, "-o", out, "--runs", "4", "--seed", "1", "--scenario", scenario, "--quiet")
     assert r.exit_code == 0, r.stderr
     for word in ("two-stage", "optimization", "heading", "median time", "p95 time", "dominated by"):
         assert word in r.stdout
-    # the white gyro noise, well above the other terms at this grade, drives the heading error
     doc = json.loads((out / "predict.json").read_text())
-    assert doc["contributions"]["aligners"]["two-stage"]["dominant"] == "gyro N"
+    assert doc["sensor"]["alignment"]["scenario"]["t_max_s"] == 600
+    for c in doc["contributions"]["aligners"].values():
+        assert sum(t["share"] for t in c["terms"]) == pytest.approx(1.0)
+        assert c["dominant"] in {t["term"] for t in c["terms"]}
     again = cli("predict", recording_path, "-o", out, "--runs", "4", "--quiet")
     assert again.exit_code == 5 and "--force" in again.stderr
     rep = tmp_path / "r.html"
     assert cli("report", out, "-o", rep, "--quiet").exit_code == 0
     assert "data:image/png;base64," in rep.read_text()
+
+
+@pytest.mark.slow
+def test_heading_attribution_finds_the_term_that_dominates_by_construction() -> None:
+    """White gyro noise 10x a navigation-grade FOG and near-perfect accelerometers: the
+    information limit N / (Omega cos L sqrt(t)) makes gyro N the heading driver."""
+    from inertia_cli.ins.scenario import Scenario
+    from inertia_cli.lot.predict import heading_contributions
+    from inertia_cli.noise.model import NoiseModel
+
+    model = NoiseModel.merge(NoiseModel.from_coefficients("gyro", N=10 * GYRO_N, B=0.1 * GYRO_B),
+                             NoiseModel.from_coefficients("accel", N=1e-7, B=1e-8))
+    c = heading_contributions(model, Scenario.paper(aligner="two-stage"), runs=8, seed=3)
+    rows = {t["term"]: t for t in c["aligners"]["two-stage"]["terms"]}
+    assert c["aligners"]["two-stage"]["dominant"] == "gyro N"
+    assert rows["gyro N"]["share"] > 0.8
+    assert set(rows) == {"gyro N", "gyro B", "accel N", "accel B", "no sensor noise"}
 
 
 def test_gyro_only_models_are_completed_with_documented_nominal_values() -> None:
