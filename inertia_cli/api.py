@@ -212,6 +212,7 @@ def predict(
     seed: int | None = None,
     force: bool = False,
     attribute: bool = True,
+    unseen: str = "bound",
     command: str | None = None,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
@@ -236,7 +237,8 @@ def predict(
     rec = read_recording(recording, quiet=True)
     fit_rng, align_seed = job_streams(seed)
     allan, model = analyse_recording(rec, rng=fit_rng)
-    pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute)
+    pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
+                             unseen=unseen)
     from pathlib import Path
 
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
@@ -244,7 +246,7 @@ def predict(
               "recording": recording_summary(rec), "model": model.to_dict(), "allan": allan.to_dict(),
               "alignment": pred.alignment, "transients": pred.transients, "notes": pred.notes}
     doc = {"schema": "inertia.predict/1", "tool": {"name": "inertia", "version": _version()},
-           "command": command, "seed": seed, "runs": runs,
+           "command": command, "seed": seed, "runs": runs, "unseen": unseen,
            "scenario": os.fspath(scenario) if scenario is not None else None,
            "sensor": sensor, "contributions": pred.contributions}
     with atomic_output_dir(outdir, force=force) as tmp:

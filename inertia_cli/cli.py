@@ -177,6 +177,7 @@ def predict_cmd(
     scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Alignment scenario (TOML, docs/alignment.md).")] = None,
     runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
+    unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
@@ -187,8 +188,8 @@ def predict_cmd(
     from .report.lot_text import budget_text
 
     doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force,
-                      command=_command_line())
-    _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"])
+                      unseen=unseen, command=_command_line())
+    _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
     return 0
 

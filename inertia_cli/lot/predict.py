@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from .. import units as u
+from ..errors import UsageError
 
 __all__ = [
     "NOMINAL_ACCEL",
@@ -152,6 +153,24 @@ def draw_models(model: Any, n_runs: int, *, rng: np.random.Generator) -> list[An
     return out
 
 
+def drop_unseen(model: Any) -> tuple[Any, list[str]]:
+    """``model`` with every ``upper-bound`` term set to zero (``unseen = "zero"``), and a note."""
+    from ..noise.model import ChannelNoise, NoiseModel, Term
+
+    chans, dropped = {}, set()
+    for name, ch in model.channels.items():
+        terms = {}
+        for t, x in ch.terms.items():
+            if x.status == "upper-bound":
+                dropped.add(f"{ch.kind} {t}")
+                x = Term(0.0, None, "absent", "not seen by the record; ignored (unseen = zero)")
+            terms[t] = x
+        chans[name] = ChannelNoise(ch.kind, terms, ch.gauss_markov, ch.bias, ch.fit)
+    notes = [f"terms the record cannot see ({', '.join(sorted(dropped))}) are ignored (unseen = zero): "
+             "the prediction is optimistic about them"] if dropped else []
+    return NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source), notes
+
+
 def single_term_model(model: Any, kind: str, term: str) -> Any:
     """``model`` with only ``term`` kept on the channels of ``kind`` (everything else zero)."""
     from ..noise.model import ChannelNoise, NoiseModel, Term
@@ -179,6 +198,8 @@ class Prediction:
 #: simulator takes one noise model per call, so runs are split into this many batches, each with
 #: its own drawn model (module notes); the per-run outcomes of all batches are pooled.
 UNCERTAINTY_DRAWS = 10
+#: Monte Carlo runs of each single-term re-run of the heading attribution (at most ``runs``).
+ATTRIBUTION_RUNS = 20
 
 
 def _scenario(scenario: str | Path | Any | None) -> Any:
@@ -235,7 +256,7 @@ def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
 
 def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, runs: int = 100, seed: int,
                       propagate_uncertainty: bool = True, attribute: bool = False,
-                      draws: int = UNCERTAINTY_DRAWS) -> Prediction:
+                      draws: int = UNCERTAINTY_DRAWS, unseen: str = "bound") -> Prediction:
     """Monte Carlo prediction of both aligners driven by noise from a fitted ``model``.
 
     Parameters
@@ -256,12 +277,27 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         Also attribute the heading error to the noise terms (:func:`heading_contributions`).
     draws : int
         Number of coefficient draws (batches), at most ``runs``.
+    unseen : "bound" or "zero"
+        Terms the record cannot see (``upper-bound``): kept at their 95 % upper bound
+        (conservative, default) or ignored (optimistic). Either way a note says which.
     """
     from ..ins.simulate import simulate_alignment
 
     sc0 = _scenario(scenario)
     fallback = sc0.noise.model if sc0.noise.kind == "model" else None
+    if unseen not in ("bound", "zero"):
+        raise UsageError(f"unseen must be 'bound' or 'zero', got {unseen!r}")
     full, notes = complete_model(model, fallback=fallback)
+    if unseen == "zero":
+        full, more = drop_unseen(full)
+        notes += more
+    else:
+        bounded = sorted({f"{c.kind} {t}" for c in full.channels.values() for t, x in c.terms.items()
+                          if x.status == "upper-bound" and x.value > 0})
+        if bounded:
+            notes.append(f"terms the record cannot see ({', '.join(bounded)}) are taken at their 95 % upper "
+                         "bounds (unseen = bound, conservative); record longer to resolve them, or use "
+                         "--unseen zero for the optimistic case")
     draw_ss, batch_ss, attr_ss = np.random.SeedSequence(int(seed)).spawn(3)
     if propagate_uncertainty:
         n_draws = max(1, min(int(draws), int(runs)))
@@ -283,7 +319,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     pred.transients = transients_summary(pooled)
     if attribute:
         attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
-        pred.contributions = heading_contributions(full, sc0, runs=runs, seed=attr_seed)
+        pred.contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed)
     return pred
 
 

@@ -284,7 +284,7 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
             checks += _coefficient_checks(entry["model"], spec, fit_error)
             if spec.needs_alignment:
                 checks += _alignment_checks(model, spec, align_seed, entry, fit_error)
-    entry["notes"] = sorted({str(w.message) for w in caught})
+    entry["notes"] = sorted({str(w.message) for w in caught}) + entry["notes"]
     entry["checks"] = [c.to_dict() for c in checks]
     entry["status"] = sensor_status(checks, spec.marginal_is_failure)
     return entry
@@ -298,12 +298,14 @@ def _alignment_checks(model: Any, spec: QualificationSpec, seed: int, entry: dic
     try:
         from .predict import predict_alignment
 
-        prediction = predict_alignment(model, scenario=spec.alignment_scenario, runs=spec.alignment_runs, seed=seed)
+        prediction = predict_alignment(model, scenario=spec.alignment_scenario, runs=spec.alignment_runs, seed=seed,
+                                       unseen=spec.alignment_unseen)
     except Exception as exc:  # noqa: BLE001
         msg = _error_text(exc)
         return [CheckResult(lim.check_id, "error", f"alignment prediction failed: {msg}", None, lim.maximum,
                             lim.unit) for lim in spec.alignment_limits]
     entry["alignment"] = prediction.alignment
+    entry["notes"] = entry.get("notes", []) + prediction.notes
     return [judge_alignment(prediction.alignment, lim) for lim in spec.alignment_limits]
 
 

@@ -94,7 +94,7 @@ _ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(median_s|p95_s|std_deg|mean_abs
 
 _TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit")
 _QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required_channels", "max_reduced_chi2")
-_ALIGNMENT_KEYS = ("runs", "scenario") + ALIGNERS
+_ALIGNMENT_KEYS = ("runs", "scenario", "unseen") + ALIGNERS
 _LOT_KEYS = ("outlier_threshold",)
 _FIT_KEYS = ("method",)
 _FIT_METHODS = ("weighted", "ieee-points")
@@ -168,6 +168,7 @@ class QualificationSpec:
     alignment_limits: tuple[AlignmentLimit, ...] = ()
     alignment_runs: int = 100
     alignment_scenario: Path | None = None
+    alignment_unseen: str = "bound"
     outlier_threshold: float = 3.5
     fit_method: str = "weighted"
     source: str | None = None
@@ -209,6 +210,7 @@ class QualificationSpec:
             "alignment": {
                 "runs": self.alignment_runs,
                 "scenario": str(self.alignment_scenario) if self.alignment_scenario else None,
+                "unseen": self.alignment_unseen,
                 "limits": [
                     {"key": lim.key, "aligner": lim.aligner, "channel": lim.channel,
                      "metric": lim.metric, "max": lim.maximum}
@@ -358,6 +360,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
     align_limits: list[AlignmentLimit] = []
     runs = 100
     scenario: Path | None = None
+    unseen = "bound"
     if "alignment" in data:
         a = _table(data["alignment"], "alignment", src)
         for key in a:
@@ -374,6 +377,9 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
             scenario = Path(a["scenario"])
             if not scenario.is_absolute() and base_dir is not None:
                 scenario = base_dir / scenario
+        unseen = a.get("unseen", "bound")
+        if unseen not in ("bound", "zero"):
+            raise InputDataError(f"{src}: alignment.unseen must be \"bound\" or \"zero\", got {unseen!r}")
         for aligner in ALIGNERS:
             if aligner not in a:
                 continue
@@ -418,6 +424,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         alignment_limits=tuple(align_limits),
         alignment_runs=runs,
         alignment_scenario=scenario,
+        alignment_unseen=unseen,
         outlier_threshold=outlier,
         fit_method=fit_method,
         source=source,

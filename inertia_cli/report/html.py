@@ -110,11 +110,13 @@ def allan_figures(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | No
         return {}
     import numpy as np
 
-    noise_model = None
+    noise_model = seen = None
     if model:
+        from ..lot.predict import drop_unseen
         from ..noise.model import NoiseModel
 
         noise_model = NoiseModel.from_dict(model)
+        seen = drop_unseen(noise_model)[0]
     out = {}
     for kind in ("gyro", "accel"):
         chans = {n: c for n, c in allan["channels"].items() if n.startswith(kind)}
@@ -130,14 +132,18 @@ def allan_figures(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | No
                 hi = np.asarray([np.nan if v is None else v for v in c["dev_hi"]], dtype=float)
                 ax.fill_between(tau, lo, hi, color=color, alpha=0.2, lw=0)
             ax.loglog(tau, dev, "o", ms=3, color=color, label=f"{name} measured")
-            if noise_model is not None and name in noise_model.channels:
+            if noise_model is not None and seen is not None and name in noise_model.channels:
                 t = np.geomspace(tau.min(), tau.max(), 200)
-                ax.loglog(t, np.sqrt(noise_model.channels[name].avar(t)), "-", color=color, lw=1, label=f"{name} fit")
+                ax.loglog(t, np.sqrt(seen.channels[name].avar(t)), "-", color=color, lw=1, label=f"{name} fit")
+                if any(x.status == "upper-bound" for x in noise_model.channels[name].terms.values()):
+                    ax.loglog(t, np.sqrt(noise_model.channels[name].avar(t)), ":", color=color, lw=0.8,
+                              label=f"{name} with 95 % upper bounds")
         ax.set_xlabel("averaging time tau [s]")
         ax.set_ylabel(f"Allan deviation [{next(iter(chans.values())).get('unit', '')}]")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
-        ax.set_title(f"{kind}: overlapping Allan deviation, CI band, fitted model")
+        ax.set_title(f"{kind}: overlapping Allan deviation with CI band; fitted terms (solid), "
+                     "unseen terms at their upper bounds (dotted)", fontsize=8)
         out[kind] = png_bytes(fig)
     return out
 

@@ -50,7 +50,8 @@ def qualify_text(summary: Mapping[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
-def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] | None = None) -> str:
+def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] | None = None,
+                notes: Sequence[str] = ()) -> str:
     """The alignment budget: per aligner and channel, median / p95 time and final error std."""
     rows = []
     for aligner, a in alignment.get("aligners", {}).items():
@@ -67,4 +68,5 @@ def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] |
             if dom:
                 out.append(f"{aligner}: heading error dominated by {dom} ({100 * (share.get(dom) or 0):.0f} % of the "
                            "noise variance)")
+    out += [f"note: {n}" for n in notes]
     return "\n".join(out) + "\n"
