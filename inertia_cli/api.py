@@ -5,6 +5,14 @@ explicit ``numpy.random.Generator`` (keyword ``rng``) or an integer ``seed``.
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover - typing only; the API imports numpy lazily
+    from .model import Recording
+    from .noise.allan import AllanResult
+
 __all__: list[str] = []
 
 # =========================================================================================
@@ -91,16 +99,319 @@ def ingest(
 # =========================================================================================
 
 
+def allan(
+    recording: Recording,
+    *,
+    taus: str | Sequence[float] = "octave",
+    estimator: str = "oadev",
+    ci_level: float = 0.683,
+    channels: Sequence[str] | None = None,
+    noise_model: Any = None,
+) -> AllanResult:
+    """Allan-family deviation with confidence intervals of a recording (``inertia allan``).
+
+    A thin wrapper of :func:`inertia_cli.noise.allan.compute_allan`; see it for the
+    parameters. Returns an :class:`~inertia_cli.noise.allan.AllanResult` (SI units).
+    """
+    from .noise.allan import compute_allan
+
+    return compute_allan(
+        recording, taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
+        noise_model=noise_model,
+    )
+
+
+__all__ += ["allan"]
+
+
 # =========================================================================================
 # fit / synth (issue 4)
 # =========================================================================================
 
 
+# ---- synth (issue 4, part A) --------------------------------------------------------------
+
+from .noise.synth import SynthResult  # noqa: E402
+
+__all__ += ["synth", "SynthResult"]
+
+
+def synth(
+    model: object = None,
+    *,
+    duration_s: float,
+    sample_rate_hz: float | None = None,
+    output: str | _PathLike[str] | None = None,
+    seed: int | None = None,
+    lat_rad: float | None = None,
+    noise_only: bool = False,
+    color: str | None = None,
+    level: float | _Mapping[str, float] | None = None,
+    channels: list[str] | tuple[str, ...] | None = None,
+    force: bool = False,
+    quiet: bool = True,
+) -> SynthResult:
+    """Synthesize a static recording with a noise model's exact Allan variance (``inertia synth``).
+
+    Parameters
+    ----------
+    model : NoiseModel, path of a noise-model JSON file, or None
+        ``None`` for colour-only noise (``color`` and ``level`` required).
+    duration_s : float [s]
+    sample_rate_hz : float [Hz], optional
+        Default: the model's ``sample_rate_hz``.
+    output : path, optional
+        Write the recording there (.h5/.hdf5 canonical layout, .csv, .csv.gz), streamed in
+        chunks and atomically; without it the recording is returned in memory.
+    seed : int, optional
+        Seed of ``numpy.random.default_rng``; a fresh one is drawn (and returned) if omitted.
+    lat_rad : float [rad], optional
+        Latitude of the static signal of a level, north-pointing IMU (default 45 deg).
+    noise_only : bool
+        Omit gravity and Earth rate.
+    color, level, channels
+        Paper colour noise (see :func:`inertia_cli.noise.synth.color_noise`), its level [SI]
+        (a number, or a mapping by kind/channel) and the channels to generate.
+    force : bool
+        Overwrite ``output`` if it exists.
+    quiet : bool
+        No progress bar.
+    """
+    import numpy as np
+
+    from .errors import UsageError
+    from .model import ALL_CHANNELS
+    from .noise.model import NoiseModel, load_noise_model
+    from .noise.synth import DEFAULT_LAT_RAD, _n_from_duration, synthesize_recording, write_synthesized
+    from .report.progress import Progress
+
+    model_source = None
+    if model is not None and not isinstance(model, NoiseModel):
+        model_source = str(model)
+        model = load_noise_model(model)  # type: ignore[arg-type]
+    elif model is not None:
+        model_source = model.source or "noise model"
+    if sample_rate_hz is None:
+        if model is None or model.sample_rate_hz is None:
+            raise UsageError("sample_rate_hz is required (the noise model does not give one)")
+        sample_rate_hz = model.sample_rate_hz
+    if seed is None:
+        seed = int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
+    rng = np.random.default_rng(seed)
+    opts = dict(lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels)
+    n = _n_from_duration(duration_s, sample_rate_hz)
+    if output is None:
+        rec = synthesize_recording(model, duration_s, sample_rate_hz, rng=rng, **opts)  # type: ignore[arg-type]
+        path, names = None, rec.channel_names
+    else:
+        rec = None
+        with Progress(n, "writing", quiet=quiet) as prog:
+            path = write_synthesized(output, model, duration_s, sample_rate_hz, rng=rng, force=force,
+                                     progress=prog, **opts)  # type: ignore[arg-type]
+        names = tuple(channels) if channels is not None else (
+            model.channel_names if model is not None else ALL_CHANNELS)
+    return SynthResult(
+        path, int(seed), n, float(sample_rate_hz), n / float(sample_rate_hz),
+        tuple(c for c in ALL_CHANNELS if c in names),
+        None if noise_only else (DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)),
+        noise_only, model_source, color, level, rec,
+    )
+
+
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================
+import os as _os_align  # noqa: E402 - kept inside this section to avoid merge conflicts
+from typing import TYPE_CHECKING as _TC_ALIGN, Any as _AnyA  # noqa: E402
+
+if _TC_ALIGN:  # pragma: no cover
+    from .ins.reproduce import PaperReproduction
+    from .ins.scenario import Scenario
+    from .ins.simulate import AlignmentResult
+
+
+def align(
+    scenario: "Scenario | str | _os_align.PathLike[str] | None" = None,
+    *,
+    noise_model_path: "str | _os_align.PathLike[str] | None" = None,
+    progress: "_AnyA" = None,
+    **overrides: "_AnyA",
+) -> "AlignmentResult":
+    """Simulate platform-INS alignment (``inertia align``); returns an :class:`AlignmentResult`.
+
+    Parameters
+    ----------
+    scenario : Scenario, path to a TOML scenario, or None (the paper's set-up, noise off)
+    noise_model_path : path, optional
+        A NoiseModel JSON file (``inertia.noise-model/1``) driving the sensor noise.
+    progress : object with ``advance(k)``, optional
+    **overrides
+        Keyword arguments of :func:`inertia_cli.ins.scenario.apply_overrides` (SI units:
+        ``lat_rad``, ``initial_rad`` = (pitch, roll, heading), ``tolerance_rad``, ``t_max_s``,
+        ``runs``, ``seed``, ``aligner``, ``optimizer``, ``priority``, ``gyro_bias_rad_s``,
+        ``accel_bias_m_s2``, ``noise_color``, ``noise_level``, ...).
+    """
+    from .ins.scenario import Scenario, apply_overrides
+    from .ins.simulate import simulate_alignment
+
+    if scenario is None:
+        sc = Scenario()
+    elif isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        sc = Scenario.from_toml(scenario)
+    if noise_model_path is not None:
+        from .noise.model import load_noise_model
+
+        overrides["noise_model"] = load_noise_model(noise_model_path)
+        overrides["noise_model_path"] = str(noise_model_path)
+    sc = apply_overrides(sc, **overrides)
+    return simulate_alignment(sc, progress=progress)
+
+
+def reproduce_paper(*, runs: int = 30, seed: int | None = None, progress: "_AnyA" = None) -> "PaperReproduction":
+    """Run the paper's set-up (no noise and the five colours) through both aligners."""
+    from .ins.reproduce import reproduce_paper as _run
+
+    return _run(runs=runs, seed=seed, progress=progress)
+
+
+__all__ += ["align", "reproduce_paper"]
 
 
 # =========================================================================================
 # predict / qualify / report (issue 6)
 # =========================================================================================
+
+
+def qualify(
+    inputs: Sequence[str | os.PathLike[str]],
+    spec: str | os.PathLike[str] | Any,
+    *,
+    seed: int | None = None,
+    workers: int | None = None,
+    scheduler: Any = None,
+    keep_curves: bool = True,
+    command: str | None = None,
+    progress: Any = None,
+) -> dict[str, Any]:
+    """Qualify a lot of recordings against a spec; return the ``inertia.qualify/1`` summary.
+
+    ``spec`` is a TOML path or a parsed :class:`~inertia_cli.lot.spec.QualificationSpec`;
+    ``seed`` defaults to fresh entropy (recorded in the summary). See
+    :func:`inertia_cli.lot.qualify.qualify_lot` for the other parameters and ``docs/lot.md``.
+    """
+    import numpy as np
+
+    from .lot.qualify import qualify_lot
+    from .lot.spec import QualificationSpec, load_spec
+
+    spec_obj = spec if isinstance(spec, QualificationSpec) else load_spec(spec)
+    lot_seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
+    return qualify_lot(inputs, spec_obj, seed=lot_seed, workers=workers, scheduler=scheduler,
+                       keep_curves=keep_curves, command=command, progress=progress)
+
+
+def load_results(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
+    """Read the RESULTS of ``inertia report``: ``inertia.qualify/1`` or ``inertia.predict/1`` JSON
+    files, or ``inertia predict`` output folders (their ``predict.json``)."""
+    import json
+    from pathlib import Path
+
+    from .errors import InputDataError
+
+    docs = []
+    for raw in paths:
+        p = Path(raw)
+        if p.is_dir():
+            p = p / "predict.json"
+        try:
+            doc = json.loads(p.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise InputDataError(f"{p}: cannot read: {exc.strerror or exc}") from exc
+        except json.JSONDecodeError as exc:
+            raise InputDataError(f"{p}: not valid JSON: {exc}") from exc
+        schema = doc.get("schema") if isinstance(doc, dict) else None
+        if schema not in ("inertia.qualify/1", "inertia.predict/1"):
+            raise InputDataError(
+                f"{p}: schema {schema!r} is not a result inertia report renders "
+                "(expected inertia.qualify/1 or inertia.predict/1)"
+            )
+        docs.append(doc)
+    return docs
+
+
+def render_report(documents: Sequence[dict[str, Any]], *, command: str | None = None) -> str:
+    """One self-contained HTML page for the given result documents."""
+    from .report.html import render_html
+
+    return render_html(documents, command=command)
+
+
+def predict(
+    recording: str | os.PathLike[str],
+    *,
+    outdir: str | os.PathLike[str],
+    scenario: str | os.PathLike[str] | None = None,
+    runs: int = 100,
+    seed: int | None = None,
+    force: bool = False,
+    attribute: bool = True,
+    unseen: str = "bound",
+    command: str | None = None,
+) -> dict[str, Any]:
+    """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
+
+    Reads and checks the recording, fits its noise model, runs both aligners in a Monte Carlo
+    whose runs each draw their coefficients from the fit's confidence intervals, attributes
+    the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
+    ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
+    ``outdir`` atomically (``docs/lot.md``). Returns the ``inertia.predict/1`` document.
+    """
+    import numpy as np
+
+    from .io import read_recording
+    from .lot.outdir import atomic_output_dir, check_output_dir
+    from .lot.predict import analyse_recording, job_streams, predict_alignment
+    from .lot.qualify import file_sha256, recording_summary
+    from .report.html import allan_figures, render_html, transients_figure
+    from .report.json import dumps_json
+
+    check_output_dir(outdir, force=force)
+    seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
+    rec = read_recording(recording, quiet=True)
+    fit_rng, align_seed = job_streams(seed)
+    allan, model = analyse_recording(rec, rng=fit_rng)
+    pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
+                             unseen=unseen)
+    from pathlib import Path
+
+    sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
+              "sha256": file_sha256(recording), "seed": seed, "status": None, "checks": [],
+              "recording": recording_summary(rec), "model": model.to_dict(), "allan": allan.to_dict(),
+              "alignment": pred.alignment, "transients": pred.transients, "notes": pred.notes}
+    doc = {"schema": "inertia.predict/1", "tool": {"name": "inertia", "version": _version()},
+           "command": command, "seed": seed, "runs": runs, "unseen": unseen,
+           "scenario": os.fspath(scenario) if scenario is not None else None,
+           "sensor": sensor, "contributions": pred.contributions}
+    with atomic_output_dir(outdir, force=force) as tmp:
+        (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
+        (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
+        (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
+        for kind, png in allan_figures(sensor["allan"], sensor["model"]).items():
+            (tmp / f"allan_{kind}.png").write_bytes(png)
+        png = transients_figure(sensor["transients"])
+        if png is not None:
+            (tmp / "transients.png").write_bytes(png)
+        (tmp / "report.html").write_text(render_html([doc], title=f"inertia predict: {sensor['id']}",
+                                                     command=command), encoding="utf-8")
+    return doc
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+__all__ += ["qualify", "load_results", "render_report", "predict"]
