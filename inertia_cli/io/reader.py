@@ -27,8 +27,8 @@ from .validate import MIN_SAMPLES, CheckResult, StreamChecker
 
 __all__ = ["read_recording", "RecordingStream", "input_format", "DEFAULT_CHUNK_ROWS"]
 
-#: Rows parsed per chunk (about 28 MB of float64 for seven columns).
-DEFAULT_CHUNK_ROWS = 500_000
+#: Rows parsed per chunk (about 15 MB of float64 for seven columns).
+DEFAULT_CHUNK_ROWS = 262_144
 #: Relative tolerance between a declared sample rate and the time column.
 _RATE_RTOL = 1e-3
 _CSV_SUFFIXES = (".csv", ".txt", ".tsv", ".dat")
@@ -162,6 +162,8 @@ class RecordingStream:
             allow_gaps=allow_gaps or src.gap_count > 0,
             time_measured=src.time_factor is not None,
         )
+        #: Estimated number of rows (exact for HDF5; None when unknown, e.g. gzip).
+        self.total_rows = src.total_rows
         self._progress = Progress(src.total_rows, f"reading {self.path.name}", quiet=quiet)
         self._factors = {
             c: self.units[c].factor * (self.sample_rate_hz if self.units[c].is_increment else 1.0)
@@ -278,22 +280,27 @@ def read_recording(
         quiet=quiet,
         chunk_rows=chunk_rows,
     ) as stream:
-        times: list[NDArray[np.float64]] = []
-        parts: dict[str, list[NDArray[np.float64]]] = {c: [] for c in stream.channels}
+        # Copy each chunk into preallocated arrays (sized from the row estimate, grown by
+        # half when short) so that peak memory is the recording plus one chunk.
+        names = ["time_s", *stream.channels]
+        bufs: dict[str, NDArray[np.float64]] = {}
+        n = 0
         for t, vals in stream:
-            times.append(t)
+            k = int(t.size)
+            if not bufs:
+                cap = max(k, int(1.05 * (stream.total_rows or 0)) + 1)
+                bufs = {c: np.empty(cap, dtype=np.float64) for c in names}
+            if n + k > bufs["time_s"].size:
+                cap = max(n + k, int(1.5 * bufs["time_s"].size))
+                for c in names:
+                    grown = np.empty(cap, dtype=np.float64)
+                    grown[:n] = bufs[c][:n]
+                    bufs[c] = grown
+            bufs["time_s"][n : n + k] = t
             for c in stream.channels:
-                parts[c].append(vals[c])
+                bufs[c][n : n + k] = vals[c]
+            n += k
         res = stream.finish()
         meta = stream.meta
-    time_s = _concat(times)
-    channels: dict[str, NDArray[np.float64]] = {}
-    for c in list(parts):
-        channels[c] = _concat(parts.pop(c))  # free each channel's chunks as we go
-    return Recording(time_s, channels, res.sample_rate_hz, meta, res.gaps)
-
-
-def _concat(parts: list[NDArray[np.float64]]) -> NDArray[np.float64]:
-    if len(parts) == 1:
-        return parts[0]
-    return np.concatenate(parts)
+    channels = {c: bufs[c][:n] for c in stream.channels}
+    return Recording(bufs["time_s"][:n], channels, res.sample_rate_hz, meta, res.gaps)
