@@ -81,6 +81,18 @@ def main() -> None:
           f"(target >= 1.5), peak RSS {peak_mb:.0f} MB (target < 1000)")
     print(f"  CPU time {cpu:.2f} s (all threads) = {n / cpu / 1e6:.2f} M rows per CPU-second")
     print(f"  input {csv.stat().st_size / 1e6:.0f} MB CSV -> output {out.stat().st_size / 1e6:.0f} MB HDF5")
+    # the same in this process, to split the CPU time between the main thread (parse hand-off,
+    # checks, chunk copies) and the worker threads (CSV parsing, HDF5 compression)
+    sys.path.insert(0, str(ROOT))
+    from inertia_cli import api
+
+    out.unlink()
+    w0, c0, m0 = time.perf_counter(), time.process_time(), time.thread_time()
+    api.ingest(csv, out)
+    w, c, m = time.perf_counter() - w0, time.process_time() - c0, time.thread_time() - m0
+    print(f"  in-process: wall {w:.2f} s, CPU {c:.2f} s (main thread {m:.2f} s, workers {c - m:.2f} s); "
+          f"on an idle 2-core machine wall ~ max(main, CPU/2) = {max(m, c / 2):.2f} s "
+          f"= {n / max(m, c / 2) / 1e6:.2f} M rows/s")
     print(f"  load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     if args.keep is None:
         csv.unlink()

@@ -329,27 +329,27 @@ def open_csv_source(
                 try:
                     for _ in range(skip):
                         fh.readline()
-                    blocks = _line_blocks(fh, block_bytes)
+                    data_start = fh.tell()
+                    blocks = _line_blocks(fh, block_bytes, seekable=not is_gzip_path(path))
                     pending: list[tuple[int, Future[pd.DataFrame | None]]] = []
-                    line0 = skip
-                    for block in blocks:
-                        pending.append((line0, pool.submit(parse_block, block)))
-                        line0 += block.count(b"\n")
+                    for offset, block in blocks:
+                        pending.append((offset, pool.submit(parse_block, block)))
                         if len(pending) > 1:
-                            yield from _emit(pending.pop(0))
+                            yield from _emit(pending.pop(0), data_start)
                     while pending:
-                        yield from _emit(pending.pop(0))
+                        yield from _emit(pending.pop(0), data_start)
                 except (OSError, EOFError, gzip.BadGzipFile) as exc:
                     raise InputDataError(f"{where}: cannot read the file: {exc}") from None
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
 
-    def _emit(item: tuple[int, Future[pd.DataFrame | None]]):  # type: ignore[no-untyped-def]
-        line0, fut = item
+    def _emit(item: tuple[int, Future[pd.DataFrame | None]], data_start: int):  # type: ignore[no-untyped-def]
+        offset, fut = item
         try:
             df = fut.result()
         except (ValueError, OverflowError, UnicodeError) as exc:
-            raise bad_data(exc, line0) from None
+            # error path only: count the lines before this block to name the file line
+            raise bad_data(exc, skip + _count_lines(path, data_start, offset)) from None
         if df is not None and len(df):
             yield columns_of(df)
 
@@ -381,22 +381,49 @@ def _first_nonblank_line(block: bytes) -> tuple[int, str | None]:
     return k, None
 
 
-def _line_blocks(fh: Any, block_bytes: int) -> Iterator[bytes]:
-    """Cut a binary stream into blocks of about ``block_bytes`` that end at a line end."""
+def _line_blocks(fh: Any, block_bytes: int, *, seekable: bool) -> Iterator[tuple[int, bytes]]:
+    """Cut a binary stream into (offset, block) of about ``block_bytes`` ending at a line end.
+
+    ``offset`` is the position of the block in the (decompressed) stream. A seekable file is
+    rewound to just after the cut instead of carrying the rest over (one copy less).
+    """
     leftover = b""
+    offset = fh.tell()
     while True:
         data = fh.read(block_bytes)
         if not data:
             if leftover:
-                yield leftover
+                yield offset, leftover
             return
         buf = leftover + data if leftover else data
         cut = buf.rfind(b"\n")
         if cut < 0:
             leftover = buf
             continue
-        yield buf[: cut + 1]
-        leftover = buf[cut + 1 :]
+        block = buf[: cut + 1] if cut + 1 < len(buf) else buf
+        rest = len(buf) - cut - 1
+        if seekable and rest and not leftover:
+            fh.seek(-rest, os.SEEK_CUR)
+            leftover = b""
+        else:
+            leftover = buf[cut + 1 :]
+        yield offset, block
+        offset += len(block)
+
+
+def _count_lines(path: Path, start: int, stop: int) -> int:
+    """Line ends in the bytes [start, stop) of the (decompressed) file."""
+    n = 0
+    with (gzip.open(path, "rb") if is_gzip_path(path) else open(path, "rb")) as fh:
+        fh.seek(start)
+        todo = stop - start
+        while todo > 0:
+            data = fh.read(min(todo, 1 << 24))
+            if not data:
+                break
+            n += data.count(b"\n")
+            todo -= len(data)
+    return n
 
 
 def _raise_bad_cell(path, where, read_kw, usecols, cells, row_name, exc) -> None:  # type: ignore[no-untyped-def]

@@ -295,7 +295,7 @@ def _plane_entropy_bits(plane: NDArray[np.uint8]) -> float:
     counts = np.bincount(sample, minlength=256)
     counts = counts[counts > 0]
     n = int(sample.size)
-    return float(np.log2(n) - np.dot(counts, _LOG2[counts - 1]) / n)
+    return float(np.log2(n) - float((counts * _LOG2[counts - 1]).sum()) / n)
 
 
 def _compress_chunk(data: NDArray[np.float64], smooth: bool) -> bytes:

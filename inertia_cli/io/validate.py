@@ -51,6 +51,8 @@ PARTIAL_ACCEL_MAX_G: float = 1.0 + ACCEL_G_RTOL
 #: Plausible RMS level of the gyro rate vector at rest [rad/s] (Earth rate 7.3e-5 rad/s,
 #: navigation-grade noise from ~1e-7 rad/s, MEMS biases up to ~1 rad/s).
 GYRO_LEVEL_RANGE_RAD_S: tuple[float, float] = (1e-8, 1.0)
+# Sums of squares use einsum, not np.dot: BLAS dot spawns threads, which on a loaded machine
+# costs ten times the arithmetic.
 #: The number of offending rows quoted in an error message.
 _N_QUOTED = 5
 
@@ -74,7 +76,7 @@ class ChannelStats:
         shift = float(a[0]) if self.n == 0 else self.shift
         d = a - shift
         s1 = float(d.sum())
-        s2 = float(np.dot(d, d))
+        s2 = float(np.einsum("i,i->", d, d))
         if not (math.isfinite(s1) and math.isfinite(s2)):  # NaN/Inf somewhere (or overflow)
             finite = np.isfinite(a)
             bad = np.flatnonzero(~finite)
@@ -87,7 +89,7 @@ class ChannelStats:
                 return
             shift = float(a[0]) if self.n == 0 else self.shift
             d = a - shift
-            s1, s2 = float(d.sum()), float(np.dot(d, d))
+            s1, s2 = float(d.sum()), float(np.einsum("i,i->", d, d))
         self.shift = shift
         self.n += int(a.size)
         self.s1 += s1
@@ -243,7 +245,7 @@ class StreamChecker:
         dev = dt[np.isfinite(dt)] - self.dt_nominal
         if dev.size and self.time_measured:
             self._jit_n += int(dev.size)
-            self._jit_s2 += float(np.dot(dev, dev))
+            self._jit_s2 += float(np.einsum("i,i->", dev, dev))
             self._jit_max = max(self._jit_max, float(np.abs(dev).max()))
 
     # --- whole-record checks ------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 from pathlib import Path
 
@@ -237,9 +238,12 @@ def test_ragged_row(cli, write_csv) -> None:  # type: ignore[no-untyped-def]
     p = _edit(write_csv, edit=edit)
     r = cli("info", p)
     assert r.exit_code == 3 and "malformed CSV" in r.stderr and "Expected 7 fields in line 121, saw 9" in r.stderr
-    for chunk_rows in (1, 7, 119, 120, 121):  # the bad row first, last or inside a parser block
-        with pytest.raises(InputDataError, match="Expected 7 fields in line 121, saw 9"):
-            read_recording(p, chunk_rows=chunk_rows)
+    gz = p.with_name("rec.csv.gz")
+    gz.write_bytes(gzip.compress(p.read_bytes()))
+    for path in (p, gz):
+        for chunk_rows in (1, 7, 119, 120, 121):  # the bad row first, last or inside a parser block
+            with pytest.raises(InputDataError, match="Expected 7 fields in line 121, saw 9"):
+                read_recording(path, chunk_rows=chunk_rows)
 
 
 def test_hdf5_other_layouts(cli, tmp_path) -> None:  # type: ignore[no-untyped-def]
