@@ -93,6 +93,16 @@ def main() -> None:
     print(f"  in-process: wall {w:.2f} s, CPU {c:.2f} s (main thread {m:.2f} s, workers {c - m:.2f} s); "
           f"on an idle 2-core machine wall ~ max(main, CPU/2) = {max(m, c / 2):.2f} s "
           f"= {n / max(m, c / 2) / 1e6:.2f} M rows/s")
+    # start-up alone: interpreter + the imports an `inertia ingest` run pays before any work
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import inertia_cli.cli, inertia_cli.api"], cwd=ROOT, check=True)
+    start_wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start_cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    est = start_cpu + max(m, c / 2)
+    print(f"  start-up (python + imports of inertia_cli.cli and .api): wall {start_wall:.2f} s, CPU {start_cpu:.2f} s; "
+          f"idle-machine estimate end to end ~ {est:.2f} s = {n / est / 1e6:.2f} M rows/s")
     print(f"  load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     if args.keep is None:
         csv.unlink()

@@ -118,14 +118,20 @@ def write_single_axis_csv(path: Path, rng: np.random.Generator, force: bool) -> 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--force", action="store_true", help="overwrite existing fixtures")
+    ap.add_argument("--out", type=Path, default=OUT, help=f"output folder (default {OUT.relative_to(ROOT)})")
     args = ap.parse_args()
-    OUT.mkdir(parents=True, exist_ok=True)
+    make_all(args.out, force=args.force)
+    for p in sorted(args.out.iterdir()):
+        print(f"{p}  {p.stat().st_size / 1024:.0f} KiB")
+
+
+def make_all(out: Path, *, force: bool = False) -> None:
+    """Write the three fixtures into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(SEED).spawn(3)]
-    write_bench_csv(OUT / "static_imu_bench.csv", streams[0], args.force)
-    write_canonical_h5(OUT / "static_imu.h5", streams[1], args.force)
-    write_single_axis_csv(OUT / "single_axis_gyro.csv", streams[2], args.force)
-    for p in sorted(OUT.iterdir()):
-        print(f"{p.relative_to(ROOT)}  {p.stat().st_size / 1024:.0f} KiB")
+    write_bench_csv(out / "static_imu_bench.csv", streams[0], force)
+    write_canonical_h5(out / "static_imu.h5", streams[1], force)
+    write_single_axis_csv(out / "single_axis_gyro.csv", streams[2], force)
 
 
 if __name__ == "__main__":

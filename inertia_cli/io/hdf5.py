@@ -276,7 +276,7 @@ class Hdf5RecordingWriter:
                     buf = self._buf[name]
                     buf[self._fill :] = 0.0
                     self._ds[name].id.write_direct_chunk(
-                        (idx * CHUNK_SAMPLES,), _compress_chunk(buf, name == "time_s")
+                        (idx * CHUNK_SAMPLES,), _compress_chunk(buf, name == "time_s", self._fill)
                     )
         finally:
             self._pool.shutdown(wait=True, cancel_futures=True)
@@ -298,7 +298,7 @@ def _plane_entropy_bits(plane: NDArray[np.uint8]) -> float:
     return float(np.log2(n) - float((counts * _LOG2[counts - 1]).sum()) / n)
 
 
-def _compress_chunk(data: NDArray[np.float64], smooth: bool) -> bytes:
+def _compress_chunk(data: NDArray[np.float64], smooth: bool, valid: int | None = None) -> bytes:
     """One chunk through the HDF5 shuffle filter, then as a zlib stream (the deflate filter).
 
     The time axis (``smooth``) is deflated at level 1. For channels, each of the 8 byte planes
@@ -309,22 +309,31 @@ def _compress_chunk(data: NDArray[np.float64], smooth: bool) -> bytes:
     planes = np.ascontiguousarray(data.view(np.uint8).reshape(-1, 8).T)
     if smooth:
         return zlib.compress(planes.tobytes(), GZIP_LEVEL)
+    valid = data.size if valid is None else valid  # samples after ``valid`` are padding
     out = [b"\x78\x01"]  # zlib header: deflate, 32 KiB window, fastest
     adler = 1
     for plane in planes:
-        raw = plane.tobytes()
-        adler = zlib.adler32(raw, adler)
-        bits = _plane_entropy_bits(plane)
-        if bits > _STORE_ENTROPY_BITS:
-            for i in range(0, len(raw), 65535):  # stored blocks (BFINAL=0, BTYPE=00), byte aligned
-                blk = raw[i : i + 65535]
-                out.append(struct.pack("<BHH", 0, len(blk), len(blk) ^ 0xFFFF))
-                out.append(blk)
-        else:
-            # nearly constant planes have runs worth matching; the others only need coding
-            strategy = zlib.Z_DEFAULT_STRATEGY if bits < 2.0 else zlib.Z_HUFFMAN_ONLY
-            co = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, -15, 8, strategy)
-            out.append(co.compress(raw) + co.flush(zlib.Z_SYNC_FLUSH))  # non-final, byte aligned
+        adler = zlib.adler32(plane.tobytes(), adler)
+        for seg in (plane[:valid], plane[valid:]):
+            if seg.size:
+                out.append(_deflate_segment(seg))
     out.append(b"\x01\x00\x00\xff\xff")  # final, empty stored block
     out.append(struct.pack(">I", adler & 0xFFFFFFFF))
     return b"".join(out)
+
+
+def _deflate_segment(seg: NDArray[np.uint8]) -> bytes:
+    """Non-final deflate blocks, ending byte aligned, coding ``seg`` by its entropy."""
+    raw = seg.tobytes()
+    bits = _plane_entropy_bits(seg)
+    if bits > _STORE_ENTROPY_BITS:  # stored blocks (BFINAL=0, BTYPE=00)
+        parts = []
+        for i in range(0, len(raw), 65535):
+            blk = raw[i : i + 65535]
+            parts.append(struct.pack("<BHH", 0, len(blk), len(blk) ^ 0xFFFF))
+            parts.append(blk)
+        return b"".join(parts)
+    # nearly constant planes have runs worth matching; the others only need coding
+    strategy = zlib.Z_DEFAULT_STRATEGY if bits < 2.0 else zlib.Z_HUFFMAN_ONLY
+    co = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, -15, 8, strategy)
+    return co.compress(raw) + co.flush(zlib.Z_SYNC_FLUSH)
