@@ -493,3 +493,5 @@ class CsvRecordingWriter:
 
     def close(self) -> None:
         self._fh.close()
+
+    abort = close

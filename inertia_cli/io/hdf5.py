@@ -264,6 +264,12 @@ class Hdf5RecordingWriter:
     def set_attr(self, key: str, value: Any) -> None:
         self._g.attrs[key] = value
 
+    def abort(self) -> None:
+        """Drop pending work and close the file (its content is being discarded)."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pending.clear()
+        self._f.close()
+
     def close(self) -> None:
         try:
             while self._pending:

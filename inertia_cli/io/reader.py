@@ -203,6 +203,10 @@ class RecordingStream:
         return res
 
     def close(self) -> None:
+        """Stop the reader (its worker threads) and close the file."""
+        close_chunks = getattr(self._src.chunks, "close", None)
+        if close_chunks is not None:
+            close_chunks()
         self._src.close()
 
     def __enter__(self) -> RecordingStream:

@@ -141,9 +141,12 @@ class RecordingWriter:
         self._backend = self._stack = None
         try:
             if backend is not None:
-                if exc_type is None and self.n_gaps and hasattr(backend, "set_attr"):
-                    backend.set_attr("gap_count", self.n_gaps)
-                backend.close()
+                if exc_type is not None:
+                    backend.abort()  # the temporary file is removed below: skip flushing it
+                else:
+                    if self.n_gaps and hasattr(backend, "set_attr"):
+                        backend.set_attr("gap_count", self.n_gaps)
+                    backend.close()
         except BaseException as close_exc:
             if stack is not None:
                 stack.__exit__(type(close_exc), close_exc, close_exc.__traceback__)

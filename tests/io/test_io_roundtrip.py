@@ -113,3 +113,36 @@ def test_hdf5_compression_is_lossless_for_every_kind_of_data(tmp_path: Path, rng
             np.testing.assert_array_equal(ds[65530:65540], a[65530:65540])  # across a chunk edge
         np.testing.assert_array_equal(f["imu"]["time_s"][:], rec.time_s)
     assert out.stat().st_size < 0.9 * 5 * 8 * n  # it did compress
+
+
+@pytest.mark.parametrize("suffix", [".h5", ".csv.gz"])
+def test_interrupted_write_leaves_nothing(tmp_path: Path, suffix: str) -> None:
+    out = tmp_path / f"big{suffix}"
+    with pytest.raises(KeyboardInterrupt):
+        with open_recording_writer(out, ["gyro_x"], 100.0) as w:
+            for k in range(5):
+                w.append(None, {"gyro_x": np.full(70_000, 1e-4 * k)})
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ingest_json_and_round_trip_through_the_cli(cli, tmp_path: Path, fixtures_dir: Path) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    src = fixtures_dir / "recordings" / "static_imu_bench.csv"
+    out = tmp_path / "b.h5"
+    r = cli("ingest", src, "-o", out, "--json")
+    assert r.exit_code == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["schema"] == "inertia.ingest/1" and d["output"] == str(out)
+    assert d["summary"]["schema"] == "inertia.recording-summary/1"
+    assert d["summary"]["channels"]["gyro_x"]["unit"] == "rad/s"
+    assert d["summary"]["channels"]["gyro_x"]["input_unit"] == "deg/h"
+    r2 = cli("info", out, "--json")
+    d2 = json.loads(r2.stdout)
+    for name, ch in d["summary"]["channels"].items():  # same numbers, whichever file is read
+        for key in ("mean", "min", "max"):
+            assert d2["channels"][name][key] == ch[key], (name, key)
+        assert d2["channels"][name]["std"] == pytest.approx(ch["std"], rel=1e-12)
+    text = cli("info", out).stdout
+    assert "sensor       id NAV-IMU-0042" in text and "deg/h" in text and " mg" in text and " ug" in text
