@@ -56,6 +56,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=10.0)
     ap.add_argument("--keep", type=Path, default=None, help="folder to keep the CSV in (reused if present)")
+    ap.add_argument("--read", action="store_true", help="also time read_recording (whole file into memory)")
     args = ap.parse_args()
     folder = args.keep or Path(tempfile.mkdtemp(prefix="inertia-bench-"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -103,6 +104,15 @@ def main() -> None:
     est = start_cpu + max(m, c / 2)
     print(f"  start-up (python + imports of inertia_cli.cli and .api): wall {start_wall:.2f} s, CPU {start_cpu:.2f} s; "
           f"idle-machine estimate end to end ~ {est:.2f} s = {n / est / 1e6:.2f} M rows/s")
+    if args.read:
+        t0 = time.perf_counter()
+        code = f"from inertia_cli.io import read_recording; r = read_recording({str(csv)!r}); print(r.n_samples)"
+        subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True)
+        wall = time.perf_counter() - t0
+        rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # max over the children so far
+        data_mb = n * 7 * 8 / 1e6
+        print(f"  read_recording (in memory): {wall:.2f} s, peak RSS {rss:.0f} MB for {data_mb:.0f} MB of float64 "
+              f"from a {csv.stat().st_size / 1e6:.0f} MB CSV")
     print(f"  load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     if args.keep is None:
         csv.unlink()

@@ -233,10 +233,10 @@ def open_csv_source(
 
     meta_kw, rate, gap_count = meta_from_attrs(meta_attrs, where=where) if meta_attrs else ({}, None, 0)
 
+    per_line_bytes = (sum(len(d.encode("utf-8")) + 1 for d in data) / len(data)) if data else 64.0
     total_rows = None
     if not is_gzip_path(path) and data:
-        per_line = sum(len(d) + 1 for d in data) / len(data)
-        total_rows = max(1, int(os.path.getsize(path) / per_line))
+        total_rows = max(1, int(os.path.getsize(path) / per_line_bytes))
     if complete:
         total_rows = len([ln for ln in lines[header_idx + 1 :] if ln.strip()])
 
@@ -263,7 +263,6 @@ def open_csv_source(
         return f"line {skip + r + 1}"
 
     dtypes = {i: np.float64 for i in usecols}
-    per_line_bytes = (sum(len(d.encode("utf-8")) + 1 for d in data) / len(data)) if data else 64.0
     block_bytes = max(_MIN_BLOCK_BYTES, int(chunk_rows * per_line_bytes))
 
     def columns_of(df: pd.DataFrame) -> tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]:
