@@ -5,10 +5,10 @@ Run from the repository root::
     python benchmarks/ingest.py [--hours 10] [--keep DIR]
 
 The CSV is generated in a temporary folder (bench units: time_s, gyros in deg/h with 6
-decimals, accels in g with 9 decimals; about 300 MB). The ingest then runs as a separate
-process, ``python -m inertia_cli ingest big.csv -o big.h5 --quiet``, so the figures are end to
-end (interpreter start-up, parse, validate, write) and the peak memory is that process's
-maximum resident set size. Targets (issue 2): >= 1.5 million rows/s and < 1 GB peak.
+decimals, accels in g with 9 decimals; about 270 MB). The ingest then runs as a separate
+process (``inertia ingest big.csv -o big.h5 --quiet --json`` through ``inertia_cli.cli.main``),
+so the figures are end to end (interpreter start-up, parse, validate, write) and the peak memory
+is that process's own peak resident set (``VmHWM``). Targets (issue 2): >= 1.5 million rows/s and < 1 GB peak.
 """
 
 from __future__ import annotations
@@ -25,6 +25,23 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+# The child reports its own peak resident set (VmHWM starts afresh at exec, unlike the
+# parent's ru_maxrss that a forked child may inherit).
+_HWM = (
+    "import sys\n"
+    "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]\n"
+    "sys.stderr.write(f'VmHWM_kB={hwm}\\n')\n"
+)
+_CHILD = "import sys\nfrom inertia_cli.cli import main\nrc = main(sys.argv[1:])\n" + _HWM + "sys.exit(rc)\n"
+
+
+def _peak_mb(stderr: str) -> float:
+    for line in stderr.splitlines():
+        if line.startswith("VmHWM_kB="):
+            return int(line.split("=")[1]) / 1024
+    return float("nan")
 
 
 def make_csv(path: Path, hours: float, fs: float = 100.0, seed: int = 1) -> int:
@@ -68,7 +85,7 @@ def main() -> None:
         print(f"generated {n:,} rows, {csv.stat().st_size / 1e6:.0f} MB in {time.perf_counter() - t0:.1f} s")
     n = int(round(args.hours * 3600 * 100))
     out.unlink(missing_ok=True)
-    cmd = [sys.executable, "-m", "inertia_cli", "ingest", str(csv), "-o", str(out), "--quiet", "--json"]
+    cmd = [sys.executable, "-c", _CHILD, "ingest", str(csv), "-o", str(out), "--quiet", "--json"]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -76,7 +93,7 @@ def main() -> None:
         print(proc.stderr, file=sys.stderr)
         raise SystemExit(f"ingest failed with exit code {proc.returncode}")
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    peak_mb = ru.ru_maxrss / 1024  # Linux: KiB
+    peak_mb = _peak_mb(proc.stderr)
     cpu = ru.ru_utime + ru.ru_stime
     print(f"ingest {n:,} rows: {wall:.2f} s end to end = {n / wall / 1e6:.2f} M rows/s "
           f"(target >= 1.5), peak RSS {peak_mb:.0f} MB (target < 1000)")
@@ -106,10 +123,10 @@ def main() -> None:
           f"idle-machine estimate end to end ~ {est:.2f} s = {n / est / 1e6:.2f} M rows/s")
     if args.read:
         t0 = time.perf_counter()
-        code = f"from inertia_cli.io import read_recording; r = read_recording({str(csv)!r}); print(r.n_samples)"
-        subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True)
+        code = f"from inertia_cli.io import read_recording; r = read_recording({str(csv)!r})\n" + _HWM
+        proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True, text=True)
         wall = time.perf_counter() - t0
-        rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # max over the children so far
+        rss = _peak_mb(proc.stderr)
         data_mb = n * 7 * 8 / 1e6
         print(f"  read_recording (in memory): {wall:.2f} s, peak RSS {rss:.0f} MB for {data_mb:.0f} MB of float64 "
               f"from a {csv.stat().st_size / 1e6:.0f} MB CSV")
