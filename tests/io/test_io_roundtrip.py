@@ -146,3 +146,28 @@ def test_ingest_json_and_round_trip_through_the_cli(cli, tmp_path: Path, fixture
         assert d2["channels"][name]["std"] == pytest.approx(ch["std"], rel=1e-12)
     text = cli("info", out).stdout
     assert "sensor       id NAV-IMU-0042" in text and "deg/h" in text and " mg" in text and " ug" in text
+
+
+class _FakeTTY:
+    def __init__(self) -> None:
+        self.text = ""
+
+    def isatty(self) -> bool:
+        return True
+
+    def write(self, s: str) -> int:
+        self.text += s
+        return len(s)
+
+    def flush(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_progress_bar_only_on_a_terminal_and_not_quiet(monkeypatch, fixtures_dir: Path, quiet: bool) -> None:  # type: ignore[no-untyped-def]
+    import sys
+
+    tty = _FakeTTY()
+    monkeypatch.setattr(sys, "stderr", tty)
+    read_recording(fixtures_dir / "recordings" / "static_imu_bench.csv", quiet=quiet)
+    assert ("reading static_imu_bench.csv" in tty.text) is (not quiet)
