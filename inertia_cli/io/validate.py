@@ -303,6 +303,8 @@ class StreamChecker:
             )
 
     def _check_clipped(self, name: str, st: ChannelStats) -> None:
+        if len(st.top) > 1 and st.top[1][0] == st.bottom[0][0]:
+            return  # two levels only: a signal below one quantization step, not a clipped one
         need = max(CLIP_MIN_COUNT, CLIP_MIN_FRACTION * st.n)
         for side, ext in (("maximum", st.top), ("minimum", st.bottom)):
             count = ext[0][1]

@@ -154,6 +154,8 @@ def test_quantized_but_unclipped_channel_passes(cli, write_csv) -> None:  # type
     cols = static_table(2000)
     cols["gyro_x"] = np.round(cols["gyro_x"])  # a handful of levels, rarest at the extremes
     assert cli("info", _edit(write_csv, cols)).exit_code == 0
+    cols["gyro_x"] = (np.arange(2000) % 10 == 0) * 1.0 + 10.0  # two levels (noise below 1 LSB)
+    assert cli("info", _edit(write_csv, cols, name="two.csv")).exit_code == 0
 
 
 @pytest.mark.parametrize(
