@@ -204,7 +204,8 @@ def synth(
         path, names = None, rec.channel_names
     else:
         rec = None
-        with Progress(n, "writing", quiet=quiet) as prog:
+        n_ch = len(channels) if channels is not None else (len(model.channels) if model is not None else 6)
+        with Progress(2 * n * n_ch, "synthesizing", quiet=quiet) as prog:
             path = write_synthesized(output, model, duration_s, sample_rate_hz, rng=rng, force=force,
                                      progress=prog, **opts)  # type: ignore[arg-type]
         names = tuple(channels) if channels is not None else (

@@ -538,6 +538,7 @@ def _generate_channels(
     color: Color | None,
     level: float | Mapping[str, float] | None,
     channels: Sequence[str] | None,
+    progress: Any = None,
 ) -> dict[str, NDArray[np.float64]]:
     rngs = _channel_rngs(_check_rng(rng))
     if model is not None:
@@ -567,6 +568,8 @@ def _generate_channels(
         if not noise_only:
             y += static_signal(c, lat)
         out[c] = y
+        if progress is not None:
+            progress.advance(n)
     return out
 
 
@@ -648,7 +651,9 @@ def write_synthesized(
 
     The data are identical to :func:`synthesize_recording` with the same generator state. The
     file is written by :func:`inertia_cli.io.open_recording_writer` (format from the suffix,
-    atomic, never overwritten without ``force``). Memory: 8 bytes per sample and channel kept,
+    atomic, never overwritten without ``force``). ``progress`` (anything with ``advance(k)``)
+    counts 2 x samples x channels: generation, then writing. Memory: 8 bytes per sample and
+    channel kept,
     plus about 50 bytes per sample while one channel is built (24 h at 100 Hz, six channels:
     about 1 GB peak).
     """
@@ -659,7 +664,8 @@ def write_synthesized(
     fs = float(sample_rate_hz)
     n = _n_from_duration(duration_s, fs)
     chans = _generate_channels(
-        model, n, fs, rng, lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels
+        model, n, fs, rng, lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels,
+        progress=progress,
     )
     meta = _meta(model, lat_rad, noise_only, color, level)
     step = max(int(chunk_samples), 1)
@@ -669,7 +675,7 @@ def write_synthesized(
             t = np.arange(start, stop, dtype=np.float64) / fs
             writer.append(t, {c: a[start:stop] for c, a in chans.items()})
             if progress is not None:
-                progress.advance(stop - start)
+                progress.advance((stop - start) * len(chans))
     return Path(path)
 
 
