@@ -155,6 +155,12 @@ def _aliased_inverse_cube(u: NDArray[np.float64]) -> NDArray[np.float64]:
     return r * r * r + np.interp(u, grid, rest)
 
 
+def _flicker_gain2_block(j0: int, j1: int, m_len: int) -> NDArray[np.float64]:
+    """|H|^2 per unit B^2 at bins j0 <= j < j1 (j0 >= 1): see :func:`_flicker_gain2`."""
+    u = np.arange(j0, j1, dtype=np.float64) / m_len
+    return np.sin(np.pi * u) ** 2 / np.pi**2 * _aliased_inverse_cube(u) / (2.0 * np.pi)
+
+
 @_size_cached
 def _flicker_gain2(m_len: int) -> NDArray[np.float64]:
     """|H|^2 per unit B^2 on the grid: per-sample spectrum of the sample-averaged flicker.
@@ -162,10 +168,8 @@ def _flicker_gain2(m_len: int) -> NDArray[np.float64]:
     Continuous two-sided PSD B^2/(2 pi |f|), averaged over dt and sampled (aliased):
     S_d(u) dt^-1 = (1/(2 pi)) sin^2(pi u)/pi^2 * sum_k 1/|u+k|^3, u = f dt. DC is set to 0.
     """
-    u = _u_grid(m_len)
-    g = np.zeros_like(u)
-    uu = u[1:]
-    g[1:] = np.sin(np.pi * uu) ** 2 / np.pi**2 * _aliased_inverse_cube(uu) / (2.0 * np.pi)
+    g = np.zeros(m_len // 2 + 1)
+    g[1:] = _flicker_gain2_block(1, m_len // 2 + 1, m_len)
     g.flags.writeable = False
     return g
 
@@ -211,9 +215,19 @@ def _spectral(h: NDArray[np.float32], n: int, n_series: int, rng: np.random.Gene
     return y[:, :n]
 
 
-@_size_cached
+@lru_cache(maxsize=2)
 def _flicker_gain2_f32(m_len: int) -> NDArray[np.float32]:
-    g = _flicker_gain2(m_len).astype(_F32)
+    """Single-precision :func:`_flicker_gain2`, built in blocks and cached for any length.
+
+    Long records reuse it for every channel (24 h at 100 Hz: 69 MB); the two most recent
+    lengths are kept.
+    """
+    nb = m_len // 2 + 1
+    g = np.zeros(nb, dtype=_F32)
+    step = 1 << 20
+    for j0 in range(1, nb, step):
+        j1 = min(j0 + step, nb)
+        g[j0:j1] = _flicker_gain2_block(j0, j1, m_len)
     g.flags.writeable = False
     return g
 
