@@ -38,33 +38,39 @@ CASES = {
 }
 
 
-def _time(fn, repeat: int) -> tuple[float, float]:
+def _time(fn, repeat: int) -> tuple[float, float, float]:
+    """(cold wall time, best warm wall time, best warm CPU time) [s]."""
     t0 = time.perf_counter()
     fn()
     cold = time.perf_counter() - t0
-    best = float("inf")
+    best = cpu = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         best = min(best, time.perf_counter() - t0)
-    return cold, best
+        cpu = min(cpu, time.process_time() - c0)
+    return cold, best, cpu
 
 
 def throughput(sizes: list[int], repeat: int) -> None:
     rng = np.random.default_rng(1)
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(f"{'case':26s} {'n':>10s} {'cold M/s':>9s} {'warm M/s':>9s}")
+    print("M/s = million samples per second per channel; 'cpu' uses process CPU time, which is")
+    print("less sensitive to other processes on a shared machine than wall time")
+    print(f"{'case':26s} {'n':>10s} {'cold M/s':>9s} {'warm M/s':>9s} {'cpu M/s':>8s}")
+
+    def row(name: str, n: int, fn, per_call: int) -> None:
+        cold, best, cpu = _time(fn, repeat)
+        print(f"{name:26s} {n:10d} {per_call / cold / 1e6:9.1f} {per_call / best / 1e6:9.1f} {per_call / cpu / 1e6:8.1f}")
+
     for name, ch in CASES.items():
         for n in sizes:
-            cold, best = _time(lambda: synthesize_channel(ch, n, 100.0, rng=rng), repeat)
-            print(f"{name:26s} {n:10d} {n / cold / 1e6:9.1f} {n / best / 1e6:9.1f}")
+            row(name, n, lambda: synthesize_channel(ch, n, 100.0, rng=rng), n)
     n = sizes[0]
     for color in ("violet", "blue", "white", "pink", "red"):
-        cold, best = _time(lambda: color_noise(color, n, 10.0, 1e-3, rng=rng), repeat)
-        print(f"{'colour ' + color:26s} {n:10d} {n / cold / 1e6:9.1f} {n / best / 1e6:9.1f}")
-    ms = 64
-    cold, best = _time(lambda: synthesize_channel(CASES["N+B+K"], 9000, 10.0, rng=rng, n_series=ms), repeat)
-    print(f"{'N+B+K n_series=64':26s} {9000:10d} {'':9s} {ms * 9000 / best / 1e6:9.1f}")
+        row("colour " + color, n, lambda: color_noise(color, n, 10.0, 1e-3, rng=rng), n)
+    row("N+B+K n_series=64", 9000,
+        lambda: synthesize_channel(CASES["N+B+K"], 9000, 10.0, rng=rng, n_series=64), 64 * 9000)
 
 
 _MEMORY_CHILD = r"""
