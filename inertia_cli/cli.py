@@ -151,14 +151,259 @@ def info_cmd(
 # =========================================================================================
 
 
+# ---- synth (issue 4, part A) --------------------------------------------------------------
+
+
+def _parse_level(text: Optional[str]) -> "float | dict[str, float] | None":
+    """``--level 1e-5`` or ``--level gyro=4.8e-9,accel=1e-5`` (SI units of the channels)."""
+    if text is None:
+        return None
+    from .errors import UsageError
+
+    try:
+        if "=" not in text:
+            return float(text)
+        return {k.strip(): float(v) for k, v in (item.split("=", 1) for item in text.split(","))}
+    except ValueError:
+        raise UsageError(f"--level {text!r}: expected a number or kind=number pairs, e.g. gyro=4.8e-9,accel=1e-5") from None
+
+
+@app.command("synth")
+def synth_cmd(
+    model: Annotated[Optional[Path], typer.Argument(help="Noise-model JSON (inertia.noise-model/1); omit with --color.")] = None,
+    duration: Annotated[float, typer.Option("--duration", help="Duration in seconds.")] = ...,  # type: ignore[assignment]
+    rate: Annotated[Optional[float], typer.Option("--rate", help="Sample rate [Hz] (default: the model's).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Random seed (default: a fresh one, printed).")] = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output recording: .h5, .hdf5, .csv or .csv.gz.")] = ...,  # type: ignore[assignment]
+    lat_deg: Annotated[float, typer.Option("--lat-deg", help="Latitude of the static signal, degrees.")] = 45.0,
+    noise_only: Annotated[bool, typer.Option("--noise-only", help="No gravity / Earth rate, noise only.")] = False,
+    color: Annotated[Optional[str], typer.Option("--color", help="Paper colour noise: violet, blue, white, pink or red.")] = None,
+    level: Annotated[Optional[str], typer.Option("--level", help="Colour level [SI]: per-sample driving std; X or gyro=X,accel=Y.")] = None,
+    channels: Annotated[Optional[str], typer.Option("--channels", help="Channels to generate, e.g. gyro_x,gyro_y.")] = None,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Synthesize a static recording whose noise has a model's exact Allan variance (or a paper colour)."""
+    from .api import synth
+    from .report.json import dumps_json
+    from .report.synth_text import render_synth
+    from .units import DEG_TO_RAD
+
+    res = synth(model, duration_s=duration, sample_rate_hz=rate, output=output, seed=seed,
+                lat_rad=lat_deg * DEG_TO_RAD, noise_only=noise_only, color=color, level=_parse_level(level),
+                channels=[c.strip() for c in channels.split(",")] if channels else None, force=force, quiet=quiet)
+    _echo(dumps_json(res) if json_ else render_synth(res))
+    return 0
+
+
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================
 
 
+def _triple(text: Optional[str], what: str) -> Optional[tuple[float, float, float]]:
+    """Parse "X,Y,Z" into three floats (None passes through)."""
+    if text is None:
+        return None
+    from .errors import UsageError
+
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        raise UsageError(f"{what}: expected three comma-separated numbers, got {text!r}") from None
+    if len(vals) != 3:
+        raise UsageError(f"{what}: expected three comma-separated numbers, got {text!r}")
+    return vals  # type: ignore[return-value]
+
+
+@app.command("align")
+def align_cmd(
+    scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Scenario file (TOML, keys in docs/alignment.md).")] = None,
+    aligner: Annotated[Optional[str], typer.Option("--aligner", help="two-stage | optimization | both.")] = None,
+    optimizer: Annotated[Optional[str], typer.Option("--optimizer", help="sd | fr | pr | hs | dfp | bfgs.")] = None,
+    priority: Annotated[Optional[str], typer.Option("--priority", help="speed | accuracy | balance.")] = None,
+    noise_model: Annotated[Optional[Path], typer.Option("--noise-model", help="NoiseModel JSON driving the sensor noise.")] = None,
+    noise_color: Annotated[Optional[str], typer.Option("--noise-color", help="violet | blue | white | pink | red.")] = None,
+    noise_level: Annotated[Optional[float], typer.Option("--noise-level", help="Multiplier of the paper levels (1e-3 deg/h, 1e-5 m/s^2).")] = None,
+    lat_deg: Annotated[Optional[float], typer.Option("--lat-deg", help="Latitude [deg], negative south (default 45).")] = None,
+    initial_deg: Annotated[Optional[str], typer.Option("--initial-deg", help="Initial errors ROLL,PITCH,HEADING [deg] (default 4,4,-4).")] = None,
+    tolerance_deg: Annotated[Optional[float], typer.Option("--tolerance-deg", help="Half-width of the tube [deg] (0.05).")] = None,
+    t_max_s: Annotated[Optional[float], typer.Option("--t-max-s", help="Simulated time [s] (900).")] = None,
+    sample_rate_hz: Annotated[Optional[float], typer.Option("--sample-rate-hz", help="Simulation rate [Hz] (10).")] = None,
+    runs: Annotated[Optional[int], typer.Option("--runs", help="Monte Carlo runs (1).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Root seed (default: fresh, reported).")] = None,
+    gyro_bias_deg_h: Annotated[Optional[str], typer.Option("--gyro-bias-deg-h", help="Gyro biases X,Y,Z [deg/h] (E, N, U).")] = None,
+    accel_bias_m_s2: Annotated[Optional[str], typer.Option("--accel-bias-m-s2", help="Accelerometer biases X,Y,Z [m/s^2].")] = None,
+    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Write the inertia.alignment/1 JSON here.")] = None,
+    plot: Annotated[Optional[Path], typer.Option("--plot", help="Write the transients figure (PNG, PDF or SVG).")] = None,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Simulate platform-INS initial alignment (two-stage and optimization aligners) on a static pad."""
+    from .api import align
+    from .io.output import atomic_write_text, check_writable
+    from .report.align_report import alignment_text
+    from .report.json import dumps_json
+    from .report.progress import Progress
+    from .units import DEG_TO_RAD, DPH_TO_RAD_S
+
+    for p in (output, plot):
+        if p is not None:
+            check_writable(p, force=force)
+    ini = _triple(initial_deg, "--initial-deg")
+    gb, ab = _triple(gyro_bias_deg_h, "--gyro-bias-deg-h"), _triple(accel_bias_m_s2, "--accel-bias-m-s2")
+    with Progress(runs, "align", quiet=quiet) as prog:
+        res = align(
+            scenario, noise_model_path=noise_model, progress=prog, aligner=aligner, optimizer=optimizer,
+            priority=priority, noise_color=noise_color, noise_level=noise_level,
+            lat_rad=None if lat_deg is None else lat_deg * DEG_TO_RAD,
+            initial_rad=None if ini is None else (ini[1] * DEG_TO_RAD, ini[0] * DEG_TO_RAD, ini[2] * DEG_TO_RAD),
+            tolerance_rad=None if tolerance_deg is None else tolerance_deg * DEG_TO_RAD, t_max_s=t_max_s,
+            sample_rate_hz=sample_rate_hz, runs=runs, seed=seed,
+            gyro_bias_rad_s=None if gb is None else [v * DPH_TO_RAD_S for v in gb], accel_bias_m_s2=ab,
+        )
+    d = res.to_dict()
+    text = dumps_json(d)
+    if output is not None:
+        atomic_write_text(output, text, force=force)
+    if plot is not None:
+        from .report.align_plot import plot_transients
+
+        plot_transients(res, plot, force=force)
+    _echo(text if json_ else alignment_text(d))
+    return 0
+
+
+reproduce_app = typer.Typer(help="Reproduce published results.", no_args_is_help=True)
+app.add_typer(reproduce_app, name="reproduce")
+
+
+@reproduce_app.command("paper")
+def reproduce_paper_cmd(
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output folder.")] = Path("paper-reproduction"),
+    runs: Annotated[int, typer.Option("--runs", help="Monte Carlo runs per noise case.")] = 30,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Root seed (default 20261212).")] = None,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """The paper's set-up (no noise and five colours) through both aligners: Tables 2 and 3 beside the paper's."""
+    from .api import reproduce_paper
+    from .ins.reproduce import write_reproduction
+    from .report.json import dumps_json
+    from .report.progress import Progress
+
+    if runs < 1:
+        from .errors import UsageError
+
+        raise UsageError(f"--runs: expected >= 1, got {runs}")
+    with Progress(6 * runs, "reproduce", quiet=quiet) as prog:
+        rep = reproduce_paper(runs=runs, seed=seed, progress=prog)
+    files = write_reproduction(rep, output, force=force)
+    if json_:
+        _echo(dumps_json({"tables": rep.to_dict()["table2"], "table3": rep.to_dict()["table3"],
+                          "checks": rep.checks(), "files": [str(f) for f in files]}))
+    else:
+        _echo((output / "tables.md").read_text(encoding="utf-8") + "\nwritten: " + ", ".join(str(f) for f in files))
+    return 0
+
+
 # =========================================================================================
 # predict / qualify / report (issue 6)
 # =========================================================================================
+
+
+def _command_line() -> str:
+    """The command line as typed, for reports (``inertia ...``); in-process calls say so."""
+    import shlex
+
+    if Path(sys.argv[0]).name not in ("inertia", "__main__.py"):
+        return "inertia (called in-process)"
+    return " ".join(["inertia"] + [shlex.quote(a) for a in sys.argv[1:]])
+
+
+@app.command("predict")
+def predict_cmd(
+    recording: Annotated[Path, typer.Argument(help="A static recording (CSV, CSV.gz or HDF5).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Output folder (model.json, alignment.json, plots, report.html).")],
+    scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Alignment scenario (TOML, docs/alignment.md).")] = None,
+    runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
+    seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
+    unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Predict the alignment budget of a sensor from its recording (fit + both aligners)."""
+    from . import api
+    from .report.json import dumps_json
+    from .report.lot_text import budget_text
+
+    doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force,
+                      unseen=unseen, command=_command_line())
+    _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
+          + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
+    return 0
+
+
+@app.command("qualify")
+def qualify_cmd(
+    inputs: Annotated[list[str], typer.Argument(help="Recordings: files, folders (searched for .csv, .csv.gz, .h5, .hdf5) or globs.")],
+    spec: Annotated[Path, typer.Option("--spec", help="Qualification spec (TOML, docs/lot.md).")],
+    junit: Annotated[Optional[Path], typer.Option("--junit", help="Write JUnit XML (one test case per sensor and check).")] = None,
+    json_file: Annotated[Optional[str], typer.Option("--json", metavar="FILE", help="Write the full summary (inertia.qualify/1) to FILE; '-' for stdout.")] = None,
+    report: Annotated[Optional[Path], typer.Option("--report", help="Write the self-contained HTML report.")] = None,
+    workers: Annotated[Optional[int], typer.Option("--workers", min=1, help="Local worker processes (default: all cores).")] = None,
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Lot seed (default: fresh, printed).")] = None,
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Qualify a lot of sensors against a spec: exit 0 all pass, 1 any fail or error, 3 all unreadable."""
+    from . import api
+    from .io.output import atomic_write_text, check_writable
+    from .report.json import dumps_json
+    from .report.junit import junit_xml
+    from .report.lot_text import qualify_text
+    from .report.progress import Progress
+
+    outs = [p for p in (junit, None if json_file in (None, "-") else Path(json_file), report) if p is not None]
+    for p in outs:
+        check_writable(p, force=force)
+    with Progress(None, "qualify", quiet=quiet) as bar:
+        summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler,
+                              command=_command_line(), progress=bar)
+    if junit is not None:
+        atomic_write_text(junit, junit_xml(summary), force=force)
+    if json_file is not None and json_file != "-":
+        atomic_write_text(json_file, dumps_json(summary), force=force)
+    if report is not None:
+        atomic_write_text(report, api.render_report([summary], command=summary["command"]), force=force)
+    _echo(dumps_json(summary) if json_file == "-" else qualify_text(summary))
+    return int(summary["exit_code"])
+
+
+@app.command("report")
+def report_cmd(
+    results: Annotated[list[Path], typer.Argument(help="inertia.qualify/1 or inertia.predict/1 JSON files, or predict output folders.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The HTML file to write.")],
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Render results as one self-contained HTML report (no network, images embedded)."""
+    from . import api
+    from .io.output import atomic_write_text, check_writable
+
+    check_writable(output, force=force)
+    docs = api.load_results(results)
+    atomic_write_text(output, api.render_report(docs, command=_command_line()), force=force)
+    if not quiet:
+        sys.stderr.write(f"inertia: wrote {output}\n")
+    return 0
+
 
 
 # =========================================================================================
