@@ -218,6 +218,63 @@ def synth(
     )
 
 
+# ---- fit (issue 4, part B) ----------------------------------------------------------------
+
+__all__ += ["fit", "export"]
+
+
+def fit(
+    recording: Recording | str | _PathLike[str],
+    *,
+    method: str = "weighted",
+    gauss_markov: int = 0,
+    terms: Sequence[str] = ("Q", "N", "B", "K", "R"),
+    channels: Sequence[str] | None = None,
+    diagnostics: bool = False,
+    columns: _Mapping[str, str] | str | None = None,
+    gyro_unit: str | None = None,
+    accel_unit: str | None = None,
+    rate_hz: float | None = None,
+    datasets: _Mapping[str, str] | str | None = None,
+    allow_gaps: bool = False,
+    quiet: bool = True,
+) -> Any:
+    """IEEE Std 952 noise-model fit of a recording (``inertia fit``).
+
+    ``recording`` is a :class:`~inertia_cli.model.Recording` or a path read with
+    :func:`inertia_cli.io.read_recording` and the reading options. Returns a
+    :class:`~inertia_cli.noise.fit.FitRun` (``.model`` the NoiseModel; with ``diagnostics``
+    also the ADEV with CIs and the PSD the plot shows). See
+    :func:`inertia_cli.noise.fit.fit_noise_model` for the method.
+    """
+    from .model import Recording as _Recording
+    from .noise.fit import fit_recording
+
+    if isinstance(recording, _Recording):
+        rec, source = recording, recording.meta.source if recording.meta is not None else None
+    else:
+        from .io import read_recording
+
+        rec = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
+                             rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
+        source = str(recording)
+    return fit_recording(rec, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
+                         diagnostics=diagnostics, source=source)
+
+
+def export(model: Any, fmt: str, path: str | _PathLike[str], *, force: bool = False, axis: str = "worst",
+           update_rate_hz: float | None = None) -> _Path:
+    """Write a NoiseModel (or a noise-model JSON path) for Kalibr, OpenVINS, MATLAB or as CSV.
+
+    See :mod:`inertia_cli.noise.export` for the conventions of each format.
+    """
+    from .noise.export import export_model
+    from .noise.model import NoiseModel, load_noise_model
+
+    m = model if isinstance(model, NoiseModel) else load_noise_model(model)
+    return export_model(m, fmt, path, force=force, axis=axis, update_rate_hz=update_rate_hz)
+
+
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================

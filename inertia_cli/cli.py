@@ -197,6 +197,59 @@ def synth_cmd(
     return 0
 
 
+# ---- fit (issue 4, part B) ----------------------------------------------------------------
+
+
+@app.command("fit")
+def fit_cmd(
+    input: Annotated[Path, typer.Argument(help="Static recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
+    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Write the model JSON (inertia.noise-model/1).")] = None,
+    method: Annotated[str, typer.Option("--method", help="weighted (joint EDF-weighted fit) or ieee-points (classic read-offs).")] = "weighted",
+    gauss_markov: Annotated[int, typer.Option("--gauss-markov", help="Add 0, 1 or 2 first-order Gauss-Markov terms.")] = 0,
+    terms: Annotated[str, typer.Option("--terms", help="IEEE terms to fit, e.g. N,B,K (the others are absent).")] = "Q,N,B,K,R",
+    channels: Annotated[Optional[str], typer.Option("--channels", help="Channels to fit, e.g. gyro_x,gyro_y.")] = None,
+    plot: Annotated[Optional[Path], typer.Option("--plot", help="Write a plot: ADEV with CIs, fitted terms, PSD vs model.")] = None,
+    export: Annotated[Optional[str], typer.Option("--export", help="Also export: kalibr, openvins, matlab or csv.")] = None,
+    export_file: Annotated[Optional[Path], typer.Option("--export-file", help="File for --export.")] = None,
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
+    allow_gaps: AllowGapsOpt = False,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Fit the IEEE 952 noise model (Q N B K R, with 68 % CIs and statuses) of a static recording."""
+    from .api import export as export_model, fit
+    from .errors import UsageError
+    from .io.output import check_writable
+    from .noise.model import save_noise_model
+    from .report.json import dumps_json
+    from .report.text import render_fit
+
+    if (export is None) != (export_file is None):
+        raise UsageError("--export and --export-file go together (e.g. --export kalibr --export-file imu.yaml)")
+    for p in (output, plot, export_file):
+        if p is not None:
+            check_writable(p, force=force)
+    run = fit(input, method=method, gauss_markov=gauss_markov, terms=[t.strip() for t in terms.split(",") if t.strip()],
+              channels=[c.strip() for c in channels.split(",")] if channels else None, diagnostics=plot is not None,
+              columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
+              datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
+    if output is not None:
+        save_noise_model(run.model, output, force=force)
+    if plot is not None:
+        from .report.fit_plot import plot_fit
+
+        plot_fit(run, plot, force=force)
+    if export is not None and export_file is not None:
+        export_model(run.model, export, export_file, force=force)
+    _echo(dumps_json(run) if json_ else render_fit(run.model))
+    return 0
+
+
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================

@@ -938,3 +938,64 @@ def fit_noise_model(
 
         raise UsageError("fit_noise_model: no channel selected")
     return NoiseModel(out, fs, dur, source)
+
+
+# -----------------------------------------------------------------------------------------
+# fit of a recording with the diagnostics a report or plot needs
+# -----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FitRun:
+    """Result of ``inertia fit``: the model, plus (when asked) what the plot shows.
+
+    ``allan`` is the overlapping ADEV at the fit's octave taus with CIs whose EDF uses the
+    fitted model's dominant noise; ``psd`` maps channel -> (f_hz, two-sided PSD) of the data
+    (Welch, Hann window, segments of 2^k samples, 50 % overlap, f = 0 left out).
+    :meth:`to_dict` is the model's JSON (``inertia.noise-model/1``).
+    """
+
+    model: NoiseModel
+    allan: Any = None
+    psd: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return self.model.to_dict()
+
+
+def welch_psd_two_sided(rate: NDArray[np.float64], sample_rate_hz: float, *, segments: int = 64) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Two-sided PSD [unit^2/Hz] of a rate series on f > 0 (Welch; docs/conventions.md).
+
+    scipy's one-sided density is halved: for real data S_two(f) = S_one(f)/2 on 0 < f < fs/2,
+    so white noise of IEEE coefficient N gives N^2. The f = 0 and Nyquist bins (which scipy
+    does not double) are left out.
+    """
+    from scipy.signal import welch
+
+    y = np.asarray(rate, dtype=np.float64)
+    nper = int(2 ** max(4, math.floor(math.log2(max(y.size // max(segments, 1), 16)))))
+    f, s = welch(y - y.mean(), fs=sample_rate_hz, window="hann", nperseg=nper, detrend="constant")
+    return f[1:-1], s[1:-1] / 2.0
+
+
+def fit_recording(
+    recording: Any,
+    *,
+    method: str = "weighted",
+    gauss_markov: int = 0,
+    terms: Sequence[str] = TERM_NAMES,
+    channels: Sequence[str] | None = None,
+    diagnostics: bool = False,
+    source: str | None = None,
+) -> FitRun:
+    """:func:`fit_noise_model` of a recording; with ``diagnostics`` also ADEV CIs and PSD."""
+    model = fit_noise_model(recording, method=method, gauss_markov=gauss_markov, terms=terms,
+                            channels=channels, source=source)
+    if not diagnostics:
+        return FitRun(model)
+    from .allan import compute_allan
+
+    names = list(model.channels)
+    allan = compute_allan(recording, taus="octave", channels=names, noise_model=model)
+    psd = {n: welch_psd_two_sided(recording.channels[n], recording.sample_rate_hz) for n in names}
+    return FitRun(model, allan, psd)

@@ -279,3 +279,110 @@ def test_six_hours_n_b_k_bias_and_coverage_over_20_seeds() -> None:
         assert 0.40 <= np.mean(inside[k]) <= 0.90, (k, np.mean(inside[k]))
     pooled = np.mean([inside[k] for k in truth])
     assert 0.55 <= pooled <= 0.80, pooled
+
+
+# --------------------------------------------------------------------------------------
+# fit_noise_model wiring, ieee-points against the weighted fit, Gauss-Markov on data
+# --------------------------------------------------------------------------------------
+
+
+def _recording(truth: dict[str, float], hours: float, fs: float, seed: int, kinds=("gyro",)):  # type: ignore[no-untyped-def]
+    from inertia_cli.noise.model import NoiseModel
+    from inertia_cli.noise.synth import synthesize_recording
+
+    models = [NoiseModel.from_coefficients(k, **truth) for k in kinds]
+    model = NoiseModel.merge(*models) if len(models) > 1 else models[0]
+    return synthesize_recording(model, hours * 3600, fs, rng=np.random.default_rng(seed), noise_only=True)
+
+
+def test_fit_noise_model_same_from_recording_and_from_allan() -> None:
+    from inertia_cli.noise.allan import compute_allan
+    from inertia_cli.noise.fit import fit_noise_model
+
+    rec = _recording(dict(N=2e-3, B=5e-4, K=3e-5), 1.0, 50.0, seed=3)
+    a = fit_noise_model(rec, channels=["gyro_x", "gyro_z"], source="synth")
+    b = fit_noise_model(compute_allan(rec, channels=["gyro_x", "gyro_z"]))
+    assert a.channel_names == ("gyro_x", "gyro_z") and a.source == "synth"
+    assert a.sample_rate_hz == 50.0 and a.duration_s == pytest.approx(3600.0)
+    for name in a.channels:
+        for t in "QNBKR":
+            assert a.channels[name].terms[t].value == pytest.approx(b.channels[name].terms[t].value, rel=1e-9)
+            assert a.channels[name].terms[t].status == b.channels[name].terms[t].status
+        fit = a.channels[name].fit
+        assert fit["method"] == "weighted" and fit["reduced_chi2"] > 0 and len(fit["taus_used"]) >= 10
+    # the model JSON round-trips through the team schema
+    from inertia_cli.noise.model import NoiseModel
+
+    again = NoiseModel.from_dict(a.to_dict())
+    assert again.channels["gyro_x"].terms["N"] == a.channels["gyro_x"].terms["N"]
+
+
+@pytest.mark.slow
+def test_ieee_points_biased_where_weighted_fit_is_not() -> None:
+    """Survey 6.2: single-point slopes over-estimate B when the terms overlap."""
+    from inertia_cli.noise.fit import fit_noise_model
+
+    truth = dict(N=2e-3, B=5e-4, K=3e-5)
+    rec = _recording(truth, 6.0, 100.0, seed=11)
+    w = fit_noise_model(rec).channels["gyro_x"]
+    p = fit_noise_model(rec, method="ieee-points").channels["gyro_x"]
+    assert p.fit["method"] == "ieee-points"
+    assert p.value("N") == pytest.approx(truth["N"], rel=0.01)
+    # B read off the minimum carries the N and K contributions: >= 15 % high (survey: +26 %)
+    assert p.value("B") / truth["B"] > 1.15
+    # the joint fit is within 3 of its own standard deviations (0.05 relative, survey 6.2)
+    assert abs(w.value("B") / truth["B"] - 1) < 0.15
+    assert w.terms["B"].ci68[0] < p.value("B")
+
+
+def test_gauss_markov_fit_on_synthesized_data() -> None:
+    from inertia_cli.noise.allan import allan_deviation
+    from inertia_cli.noise.model import ChannelNoise, GaussMarkov, Term
+    from inertia_cli.noise.synth import synthesize_channel
+    from inertia_cli.noise.taus import tau_grid
+
+    fs, n = 50.0, 2 * 3600 * 50
+    sigma, tc, N = 3e-4, 20.0, 1e-3
+    ch = ChannelNoise("gyro", {"N": Term(N)}, (GaussMarkov(sigma, tc),))
+    m = tau_grid("octave", n, fs, "oadev")
+    y = synthesize_channel(ch, n, fs, rng=np.random.default_rng(8), include_bias=False)
+    dev, _ = allan_deviation(y, fs, m)
+    fit = fit_avar(m / fs, dev**2, m, n, terms=("N",), gauss_markov=1)
+    (gm,) = fit.gauss_markov
+    # 2 h hold ~360 correlation times: sigma to a few %, tau_c to ~10 %
+    assert gm["sigma"] == pytest.approx(sigma, rel=0.1)
+    assert gm["tau_c_s"] == pytest.approx(tc, rel=0.3)
+    assert gm["sigma_ci68"][0] < gm["sigma"] < gm["sigma_ci68"][1]
+    assert fit.value["N"] == pytest.approx(N, rel=0.02)
+
+
+# --------------------------------------------------------------------------------------
+# CLI wiring (numerics are tested above)
+# --------------------------------------------------------------------------------------
+
+
+def test_cli_fit_outputs_and_exit_codes(cli, fixtures_dir, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    src = fixtures_dir / "recordings" / "static_imu_bench.csv"
+    out, yaml, png = tmp_path / "model.json", tmp_path / "imu.yaml", tmp_path / "fit.png"
+    r = cli("fit", src, "-o", out, "--export", "kalibr", "--export-file", yaml, "--plot", png, "-q")
+    assert r.exit_code == 0, r.stderr
+    assert "deg/sqrt(h)" in r.stdout and "upper-bound" in r.stdout
+    d = json.loads(out.read_text())
+    assert d["schema"] == "inertia.noise-model/1"
+    assert set(d["channels"]["gyro_x"]["terms"]) == set("QNBKR")
+    assert "gyroscope_noise_density" in yaml.read_text()
+    assert png.stat().st_size > 10_000
+    # --json on stdout equals the file
+    r = cli("fit", src, "--json", "--channels", "gyro_x", "--terms", "N,B,K")
+    assert r.exit_code == 0
+    j = json.loads(r.stdout)
+    assert list(j["channels"]) == ["gyro_x"] and j["channels"]["gyro_x"]["terms"]["Q"]["status"] == "absent"
+    # existing output without --force: exit 5, file untouched
+    before = out.read_text()
+    assert cli("fit", src, "-o", out).exit_code == 5
+    assert out.read_text() == before
+    assert cli("fit", src, "--method", "slopes").exit_code == 2
+    assert cli("fit", src, "--export", "kalibr").exit_code == 2
+    assert cli("fit", src, "--method", "ieee-points").exit_code == 0

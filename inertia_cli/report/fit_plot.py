@@ -1,0 +1,91 @@
+"""Plot of a noise-model fit (``inertia fit --plot fit.png``): render only, no fitting.
+
+Per channel, left: measured overlapping Allan deviation with its 68 % CI bars (EDF from the
+fitted model's dominant noise), the fitted total (detected terms only) and each term's curve
+(upper-bound terms dotted, at their bound). Right: the measured two-sided PSD (Welch) against the PSD the fitted
+model (detected terms) implies (docs/conventions.md). Values in SI, as in the JSON.
+Written with matplotlib's Agg backend through :func:`inertia_cli.io.output.atomic_output`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io.output import atomic_output
+
+__all__ = ["plot_fit"]
+
+_COLORS = {"Q": "tab:purple", "N": "tab:blue", "B": "tab:green", "K": "tab:orange", "R": "tab:red"}
+
+
+def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Draw ``run`` (a :class:`~inertia_cli.noise.fit.FitRun` with diagnostics) to ``path``.
+
+    The image format follows the suffix (png, pdf, svg).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..errors import UsageError
+
+    if run.allan is None or run.psd is None:
+        raise UsageError("plot_fit: the fit was run without diagnostics (api.fit(..., diagnostics=True))")
+    model = run.model
+    names = list(model.channels)
+    fig, axes = plt.subplots(len(names), 2, figsize=(11.0, 3.3 * len(names)), squeeze=False)
+    for row, name in enumerate(names):
+        full = model.channels[name]
+        # the fitted total and the implied PSD use the detected terms only (bounds are not values)
+        ch = dataclasses.replace(full, terms={
+            k: (t if t.status in ("fitted", "given") else dataclasses.replace(t, status="absent"))
+            for k, t in full.terms.items()
+        })
+        al = run.allan.channels[name]
+        ax = axes[row, 0]
+        tau = np.asarray(al.tau_s)
+        dev = np.asarray(al.dev)
+        yerr = np.vstack([dev - np.asarray(al.dev_lo), np.asarray(al.dev_hi) - dev])
+        ax.errorbar(tau, dev, yerr=yerr, fmt="o", ms=3, color="k", ecolor="0.5", capsize=2,
+                    label="measured (68 % CI)")
+        grid = np.logspace(np.log10(tau[0]), np.log10(tau[-1]), 200)
+        ax.loglog(grid, ch.adev(grid), color="k", lw=1.6, label="fitted total")
+        comps = full.avar_components(grid)
+        for term in ("Q", "N", "B", "K", "R"):
+            t = full.terms[term]
+            if t.status == "absent" or t.value <= 0:
+                continue
+            ls = "-" if t.status in ("fitted", "given") else ":"
+            ax.loglog(grid, np.sqrt(comps[term]), ls, color=_COLORS[term], lw=1,
+                      label=f"{term}{' (95 % bound)' if t.status == 'upper-bound' else ''}")
+        for k, _ in enumerate(ch.gauss_markov, start=1):
+            ax.loglog(grid, np.sqrt(comps[f"GM{k}"]), "--", color="tab:brown", lw=1, label=f"GM{k}")
+        ax.set_ylim(dev.min() / 5, dev.max() * 5)
+        ax.set_xlabel("tau [s]")
+        ax.set_ylabel(f"Allan deviation [{al.unit}]")
+        chi2 = (ch.fit or {}).get("reduced_chi2")
+        ax.set_title(f"{name}" + (f"  (reduced chi^2 {chi2:.2f})" if isinstance(chi2, float) else ""))
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+
+        ax = axes[row, 1]
+        f, s = run.psd[name]
+        ax.loglog(f, s, color="0.4", lw=0.8, label="measured (Welch, two-sided)")
+        ax.loglog(f, ch.psd_two_sided(f, sample_rate_hz=model.sample_rate_hz), color="k", lw=1.6,
+                  label="model-implied")
+        ax.set_xlabel("f [Hz]")
+        ax.set_ylabel(f"PSD [({al.unit})^2/Hz]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    with atomic_output(path, force=force) as tmp:
+        fig.savefig(tmp, dpi=100, format=fmt)
+    plt.close(fig)
+    return Path(path)
