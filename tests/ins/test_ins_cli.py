@@ -136,3 +136,22 @@ def test_order_statistic_ci_coverage(rng) -> None:
     assert 0.94 <= cover <= 0.99  # exact coverage for n = 30 is 0.957 (ranks 10 and 21)
     med, lo, hi = quantile_with_ci(np.array([3.0]), 0.5)
     assert med == 3.0 and lo is None and hi is None
+
+
+def test_cli_align_with_noise_model_file(cli, tmp_path) -> None:
+    from inertia_cli.noise.model import NoiseModel, save_noise_model
+    from inertia_cli.units import DEG_TO_RAD, RTHOUR_TO_RTS
+
+    n_si = 1e-3 * DEG_TO_RAD / RTHOUR_TO_RTS
+    path = save_noise_model(NoiseModel.from_coefficients("gyro", N=n_si), tmp_path / "m.json")
+    r = cli("align", "--noise-model", str(path), "--runs", "3", "--seed", "2", "--t-max-s", "400",
+            "--aligner", "optimization", "--json", "-q")
+    assert r.exit_code == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["scenario"]["noise"]["kind"] == "model"
+    assert d["information_limit"]["gyro_white_n_rad_rt_s"] == pytest.approx(n_si)
+    # the scenario file form, path relative to the file
+    (tmp_path / "s.toml").write_text('[noise]\nmodel = "m.json"\n[run]\nruns = 2\nseed = 1\nt_max_s = 300.0\n')
+    r2 = cli("align", "--scenario", str(tmp_path / "s.toml"), "--aligner", "optimization", "--json", "-q")
+    assert r2.exit_code == 0, r2.stderr
+    assert cli("align", "--noise-model", str(path), "--noise-color", "red", "-q").exit_code == 3

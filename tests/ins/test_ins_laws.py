@@ -85,3 +85,40 @@ def test_optimization_bias_laws(lat_deg: float, optimizer: str) -> None:
     tr = run_optimization(c0, site, _errors(), params, dt_s=0.1, n_steps=6000)
     mean, _ = window_stats(tr.time_s, tr.angles_rad, (300.0, 600.0))
     _check(mean, site)
+
+
+def test_mounting_angles_leave_the_documented_standing_errors() -> None:
+    """theta_xz tilts the block's x axes toward Up: standing roll = theta_xz; theta_xy turns
+    them toward North: standing heading = -theta_xy; the other three have no first-order effect."""
+    from inertia_cli.ins.platform import MOUNTING_ANGLE_NAMES
+
+    th = np.radians(20.0 / 3600.0)
+    site = Site(math.radians(45.0))
+    expected = {"xy": (0.0, 0.0, -th), "xz": (0.0, th, 0.0), "yx": (0.0, 0.0, 0.0), "zy": (0.0, 0.0, 0.0), "zx": (0.0, 0.0, 0.0)}
+    for name in MOUNTING_ANGLE_NAMES:
+        m = np.zeros(5)
+        m[MOUNTING_ANGLE_NAMES.index(name)] = th
+        err = SensorErrors(mounting_rad=m)
+        c0 = dcm_from_angles(np.radians([[4.0, 4.0, -4.0]]))
+        tro = run_optimization(c0, site, err, OptimizationParams(actuator=GimbalActuator(error_sigma_rad=0.0)),
+                               dt_s=0.1, n_steps=6000)
+        cases = [(tro, (300.0, 600.0))]
+        if name in ("xy", "xz", "zx"):  # keep the suite fast: the loops for the two active angles + one null
+            cases.append((run_two_stage(c0, site, err, TwoStageParams(), dt_s=0.1, n_steps=9000), (750.0, 900.0)))
+        for tr, win in cases:
+            mean, _ = window_stats(tr.time_s, tr.angles_rad, win)
+            np.testing.assert_allclose(mean[0], expected[name], atol=0.02 * th, err_msg=name)
+
+
+def test_two_stage_criterion_handover_and_psi0_estimate() -> None:
+    site = Site(math.radians(45.0))
+    c0 = dcm_from_angles(np.radians([[4.0, 4.0, -4.0]]))
+    crit = run_two_stage(c0, site, SensorErrors(), TwoStageParams(handover="criterion"), dt_s=0.1, n_steps=9000)
+    assert 200.0 < crit.handover_s[0] < 400.0  # hands over once the tilt indication is quiet
+    assert np.all(np.abs(crit.angles_rad[0, -1]) < np.radians(0.005))
+    # psi0 from the level commands after the leveling transient (design note: ~0.1 deg at 300 s)
+    est = run_two_stage(c0, site, SensorErrors(), TwoStageParams(handover_s=300.0, psi0_estimate=True),
+                        dt_s=0.1, n_steps=3001)
+    true_heading = est.angles_rad[0, 2999, 2]
+    assert abs(est.psi0_rad[0] - true_heading) < np.radians(0.3)
+    assert abs(est.angles_rad[0, 3001, 2]) < np.radians(0.3)  # the platform was turned by -psi0
