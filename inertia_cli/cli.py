@@ -151,6 +151,52 @@ def info_cmd(
 # =========================================================================================
 
 
+# ---- synth (issue 4, part A) --------------------------------------------------------------
+
+
+def _parse_level(text: Optional[str]) -> "float | dict[str, float] | None":
+    """``--level 1e-5`` or ``--level gyro=4.8e-9,accel=1e-5`` (SI units of the channels)."""
+    if text is None:
+        return None
+    from .errors import UsageError
+
+    try:
+        if "=" not in text:
+            return float(text)
+        return {k.strip(): float(v) for k, v in (item.split("=", 1) for item in text.split(","))}
+    except ValueError:
+        raise UsageError(f"--level {text!r}: expected a number or kind=number pairs, e.g. gyro=4.8e-9,accel=1e-5") from None
+
+
+@app.command("synth")
+def synth_cmd(
+    model: Annotated[Optional[Path], typer.Argument(help="Noise-model JSON (inertia.noise-model/1); omit with --color.")] = None,
+    duration: Annotated[float, typer.Option("--duration", help="Duration in seconds.")] = ...,  # type: ignore[assignment]
+    rate: Annotated[Optional[float], typer.Option("--rate", help="Sample rate [Hz] (default: the model's).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Random seed (default: a fresh one, printed).")] = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output recording: .h5, .hdf5, .csv or .csv.gz.")] = ...,  # type: ignore[assignment]
+    lat_deg: Annotated[float, typer.Option("--lat-deg", help="Latitude of the static signal, degrees.")] = 45.0,
+    noise_only: Annotated[bool, typer.Option("--noise-only", help="No gravity / Earth rate, noise only.")] = False,
+    color: Annotated[Optional[str], typer.Option("--color", help="Paper colour noise: violet, blue, white, pink or red.")] = None,
+    level: Annotated[Optional[str], typer.Option("--level", help="Colour level [SI]: per-sample driving std; X or gyro=X,accel=Y.")] = None,
+    channels: Annotated[Optional[str], typer.Option("--channels", help="Channels to generate, e.g. gyro_x,gyro_y.")] = None,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Synthesize a static recording whose noise has a model's exact Allan variance (or a paper colour)."""
+    from .api import synth
+    from .report.json import dumps_json
+    from .report.synth_text import render_synth
+    from .units import DEG_TO_RAD
+
+    res = synth(model, duration_s=duration, sample_rate_hz=rate, output=output, seed=seed,
+                lat_rad=lat_deg * DEG_TO_RAD, noise_only=noise_only, color=color, level=_parse_level(level),
+                channels=[c.strip() for c in channels.split(",")] if channels else None, force=force, quiet=quiet)
+    _echo(dumps_json(res) if json_ else render_synth(res))
+    return 0
+
+
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================
@@ -268,6 +314,96 @@ def reproduce_paper_cmd(
 # =========================================================================================
 # predict / qualify / report (issue 6)
 # =========================================================================================
+
+
+def _command_line() -> str:
+    """The command line as typed, for reports (``inertia ...``); in-process calls say so."""
+    import shlex
+
+    if Path(sys.argv[0]).name not in ("inertia", "__main__.py"):
+        return "inertia (called in-process)"
+    return " ".join(["inertia"] + [shlex.quote(a) for a in sys.argv[1:]])
+
+
+@app.command("predict")
+def predict_cmd(
+    recording: Annotated[Path, typer.Argument(help="A static recording (CSV, CSV.gz or HDF5).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Output folder (model.json, alignment.json, plots, report.html).")],
+    scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Alignment scenario (TOML, docs/alignment.md).")] = None,
+    runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
+    seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
+    unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Predict the alignment budget of a sensor from its recording (fit + both aligners)."""
+    from . import api
+    from .report.json import dumps_json
+    from .report.lot_text import budget_text
+
+    doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force,
+                      unseen=unseen, command=_command_line())
+    _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
+          + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
+    return 0
+
+
+@app.command("qualify")
+def qualify_cmd(
+    inputs: Annotated[list[str], typer.Argument(help="Recordings: files, folders (searched for .csv, .csv.gz, .h5, .hdf5) or globs.")],
+    spec: Annotated[Path, typer.Option("--spec", help="Qualification spec (TOML, docs/lot.md).")],
+    junit: Annotated[Optional[Path], typer.Option("--junit", help="Write JUnit XML (one test case per sensor and check).")] = None,
+    json_file: Annotated[Optional[str], typer.Option("--json", metavar="FILE", help="Write the full summary (inertia.qualify/1) to FILE; '-' for stdout.")] = None,
+    report: Annotated[Optional[Path], typer.Option("--report", help="Write the self-contained HTML report.")] = None,
+    workers: Annotated[Optional[int], typer.Option("--workers", min=1, help="Local worker processes (default: all cores).")] = None,
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Lot seed (default: fresh, printed).")] = None,
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Qualify a lot of sensors against a spec: exit 0 all pass, 1 any fail or error, 3 all unreadable."""
+    from . import api
+    from .io.output import atomic_write_text, check_writable
+    from .report.json import dumps_json
+    from .report.junit import junit_xml
+    from .report.lot_text import qualify_text
+    from .report.progress import Progress
+
+    outs = [p for p in (junit, None if json_file in (None, "-") else Path(json_file), report) if p is not None]
+    for p in outs:
+        check_writable(p, force=force)
+    with Progress(None, "qualify", quiet=quiet) as bar:
+        summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler,
+                              command=_command_line(), progress=bar)
+    if junit is not None:
+        atomic_write_text(junit, junit_xml(summary), force=force)
+    if json_file is not None and json_file != "-":
+        atomic_write_text(json_file, dumps_json(summary), force=force)
+    if report is not None:
+        atomic_write_text(report, api.render_report([summary], command=summary["command"]), force=force)
+    _echo(dumps_json(summary) if json_file == "-" else qualify_text(summary))
+    return int(summary["exit_code"])
+
+
+@app.command("report")
+def report_cmd(
+    results: Annotated[list[Path], typer.Argument(help="inertia.qualify/1 or inertia.predict/1 JSON files, or predict output folders.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The HTML file to write.")],
+    quiet: QuietOpt = False,
+    force: ForceOpt = False,
+) -> int:
+    """Render results as one self-contained HTML report (no network, images embedded)."""
+    from . import api
+    from .io.output import atomic_write_text, check_writable
+
+    check_writable(output, force=force)
+    docs = api.load_results(results)
+    atomic_write_text(output, api.render_report(docs, command=_command_line()), force=force)
+    if not quiet:
+        sys.stderr.write(f"inertia: wrote {output}\n")
+    return 0
+
 
 
 # =========================================================================================
