@@ -292,7 +292,8 @@ def reproduce_paper_cmd(
 ) -> int:
     """The paper's set-up (no noise and five colours) through both aligners: Tables 2 and 3 beside the paper's."""
     from .api import reproduce_paper
-    from .ins.reproduce import write_reproduction
+    from .io.output import check_writable
+    from .ins.reproduce import reproduction_files, write_reproduction
     from .report.json import dumps_json
     from .report.progress import Progress
 
@@ -300,11 +301,14 @@ def reproduce_paper_cmd(
         from .errors import UsageError
 
         raise UsageError(f"--runs: expected >= 1, got {runs}")
+    if output.is_dir():  # refuse before hours of simulation, not after
+        for p in reproduction_files(output):
+            check_writable(p, force=force)
     with Progress(6 * runs, "reproduce", quiet=quiet) as prog:
         rep = reproduce_paper(runs=runs, seed=seed, progress=prog)
     files = write_reproduction(rep, output, force=force)
     if json_:
-        _echo(dumps_json({"tables": rep.to_dict()["table2"], "table3": rep.to_dict()["table3"],
+        _echo(dumps_json({"schema": "inertia.paper-reproduction/1", "table2": rep.table2(), "table3": rep.table3(),
                           "checks": rep.checks(), "files": [str(f) for f in files]}))
     else:
         _echo((output / "tables.md").read_text(encoding="utf-8") + "\nwritten: " + ", ".join(str(f) for f in files))

@@ -38,7 +38,8 @@ from .earth import Site
 from .platform import GimbalActuator, SensorErrors, accel_reading, gyro_reading_geo_held
 from .rotation import angles_from_dcm, exp_so3
 
-__all__ = ["OPTIMIZERS", "PRIORITY_PRESETS", "OptimizationParams", "OptimizationTrajectory", "run_optimization", "objective"]
+__all__ = ["OPTIMIZERS", "PRIORITY_PRESETS", "OptimizationParams", "OptimizationTrajectory", "run_optimization", "objective",
+           "max_cycles"]
 
 Array = NDArray[np.float64]
 Optimizer = Literal["sd", "fr", "pr", "hs", "dfp", "bfgs"]

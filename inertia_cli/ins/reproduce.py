@@ -161,6 +161,13 @@ def reproduce_paper(*, runs: int = 30, seed: int | None = None, progress: Any = 
     return PaperReproduction(runs=runs, seed=seed, results=results)
 
 
+def reproduction_files(folder: str | Path, cases: tuple[str, ...] = CASES) -> list[Path]:
+    """The files :func:`write_reproduction` writes into ``folder``."""
+    out = Path(folder)
+    names = ["tables.md", "table2.csv", "table3.csv", "reproduction.json"] + [f"transients_{c}.png" for c in cases]
+    return [out / n for n in names]
+
+
 def write_reproduction(rep: PaperReproduction, folder: str | Path, *, force: bool = False) -> list[Path]:
     """Write ``tables.md``, ``table2.csv``, ``table3.csv``, ``reproduction.json`` and one
     ``transients_<case>.png`` per case into ``folder`` (created); existing files need ``force``."""
@@ -170,10 +177,9 @@ def write_reproduction(rep: PaperReproduction, folder: str | Path, *, force: boo
     from ..report.json import dumps_json
 
     out = Path(folder)
-    names = ["tables.md", "table2.csv", "table3.csv", "reproduction.json"] + [f"transients_{c}.png" for c in rep.results]
     out.mkdir(parents=True, exist_ok=True)
-    for n in names:  # refuse before writing anything
-        check_writable(out / n, force=force)
+    for p in reproduction_files(out, tuple(rep.results)):  # refuse before writing anything
+        check_writable(p, force=force)
     d = rep.to_dict()
     written = [
         atomic_write_text(out / "tables.md", reproduction_markdown(d), force=force),

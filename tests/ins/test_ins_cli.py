@@ -155,3 +155,10 @@ def test_cli_align_with_noise_model_file(cli, tmp_path) -> None:
     r2 = cli("align", "--scenario", str(tmp_path / "s.toml"), "--aligner", "optimization", "--json", "-q")
     assert r2.exit_code == 0, r2.stderr
     assert cli("align", "--noise-model", str(path), "--noise-color", "red", "-q").exit_code == 3
+
+
+def test_cli_reproduce_refuses_existing_files_before_simulating(cli, tmp_path) -> None:
+    (tmp_path / "tables.md").write_text("keep")
+    r = cli("reproduce", "paper", "-o", str(tmp_path), "--runs", "1", "-q")
+    assert r.exit_code == 5 and (tmp_path / "tables.md").read_text() == "keep"
+    assert cli("reproduce", "paper", "-o", str(tmp_path), "--runs", "0", "-q").exit_code == 2
