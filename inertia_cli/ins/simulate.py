@@ -74,8 +74,22 @@ class AlignerResult:
     def steady_std_rad(self) -> Array:
         return total_std(self.window_mean_rad, self.window_std_rad)
 
-    def to_dict(self, window_s: tuple[float, float]) -> dict[str, Any]:
+    def ensemble_std_rad(self, history_time_s: Array, t_s: Array) -> Array:
+        """Ensemble std over runs (ddof 1) of the error at the times ``t_s`` (nearest stored
+        sample of the 1-s history); shape (len(t_s), 3). NaN for a single run."""
+        idx = np.clip(np.searchsorted(history_time_s, t_s), 0, history_time_s.size - 1)
+        h = self.history_rad[:, idx, :].astype(float)
+        if h.shape[0] < 2:
+            return np.full((len(idx), 3), np.nan)
+        return h.std(axis=0, ddof=1)
+
+    def to_dict(self, window_s: tuple[float, float], history_time_s: Array | None = None) -> dict[str, Any]:
         chans: dict[str, Any] = {}
+        t_star = None
+        if history_time_s is not None:
+            t_end = float(history_time_s[-1])
+            t_star = np.array([t for t in (300.0, 600.0) if t < t_end] + [t_end])
+            ens = self.ensemble_std_rad(history_time_s, t_star)
         sstd = self.steady_std_rad()
         n = self.runs
         for name in _JSON_ORDER:
@@ -94,6 +108,9 @@ class AlignerResult:
                     "std": float(sstd[i]) * RAD_TO_DEG,
                 },
             }
+            if t_star is not None:
+                entry["ensemble_std_deg"] = {"t_s": t_star.tolist(),
+                                             "std": [None if not np.isfinite(v) else float(v) * RAD_TO_DEG for v in ens[:, i]]}
             if name == "heading" and "stage2_start_s" in self.extra:
                 entry["alignment_time_from_stage2_s"] = _time_dict(self.heading_time_from_stage2())  # type: ignore[arg-type]
             chans[name] = entry
@@ -159,7 +176,7 @@ class AlignmentResult:
         return {
             "schema": SCHEMA,
             "scenario": {**sc.to_dict(), "seed": self.seed},
-            "aligners": {name: res.to_dict(sc.window_s) for name, res in self.aligners.items()},
+            "aligners": {name: res.to_dict(sc.window_s, self.history_time_s) for name, res in self.aligners.items()},
             "information_limit": self.information_limit(),
         }
 
