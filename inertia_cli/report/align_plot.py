@@ -50,8 +50,10 @@ def plot_transients(result: Any, path: str | os.PathLike[str], *, force: bool = 
             else:
                 ax.plot(t, h[0, :, ch], color="tab:blue", lw=1.0, label="error")
             ts = ar.time_summary(("pitch", "roll", "heading")[ch])
-            if ts.censored < ar.runs:
-                ax.axvline(ts.median_s, color="tab:red", lw=0.8, ls="--", label=f"t_align {ts.median_s:.0f} s")
+            if not ts.median_censored:
+                ax.axvline(ts.median_s, color="tab:red", lw=0.8, ls="--", label=f"t_align {ts.median_s:.0f} s (median)")
+            else:
+                ax.plot([], [], " ", label=f"median run not aligned ({ts.censored}/{ar.runs} censored)")
             start = ar.extra.get("stage2_start_s")
             if start is not None and np.isfinite(start).any():
                 ax.axvline(float(np.median(start[np.isfinite(start)])), color="0.4", lw=0.8, ls=":", label="gyrocompassing")
