@@ -205,8 +205,8 @@ def test_html_report_is_self_contained_and_lists_every_sensor(summary) -> None:
     for src in p.imgs:
         assert src.startswith("data:image/png;base64,")
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
-    # per sensor Allan plots (6 readable sensors x 2 kinds) plus the lot distribution plot
-    assert len(p.imgs) == 6 * 2 + 1
+    # one Allan plot per readable sensor plus the lot distribution plot
+    assert len(p.imgs) == 6 + 1
     assert all(link.startswith("#") for link in p.links)  # only in-page anchors, no network
     assert "script" not in p.tags
     for s in summary["sensors"]:
