@@ -358,6 +358,7 @@ def predict(
     force: bool = False,
     attribute: bool = True,
     unseen: str = "bound",
+    draws: int | None = None,
     command: str | None = None,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
@@ -366,7 +367,8 @@ def predict(
     whose runs each draw their coefficients from the fit's confidence intervals, attributes
     the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
     ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
-    ``outdir`` atomically (``docs/lot.md``). Returns the ``inertia.predict/1`` document.
+    ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
+    :func:`~inertia_cli.lot.predict.predict_alignment`. Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
@@ -383,7 +385,7 @@ def predict(
     fit_rng, align_seed = job_streams(seed)
     allan, model = analyse_recording(rec, rng=fit_rng)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
-                             unseen=unseen)
+                             unseen=unseen, **({} if draws is None else {"draws": draws}))
     from pathlib import Path
 
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),

@@ -41,6 +41,9 @@ def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> I
         tmp = Path(tempfile.mkdtemp(prefix=f".{p.name}.", suffix=".tmp", dir=parent))
     except OSError as exc:
         raise OutputError(f"{p}: cannot create a temporary folder in {parent}: {exc.strerror}") from exc
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700; the result is an ordinary folder
     try:
         yield tmp
         check_output_dir(p, force=force)  # something may have appeared while we worked

@@ -33,9 +33,12 @@ def qualify_text(summary: Mapping[str, Any]) -> str:
         out.append("checks not passed:")
         out += [f"  {sid}  {c['check']}  {c['status'].upper()}: {c['message']}" for sid, c in bad]
         out.append("")
-    srows = []
+    srows, bounded = [], 0
     for ch, terms in summary["lot"]["coefficients"].items():
         for term, e in terms.items():
+            if not e["n"]:
+                bounded += 1
+                continue
             label, f = display_unit("gyro" if ch.startswith("gyro") else "accel", term)
             sc = lambda v: None if v is None else v / f  # noqa: E731
             srows.append([ch, term, label, str(e["n"]), _g(sc(e["median"])), _g(sc(e["sigma_mad"])),
@@ -43,6 +46,9 @@ def qualify_text(summary: Mapping[str, Any]) -> str:
     if srows:
         out.append(f"lot statistics (outlier: |x - median| > {summary['lot']['outlier_threshold']:g} x 1.4826 MAD):")
         out.append(_grid(["channel", "term", "unit", "n", "median", "robust sigma", "outliers"], srows))
+    if bounded:
+        out.append(f"({bounded} channel/term pairs with upper bounds only are not listed; see --json / --report)")
+    if srows or bounded:
         out.append("")
     c = summary["counts"]
     out.append(f"{c['sensors']} sensors: {c['pass']} pass, {c['marginal']} marginal, {c['fail']} fail, "

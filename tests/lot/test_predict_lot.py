@@ -56,7 +56,7 @@ def test_predict_budget_matches_simulation_on_the_true_model(recording_path, tmp
     from inertia_cli.ins.scenario import NoiseSpec, Scenario
     from inertia_cli.ins.simulate import simulate_alignment
 
-    doc = api.predict(recording_path, outdir=tmp_path / "out", runs=RUNS, seed=5, attribute=False)
+    doc = api.predict(recording_path, outdir=tmp_path / "out", runs=RUNS, seed=5, attribute=False, draws=3)
     direct = simulate_alignment(Scenario.paper(runs=RUNS, noise=NoiseSpec(kind="model", model=_true_model())),
                                 seed=11).to_dict()
     pred = doc["sensor"]["alignment"]
@@ -72,7 +72,7 @@ def test_predict_budget_matches_simulation_on_the_true_model(recording_path, tmp
         d_t = direct["aligners"]["two-stage"]["channels"][ch]["alignment_time_s"]["median"]
         assert p_t == pytest.approx(d_t, rel=0.05)
     assert pred["aligners"]["two-stage"]["runs"] == RUNS
-    assert pred["uncertainty"]["draws"] == 10 and sum(pred["uncertainty"]["batch_runs"]) == RUNS
+    assert pred["uncertainty"]["draws"] == 3 and pred["uncertainty"]["batch_runs"] == [10, 10, 10]
     # the fitted white gyro noise is the truth
     n_fit = doc["sensor"]["model"]["channels"]["gyro_x"]["terms"]["N"]["value"]
     assert n_fit == pytest.approx(GYRO_N, rel=0.05)
@@ -88,17 +88,18 @@ def test_predict_budget_matches_simulation_on_the_true_model(recording_path, tmp
 def test_predict_cli_prints_budget_and_dominant_term_and_refuses_overwrite(recording_path, tmp_path, cli) -> None:
     out = tmp_path / "o"
     scenario = tmp_path / "short.toml"
-    scenario.write_text("[run]\nt_max_s = 600\n")
-    r = cli("predict", recording_path, "-o", out, "--runs", "4", "--seed", "1", "--scenario", scenario, "--quiet")
+    scenario.write_text("[run]\nt_max_s = 300\n")  # a wiring test: short runs, few of them
+    r = cli("predict", recording_path, "-o", out, "--runs", "2", "--seed", "1", "--scenario", scenario,
+            "--unseen", "zero", "--quiet")
     assert r.exit_code == 0, r.stderr
     for word in ("two-stage", "optimization", "heading", "median time", "p95 time", "dominated by"):
         assert word in r.stdout
     doc = json.loads((out / "predict.json").read_text())
-    assert doc["sensor"]["alignment"]["scenario"]["t_max_s"] == 600
+    assert doc["sensor"]["alignment"]["scenario"]["t_max_s"] == 300 and doc["unseen"] == "zero"
     for c in doc["contributions"]["aligners"].values():
         assert sum(t["share"] for t in c["terms"]) == pytest.approx(1.0)
         assert c["dominant"] in {t["term"] for t in c["terms"]}
-    again = cli("predict", recording_path, "-o", out, "--runs", "4", "--quiet")
+    again = cli("predict", recording_path, "-o", out, "--runs", "2", "--quiet")
     assert again.exit_code == 5 and "--force" in again.stderr
     rep = tmp_path / "r.html"
     assert cli("report", out, "-o", rep, "--quiet").exit_code == 0

@@ -115,9 +115,9 @@ def test_lot_statistics_flag_the_deviant_sensor(summary) -> None:
 
 
 def test_cli_exit_code_junit_json_and_report(lot_dir, cli, tmp_path) -> None:
-    junit, js, rep = tmp_path / "q.xml", tmp_path / "q.json", tmp_path / "q.html"
+    junit, js = tmp_path / "q.xml", tmp_path / "q.json"
     r = cli("qualify", lot_dir, "--spec", lot_dir / "spec.toml", "--seed", "42", "--workers", "1",
-            "--junit", junit, "--json", js, "--report", rep, "--quiet")
+            "--junit", junit, "--json", js, "--quiet")
     assert r.exit_code == 1, r.stderr
     assert "s02" in r.stdout and "FAIL" in r.stdout and "gyro_y.N" in r.stdout
     root = ET.parse(junit).getroot()
@@ -137,8 +137,12 @@ def test_cli_exit_code_junit_json_and_report(lot_dir, cli, tmp_path) -> None:
 def test_every_input_unreadable_is_exit_3(tmp_path, cli) -> None:
     (tmp_path / "a.csv").write_text("garbage\n")
     (tmp_path / "spec.toml").write_text(SPEC)
-    r = cli("qualify", tmp_path / "a.csv", "--spec", tmp_path / "spec.toml", "--quiet", "--workers", "1")
+    rep = tmp_path / "q.html"
+    r = cli("qualify", tmp_path / "a.csv", "--spec", tmp_path / "spec.toml", "--quiet", "--workers", "1",
+            "--report", rep, "--json", "-")
     assert r.exit_code == 3
+    assert json.loads(r.stdout)["status"] == "error"
+    assert "a.csv" in rep.read_text()
     bad_spec = tmp_path / "bad.toml"
     bad_spec.write_text("[gyro]\nN_max_furlong = 1\n")
     r = cli("qualify", tmp_path / "a.csv", "--spec", bad_spec, "--quiet")
