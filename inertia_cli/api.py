@@ -416,6 +416,7 @@ def predict(
     force: bool = False,
     attribute: bool = True,
     unseen: str = "bound",
+    draws: int | None = None,
     command: str | None = None,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
@@ -424,7 +425,8 @@ def predict(
     whose runs each draw their coefficients from the fit's confidence intervals, attributes
     the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
     ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
-    ``outdir`` atomically (``docs/lot.md``). Returns the ``inertia.predict/1`` document.
+    ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
+    :func:`~inertia_cli.lot.predict.predict_alignment`. Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
@@ -432,7 +434,7 @@ def predict(
     from .lot.outdir import atomic_output_dir, check_output_dir
     from .lot.predict import analyse_recording, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
-    from .report.html import allan_figures, render_html, transients_figure
+    from .report.html import allan_figure, render_html, transients_figure
     from .report.json import dumps_json
 
     check_output_dir(outdir, force=force)
@@ -441,7 +443,7 @@ def predict(
     fit_rng, align_seed = job_streams(seed)
     allan, model = analyse_recording(rec, rng=fit_rng)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
-                             unseen=unseen)
+                             unseen=unseen, **({} if draws is None else {"draws": draws}))
     from pathlib import Path
 
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
@@ -456,8 +458,9 @@ def predict(
         (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
         (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
         (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
-        for kind, png in allan_figures(sensor["allan"], sensor["model"]).items():
-            (tmp / f"allan_{kind}.png").write_bytes(png)
+        png = allan_figure(sensor["allan"], sensor["model"])
+        if png is not None:
+            (tmp / "allan.png").write_bytes(png)
         png = transients_figure(sensor["transients"])
         if png is not None:
             (tmp / "transients.png").write_bytes(png)
