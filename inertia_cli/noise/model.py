@@ -332,7 +332,8 @@ class ChannelNoise:
         Constant bias (any sign). It does not enter the AVAR.
     fit : dict or None
         Fit information written by ``inertia fit`` (``reduced_chi2``, ``taus_used``, ...):
-        free-form, JSON-serializable.
+        free-form, JSON-serializable; stored as plain JSON types (numpy arrays become lists,
+        NaN becomes None), so that a model equals itself after a file round trip.
     """
 
     kind: SensorKind
@@ -366,7 +367,10 @@ class ChannelNoise:
         if self.fit is not None:
             if not isinstance(self.fit, Mapping):
                 raise InputDataError(f"fit: expected an object or null, got {type(self.fit).__name__}")
-            object.__setattr__(self, "fit", dict(self.fit))
+            from ..report.json import to_jsonable
+
+            # plain JSON types (numpy arrays -> lists, NaN -> None): what a file round trip gives
+            object.__setattr__(self, "fit", to_jsonable(dict(self.fit)))
 
     # --- values ------------------------------------------------------------------------
     def value(self, name: str) -> float:

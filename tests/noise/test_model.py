@@ -361,3 +361,10 @@ def test_json_round_trip_property() -> None:
         assert NoiseModel.from_dict(json.loads(dumps_json(m.to_dict()))) == m
 
     check()
+
+
+def test_fit_block_is_stored_as_plain_json() -> None:
+    ch = ChannelNoise("gyro", {"N": Term(1.0)}, fit={"taus_used": np.array([0.1, 0.2]), "chi2": np.float64("nan")})
+    assert ch.fit == {"taus_used": [0.1, 0.2], "chi2": None}
+    m = NoiseModel({"gyro_x": ch})
+    assert NoiseModel.from_dict(json.loads(dumps_json(m.to_dict()))) == m

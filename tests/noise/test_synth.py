@@ -298,3 +298,15 @@ def test_cli_synth(cli, tmp_path) -> None:
     r = cli("synth", "--color", "pink", "--level", "1", "--duration", "9", "-o", tmp_path / "r.h5")
     assert r.exit_code == 2 and "sample_rate_hz" in r.stderr
     assert not (tmp_path / "g.h5").exists() and not (tmp_path / "r.h5").exists()
+
+
+def test_api_synth_in_memory_matches_library() -> None:
+    from inertia_cli import api
+
+    model = NoiseModel.from_coefficients("accel", N=1e-4, K=1e-6, sample_rate_hz=20.0)
+    res = api.synth(model, duration_s=50.0, seed=31, lat_rad=0.3)
+    ref = synthesize_recording(model, 50.0, 20.0, rng=np.random.default_rng(31), lat_rad=0.3)
+    assert res.path is None and res.seed == 31 and res.n_samples == 1000 and res.lat_rad == 0.3
+    for c in ref.channel_names:
+        np.testing.assert_array_equal(res.recording.channels[c], ref.channels[c])
+    assert res.to_dict()["schema"] == "inertia.synth/1"
