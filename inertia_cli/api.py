@@ -5,6 +5,7 @@ explicit ``numpy.random.Generator`` (keyword ``rng``) or an integer ``seed``.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -218,11 +219,260 @@ def synth(
     )
 
 
+# ---- fit (issue 4, part B) ----------------------------------------------------------------
+
+__all__ += ["fit", "export"]
+
+
+def fit(
+    recording: Recording | str | _PathLike[str],
+    *,
+    method: str = "weighted",
+    gauss_markov: int = 0,
+    terms: Sequence[str] = ("Q", "N", "B", "K", "R"),
+    channels: Sequence[str] | None = None,
+    diagnostics: bool = False,
+    columns: _Mapping[str, str] | str | None = None,
+    gyro_unit: str | None = None,
+    accel_unit: str | None = None,
+    rate_hz: float | None = None,
+    datasets: _Mapping[str, str] | str | None = None,
+    allow_gaps: bool = False,
+    quiet: bool = True,
+) -> Any:
+    """IEEE Std 952 noise-model fit of a recording (``inertia fit``).
+
+    ``recording`` is a :class:`~inertia_cli.model.Recording` or a path read with
+    :func:`inertia_cli.io.read_recording` and the reading options. Returns a
+    :class:`~inertia_cli.noise.fit.FitRun` (``.model`` the NoiseModel; with ``diagnostics``
+    also the ADEV with CIs and the PSD the plot shows). See
+    :func:`inertia_cli.noise.fit.fit_noise_model` for the method.
+    """
+    from .model import Recording as _Recording
+    from .noise.fit import fit_recording
+
+    if isinstance(recording, _Recording):
+        rec, source = recording, recording.meta.source if recording.meta is not None else None
+    else:
+        from .io import read_recording
+
+        rec = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
+                             rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
+        source = str(recording)
+    return fit_recording(rec, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
+                         diagnostics=diagnostics, source=source)
+
+
+def export(model: Any, fmt: str, path: str | _PathLike[str], *, force: bool = False, axis: str = "worst",
+           update_rate_hz: float | None = None) -> _Path:
+    """Write a NoiseModel (or a noise-model JSON path) for Kalibr, OpenVINS, MATLAB or as CSV.
+
+    See :mod:`inertia_cli.noise.export` for the conventions of each format.
+    """
+    from .noise.export import export_model
+    from .noise.model import NoiseModel, load_noise_model
+
+    m = model if isinstance(model, NoiseModel) else load_noise_model(model)
+    return export_model(m, fmt, path, force=force, axis=axis, update_rate_hz=update_rate_hz)
+
+
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================
+import os as _os_align  # noqa: E402 - kept inside this section to avoid merge conflicts
+from typing import TYPE_CHECKING as _TC_ALIGN, Any as _AnyA  # noqa: E402
+
+if _TC_ALIGN:  # pragma: no cover
+    from .ins.reproduce import PaperReproduction
+    from .ins.scenario import Scenario
+    from .ins.simulate import AlignmentResult
+
+
+def align(
+    scenario: "Scenario | str | _os_align.PathLike[str] | None" = None,
+    *,
+    noise_model_path: "str | _os_align.PathLike[str] | None" = None,
+    progress: "_AnyA" = None,
+    **overrides: "_AnyA",
+) -> "AlignmentResult":
+    """Simulate platform-INS alignment (``inertia align``); returns an :class:`AlignmentResult`.
+
+    Parameters
+    ----------
+    scenario : Scenario, path to a TOML scenario, or None (the paper's set-up, noise off)
+    noise_model_path : path, optional
+        A NoiseModel JSON file (``inertia.noise-model/1``) driving the sensor noise.
+    progress : object with ``advance(k)``, optional
+    **overrides
+        Keyword arguments of :func:`inertia_cli.ins.scenario.apply_overrides` (SI units:
+        ``lat_rad``, ``initial_rad`` = (pitch, roll, heading), ``tolerance_rad``, ``t_max_s``,
+        ``runs``, ``seed``, ``aligner``, ``optimizer``, ``priority``, ``gyro_bias_rad_s``,
+        ``accel_bias_m_s2``, ``noise_color``, ``noise_level``, ...).
+    """
+    from .ins.scenario import Scenario, apply_overrides
+    from .ins.simulate import simulate_alignment
+
+    if scenario is None:
+        sc = Scenario()
+    elif isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        sc = Scenario.from_toml(scenario)
+    if noise_model_path is not None:
+        from .noise.model import load_noise_model
+
+        overrides["noise_model"] = load_noise_model(noise_model_path)
+        overrides["noise_model_path"] = str(noise_model_path)
+    sc = apply_overrides(sc, **overrides)
+    return simulate_alignment(sc, progress=progress)
+
+
+def reproduce_paper(*, runs: int = 30, seed: int | None = None, progress: "_AnyA" = None) -> "PaperReproduction":
+    """Run the paper's set-up (no noise and the five colours) through both aligners."""
+    from .ins.reproduce import reproduce_paper as _run
+
+    return _run(runs=runs, seed=seed, progress=progress)
+
+
+__all__ += ["align", "reproduce_paper"]
 
 
 # =========================================================================================
 # predict / qualify / report (issue 6)
 # =========================================================================================
+
+
+def qualify(
+    inputs: Sequence[str | os.PathLike[str]],
+    spec: str | os.PathLike[str] | Any,
+    *,
+    seed: int | None = None,
+    workers: int | None = None,
+    scheduler: Any = None,
+    keep_curves: bool = True,
+    command: str | None = None,
+    progress: Any = None,
+) -> dict[str, Any]:
+    """Qualify a lot of recordings against a spec; return the ``inertia.qualify/1`` summary.
+
+    ``spec`` is a TOML path or a parsed :class:`~inertia_cli.lot.spec.QualificationSpec`;
+    ``seed`` defaults to fresh entropy (recorded in the summary). See
+    :func:`inertia_cli.lot.qualify.qualify_lot` for the other parameters and ``docs/lot.md``.
+    """
+    import numpy as np
+
+    from .lot.qualify import qualify_lot
+    from .lot.spec import QualificationSpec, load_spec
+
+    spec_obj = spec if isinstance(spec, QualificationSpec) else load_spec(spec)
+    lot_seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
+    return qualify_lot(inputs, spec_obj, seed=lot_seed, workers=workers, scheduler=scheduler,
+                       keep_curves=keep_curves, command=command, progress=progress)
+
+
+def load_results(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
+    """Read the RESULTS of ``inertia report``: ``inertia.qualify/1`` or ``inertia.predict/1`` JSON
+    files, or ``inertia predict`` output folders (their ``predict.json``)."""
+    import json
+    from pathlib import Path
+
+    from .errors import InputDataError
+
+    docs = []
+    for raw in paths:
+        p = Path(raw)
+        if p.is_dir():
+            p = p / "predict.json"
+        try:
+            doc = json.loads(p.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise InputDataError(f"{p}: cannot read: {exc.strerror or exc}") from exc
+        except json.JSONDecodeError as exc:
+            raise InputDataError(f"{p}: not valid JSON: {exc}") from exc
+        schema = doc.get("schema") if isinstance(doc, dict) else None
+        if schema not in ("inertia.qualify/1", "inertia.predict/1"):
+            raise InputDataError(
+                f"{p}: schema {schema!r} is not a result inertia report renders "
+                "(expected inertia.qualify/1 or inertia.predict/1)"
+            )
+        docs.append(doc)
+    return docs
+
+
+def render_report(documents: Sequence[dict[str, Any]], *, command: str | None = None) -> str:
+    """One self-contained HTML page for the given result documents."""
+    from .report.html import render_html
+
+    return render_html(documents, command=command)
+
+
+def predict(
+    recording: str | os.PathLike[str],
+    *,
+    outdir: str | os.PathLike[str],
+    scenario: str | os.PathLike[str] | None = None,
+    runs: int = 100,
+    seed: int | None = None,
+    force: bool = False,
+    attribute: bool = True,
+    unseen: str = "bound",
+    draws: int | None = None,
+    command: str | None = None,
+) -> dict[str, Any]:
+    """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
+
+    Reads and checks the recording, fits its noise model, runs both aligners in a Monte Carlo
+    whose runs each draw their coefficients from the fit's confidence intervals, attributes
+    the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
+    ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
+    ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
+    :func:`~inertia_cli.lot.predict.predict_alignment`. Returns the ``inertia.predict/1`` document.
+    """
+    import numpy as np
+
+    from .io import read_recording
+    from .lot.outdir import atomic_output_dir, check_output_dir
+    from .lot.predict import analyse_recording, job_streams, predict_alignment
+    from .lot.qualify import file_sha256, recording_summary
+    from .report.html import allan_figure, render_html, transients_figure
+    from .report.json import dumps_json
+
+    check_output_dir(outdir, force=force)
+    seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
+    rec = read_recording(recording, quiet=True)
+    fit_rng, align_seed = job_streams(seed)
+    allan, model = analyse_recording(rec, rng=fit_rng)
+    pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
+                             unseen=unseen, **({} if draws is None else {"draws": draws}))
+    from pathlib import Path
+
+    sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
+              "sha256": file_sha256(recording), "seed": seed, "status": None, "checks": [],
+              "recording": recording_summary(rec), "model": model.to_dict(), "allan": allan.to_dict(),
+              "alignment": pred.alignment, "transients": pred.transients, "notes": pred.notes}
+    doc = {"schema": "inertia.predict/1", "tool": {"name": "inertia", "version": _version()},
+           "command": command, "seed": seed, "runs": runs, "unseen": unseen,
+           "scenario": os.fspath(scenario) if scenario is not None else None,
+           "sensor": sensor, "contributions": pred.contributions}
+    with atomic_output_dir(outdir, force=force) as tmp:
+        (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
+        (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
+        (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
+        png = allan_figure(sensor["allan"], sensor["model"])
+        if png is not None:
+            (tmp / "allan.png").write_bytes(png)
+        png = transients_figure(sensor["transients"])
+        if png is not None:
+            (tmp / "transients.png").write_bytes(png)
+        (tmp / "report.html").write_text(render_html([doc], title=f"inertia predict: {sensor['id']}",
+                                                     command=command), encoding="utf-8")
+    return doc
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+__all__ += ["qualify", "load_results", "render_report", "predict"]

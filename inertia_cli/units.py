@@ -167,3 +167,8 @@ def from_display(kind: str, quantity: str, value: float, unit: str | None = None
     """Convert a noise-model quantity from a display unit (default: the first listed) to SI."""
     _, f = _noise_unit_factor(kind, quantity, unit)
     return value * f
+
+
+# --- alignment (issue 5) -----------------------------------------------------------------
+#: part per million -> dimensionless fraction (scale-factor errors)
+PPM_TO_UNIT: float = 1e-6

@@ -1,0 +1,365 @@
+"""From one recording to its alignment budget: fit, complete, draw, simulate, attribute.
+
+:func:`analyse_recording` computes the Allan deviation and fits the noise model (team
+functions :func:`~inertia_cli.noise.allan.compute_allan` and
+:func:`~inertia_cli.noise.fit.fit_noise_model`). :func:`predict_alignment` turns a fitted model
+into a Monte Carlo prediction of both aligners (team
+:func:`~inertia_cli.ins.simulate_alignment`):
+
+1. **Completion** (:func:`complete_model`): the aligners need a gyro and an accelerometer
+   triad. A missing axis of a recorded kind copies the recorded axis of that kind with the
+   largest N (conservative); a missing kind takes :data:`NOMINAL_GYRO` /
+   :data:`NOMINAL_ACCEL`, or the channels of the scenario's own noise model if it has them.
+2. **Uncertainty propagation** (:func:`draw_models`): every Monte Carlo run gets its own model,
+   each ``fitted`` coefficient drawn from its 68 % CI (log-normal when the CI's lower end is
+   positive, with ``sigma_ln = (ln hi - ln lo) / 2``; otherwise normal with ``sigma = (hi -
+   lo) / 2``, folded at 0). ``upper-bound`` terms are kept at their 95 % bound (conservative);
+   ``given`` terms and terms without a CI are fixed. Coefficients of different channels and
+   terms are drawn independently (the fit's covariance between terms is not used).
+3. **Attribution** (:func:`heading_contributions`): which noise term dominates the heading
+   error is found by re-running the Monte Carlo with the fitted model reduced to one term
+   (all channels, that term only, same seed); the noise-driven errors of a linear(ised) loop
+   add in variance, so each term's share is ``std_T^2 / sum std^2`` of the final heading error.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import units as u
+from ..errors import UsageError
+
+__all__ = [
+    "NOMINAL_ACCEL",
+    "NOMINAL_GYRO",
+    "Prediction",
+    "analyse_recording",
+    "job_streams",
+    "complete_model",
+    "draw_models",
+    "predict_alignment",
+]
+
+#: Nominal gyro coefficients [SI] used when a recording has no gyro channels: the "physical"
+#: preset of ``alignment-design-note.md`` section 7 (navigation-grade FOG):
+#: N = 5e-4 deg/sqrt(h), B = 1e-3 deg/h, K = 1e-4 deg/h/sqrt(h).
+NOMINAL_GYRO: Mapping[str, float] = {
+    "N": 5e-4 * u.DEG_TO_RAD / u.RTHOUR_TO_RTS,
+    "B": 1e-3 * u.DPH_TO_RAD_S,
+    "K": 1e-4 * u.DPH_TO_RAD_S / u.RTHOUR_TO_RTS,
+}
+#: Nominal accelerometer coefficients [SI] when a recording has no accelerometer channels (same
+#: preset): N (velocity random walk) = 1e-5 m/s^1.5, B = 1e-5 m/s^2.
+NOMINAL_ACCEL: Mapping[str, float] = {"N": 1e-5, "B": 1e-5}
+
+_KIND_CHANNELS = {"gyro": ("gyro_x", "gyro_y", "gyro_z"), "accel": ("accel_x", "accel_y", "accel_z")}
+
+
+def analyse_recording(recording: Any, *, method: str = "weighted", rng: np.random.Generator) -> tuple[Any, Any]:
+    """Allan deviation (octave taus, overlapping) and the fitted noise model of a recording.
+
+    Returns ``(AllanResult, NoiseModel)``.
+    """
+    from ..noise.allan import compute_allan
+    from ..noise.fit import fit_noise_model
+
+    allan = compute_allan(recording)
+    model = fit_noise_model(allan, method=method, rng=rng)
+    return allan, model
+
+
+def job_streams(seed: int) -> tuple[np.random.Generator, int]:
+    """The two independent streams of one sensor's job: the fit's generator and the alignment
+    Monte Carlo's integer seed, ``SeedSequence(seed).spawn(2)``. ``qualify`` and ``predict`` use
+    the same derivation, so ``inertia predict FILE --seed S`` repeats a qualify job of seed S."""
+    fit_ss, align_ss = np.random.SeedSequence(int(seed)).spawn(2)
+    return np.random.default_rng(fit_ss), int(align_ss.generate_state(1, dtype=np.uint64)[0])
+
+
+# =========================================================================================
+# model completion and uncertainty draws
+# =========================================================================================
+
+
+def complete_model(model: Any, *, fallback: Any = None) -> tuple[Any, list[str]]:
+    """Return a six-channel model and notes saying what was filled in and from where.
+
+    ``fallback`` is an optional NoiseModel (e.g. the scenario's) whose channels are used for a
+    missing sensor kind before the nominal values.
+    """
+    from ..noise.model import ChannelNoise, NoiseModel, Term
+
+    chans = dict(model.channels)
+    notes: list[str] = []
+    for kind, names in _KIND_CHANNELS.items():
+        present = [n for n in names if n in chans]
+        missing = [n for n in names if n not in chans]
+        if not missing:
+            continue
+        if present:
+            src = max(present, key=lambda n: chans[n].value("N"))
+            for n in missing:
+                chans[n] = chans[src]
+            notes.append(f"{', '.join(missing)} not recorded: copied from {src} (the recorded {kind} axis with the largest N)")
+        elif fallback is not None and all(n in fallback.channels for n in names):
+            for n in names:
+                chans[n] = fallback.channels[n]
+            notes.append(f"no {kind} channels recorded: {kind} noise taken from the scenario's noise model")
+        else:
+            nominal = NOMINAL_GYRO if kind == "gyro" else NOMINAL_ACCEL
+            terms = {t: Term(float(nominal.get(t, 0.0)), None, "given", "nominal value (docs/lot.md)")
+                     for t in ("Q", "N", "B", "K", "R")}
+            ch = ChannelNoise(kind, terms)
+            for n in names:
+                chans[n] = ch
+            notes.append(f"no {kind} channels recorded: nominal {kind} noise used ("
+                         + ", ".join(f"{t} = {v:.3g}" for t, v in nominal.items()) + " SI; docs/lot.md)")
+    return NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source), notes
+
+
+def _draw_term(term: Any, rng: np.random.Generator) -> Any:
+    from ..noise.model import Term
+
+    if term.status != "fitted" or term.ci68 is None or term.value <= 0:
+        return term
+    lo, hi = term.ci68
+    if lo > 0 and hi > lo:
+        v = term.value * math.exp(rng.standard_normal() * (math.log(hi) - math.log(lo)) / 2.0)
+    else:
+        v = abs(term.value + rng.standard_normal() * (hi - lo) / 2.0)
+    return Term(v, term.ci68, "fitted", "drawn from the 68 % CI")
+
+
+def draw_models(model: Any, n_runs: int, *, rng: np.random.Generator) -> list[Any]:
+    """``n_runs`` models with every fitted coefficient drawn from its 68 % CI (module notes)."""
+    from ..noise.model import ChannelNoise, NoiseModel
+
+    out = []
+    for _ in range(n_runs):
+        chans = {}
+        drawn: dict[int, Any] = {}  # channels shared by completion are drawn once
+        for name, ch in model.channels.items():
+            if id(ch) not in drawn:
+                terms = {t: _draw_term(term, rng) for t, term in ch.terms.items()}
+                drawn[id(ch)] = ChannelNoise(ch.kind, terms, ch.gauss_markov, ch.bias, ch.fit)
+            chans[name] = drawn[id(ch)]
+        out.append(NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source))
+    return out
+
+
+def drop_unseen(model: Any) -> tuple[Any, list[str]]:
+    """``model`` with every ``upper-bound`` term set to zero (``unseen = "zero"``), and a note."""
+    from ..noise.model import ChannelNoise, NoiseModel, Term
+
+    chans, dropped = {}, set()
+    for name, ch in model.channels.items():
+        terms = {}
+        for t, x in ch.terms.items():
+            if x.status == "upper-bound":
+                dropped.add(f"{ch.kind} {t}")
+                x = Term(0.0, None, "absent", "not seen by the record; ignored (unseen = zero)")
+            terms[t] = x
+        chans[name] = ChannelNoise(ch.kind, terms, ch.gauss_markov, ch.bias, ch.fit)
+    notes = [f"terms the record cannot see ({', '.join(sorted(dropped))}) are ignored (unseen = zero): "
+             "the prediction is optimistic about them"] if dropped else []
+    return NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source), notes
+
+
+def single_term_model(model: Any, kind: str, term: str) -> Any:
+    """``model`` with only ``term`` kept on the channels of ``kind`` (everything else zero)."""
+    from ..noise.model import ChannelNoise, NoiseModel, Term
+
+    chans = {}
+    for name, ch in model.channels.items():
+        keep = ch.kind == kind
+        terms = {t: (x if keep and t == term else Term(0.0, None, "absent", None)) for t, x in ch.terms.items()}
+        chans[name] = ChannelNoise(ch.kind, terms, (), ch.bias, ch.fit)
+    return NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source)
+
+
+@dataclass
+class Prediction:
+    """A predicted alignment: the ``inertia.alignment/1`` dict plus how it was made."""
+
+    alignment: dict[str, Any]
+    model: Any
+    notes: list[str] = field(default_factory=list)
+    contributions: dict[str, Any] | None = None
+    transients: dict[str, Any] | None = None
+
+
+#: Number of coefficient draws (batches) when propagating the fit's uncertainty: the aligner
+#: simulator takes one noise model per call, so runs are split into this many batches, each with
+#: its own drawn model (module notes); the per-run outcomes of all batches are pooled.
+UNCERTAINTY_DRAWS = 10
+#: Monte Carlo runs of each single-term re-run of the heading attribution (at most ``runs``).
+ATTRIBUTION_RUNS = 20
+
+
+def _scenario(scenario: str | Path | Any | None) -> Any:
+    from ..ins.scenario import Scenario
+
+    if scenario is None:
+        return Scenario.paper()
+    if isinstance(scenario, Scenario):
+        return scenario
+    return Scenario.from_toml(scenario)
+
+
+def _with_model(sc: Any, model: Any, runs: int) -> Any:
+    from dataclasses import replace
+
+    from ..ins.scenario import NoiseSpec
+
+    noise = NoiseSpec(kind="model", model=model, model_path=None,
+                      include_model_bias=False)  # a fitted bias contains Earth rate and gravity
+    return replace(sc, noise=noise, runs=int(runs))
+
+
+def _pool(results: Sequence[Any], sc: Any, seed: int) -> Any:
+    """One AlignmentResult from several (runs concatenated in order)."""
+    from ..ins.simulate import AlignerResult, AlignmentResult
+
+    aligners = {}
+    for name in results[0].aligners:
+        parts = [r.aligners[name] for r in results]
+        cat = lambda attr: np.concatenate([getattr(p, attr) for p in parts])  # noqa: E731
+        extra = {k: np.concatenate([p.extra[k] for p in parts]) for k in parts[0].extra}
+        aligners[name] = AlignerResult(name=name, t_align_s=cat("t_align_s"), censored=cat("censored"),
+                                       final_error_rad=cat("final_error_rad"), window_mean_rad=cat("window_mean_rad"),
+                                       window_std_rad=cat("window_std_rad"), history_rad=cat("history_rad"), extra=extra)
+    return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=results[0].history_time_s,
+                           white_gyro_n_rad_rt_s=results[0].white_gyro_n_rad_rt_s)
+
+
+def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
+    """Median and 5 / 95 % envelopes of the error transients [deg], every ``step_s`` seconds."""
+    from ..ins.simulate import CHANNELS
+
+    t = np.asarray(result.history_time_s)
+    k = max(1, int(round(step_s / (t[1] - t[0])))) if t.size > 1 else 1
+    out: dict[str, Any] = {"time_s": t[::k].tolist(),
+                           "tolerance_deg": float(result.scenario.tolerance_rad) * u.RAD_TO_DEG, "aligners": {}}
+    for name, res in result.aligners.items():
+        h = np.asarray(res.history_rad[:, ::k, :], dtype=np.float64) * u.RAD_TO_DEG
+        q = np.percentile(h, [5.0, 50.0, 95.0], axis=0)  # (3, m, 3)
+        out["aligners"][name] = {ch: {"p05": q[0, :, i].tolist(), "p50": q[1, :, i].tolist(), "p95": q[2, :, i].tolist()}
+                                 for i, ch in enumerate(CHANNELS)}
+    return out
+
+
+def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, runs: int = 100, seed: int,
+                      propagate_uncertainty: bool = True, attribute: bool = False,
+                      draws: int = UNCERTAINTY_DRAWS, unseen: str = "bound") -> Prediction:
+    """Monte Carlo prediction of both aligners driven by noise from a fitted ``model``.
+
+    Parameters
+    ----------
+    model : NoiseModel
+        The fitted model (any subset of channels; completed by :func:`complete_model`).
+    scenario : path, Scenario or None
+        The alignment scenario (``docs/alignment.md``); default the paper's set-up. Its noise is
+        replaced by the model's; a noise model in the scenario serves only to fill a sensor kind
+        the recording lacks.
+    runs : int
+        Monte Carlo runs (overrides the scenario's).
+    seed : int
+        Root seed; the batch seeds and coefficient draws are spawned from it.
+    propagate_uncertainty : bool
+        Draw each batch's coefficients from their CIs (module notes); else use the fit as is.
+    attribute : bool
+        Also attribute the heading error to the noise terms (:func:`heading_contributions`).
+    draws : int
+        Number of coefficient draws (batches), at most ``runs``.
+    unseen : "bound" or "zero"
+        Terms the record cannot see (``upper-bound``): kept at their 95 % upper bound
+        (conservative, default) or ignored (optimistic). Either way a note says which.
+    """
+    from ..ins.simulate import simulate_alignment
+
+    sc0 = _scenario(scenario)
+    fallback = sc0.noise.model if sc0.noise.kind == "model" else None
+    if unseen not in ("bound", "zero"):
+        raise UsageError(f"unseen must be 'bound' or 'zero', got {unseen!r}")
+    full, notes = complete_model(model, fallback=fallback)
+    if unseen == "zero":
+        full, more = drop_unseen(full)
+        notes += more
+    else:
+        bounded = sorted({f"{c.kind} {t}" for c in full.channels.values() for t, x in c.terms.items()
+                          if x.status == "upper-bound" and x.value > 0})
+        if bounded:
+            notes.append(f"terms the record cannot see ({', '.join(bounded)}) are taken at their 95 % upper "
+                         "bounds (unseen = bound, conservative); record longer to resolve them, or use "
+                         "--unseen zero for the optimistic case")
+    draw_ss, batch_ss, attr_ss = np.random.SeedSequence(int(seed)).spawn(3)
+    if propagate_uncertainty:
+        n_draws = max(1, min(int(draws), int(runs)))
+        models = draw_models(full, n_draws, rng=np.random.default_rng(draw_ss))
+        notes.append(f"coefficient uncertainty propagated: {n_draws} models drawn from the 68 % CIs, "
+                     f"{runs} runs split over them (docs/lot.md)")
+    else:
+        n_draws, models = 1, [full]
+    sizes = [runs // n_draws + (1 if i < runs % n_draws else 0) for i in range(n_draws)]
+    seeds = [int(s.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for s in batch_ss.spawn(n_draws)]
+    parts = [simulate_alignment(_with_model(sc0, m, k), seed=sd) for m, k, sd in zip(models, sizes, seeds) if k > 0]
+    sc = _with_model(sc0, full, runs)
+    pooled = _pool(parts, sc, seed) if len(parts) > 1 else parts[0]
+    alignment = pooled.to_dict()
+    alignment["scenario"]["seed"] = int(seed)
+    alignment["uncertainty"] = {"propagated": bool(propagate_uncertainty), "draws": n_draws, "batch_runs": sizes,
+                                "batch_seeds": seeds}
+    pred = Prediction(alignment=alignment, model=full, notes=notes)
+    pred.transients = transients_summary(pooled)
+    if attribute:
+        attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+        pred.contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed)
+    return pred
+
+
+def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int) -> dict[str, Any]:
+    """Final heading error std with the model reduced to each noise term in turn (module notes).
+
+    Also a run with no sensor noise at all (the remaining randomness is the gimbal execution
+    error of the optimization aligner). ``share`` is each row's variance over the sum of all
+    rows' variances.
+    """
+    from ..ins.scenario import NoiseSpec
+    from ..ins.simulate import CHANNELS, simulate_alignment
+    from dataclasses import replace
+
+    rows: list[tuple[str, Any]] = []
+    for kind in ("gyro", "accel"):
+        for term in ("Q", "N", "B", "K", "R"):
+            chans = [c for c in model.channels.values() if c.kind == kind]
+            if any(c.terms.get(term) is not None and c.terms[term].effective > 0 for c in chans):
+                rows.append((f"{kind} {term}", single_term_model(model, kind, term)))
+    i_head = CHANNELS.index("heading")
+    std: dict[str, dict[str, float]] = {}
+    for label, m in rows:
+        res = simulate_alignment(_with_model(scenario, m, runs), seed=seed)
+        std[label] = {a: float(np.std(r.final_error_rad[:, i_head], ddof=1)) * u.RAD_TO_DEG if runs > 1 else 0.0
+                      for a, r in res.aligners.items()}
+    quiet = simulate_alignment(replace(scenario, noise=NoiseSpec(kind="none"), runs=int(runs)), seed=seed)
+    std["no sensor noise"] = {a: float(np.std(r.final_error_rad[:, i_head], ddof=1)) * u.RAD_TO_DEG if runs > 1 else 0.0
+                              for a, r in quiet.aligners.items()}
+    out: dict[str, Any] = {
+        "method": "final heading error std of the Monte Carlo re-run with the fitted model reduced to one noise "
+                  "term (all channels of that sensor kind), same seeds; share = variance / sum of variances; "
+                  "'no sensor noise' is the randomness left without sensor noise (gimbal execution error)",
+        "runs": int(runs), "seed": int(seed), "aligners": {},
+    }
+    for aligner in quiet.aligners:
+        var = {label: std[label][aligner] ** 2 for label in std}
+        total = sum(var.values())
+        terms = [{"term": label, "heading_std_deg": std[label][aligner],
+                  "share": (var[label] / total) if total > 0 else None} for label in std]
+        dominant = max(var, key=lambda k: var[k]) if total > 0 else None
+        out["aligners"][aligner] = {"dominant": dominant, "terms": terms}
+    return out
