@@ -231,6 +231,9 @@ def fit(
     terms: Sequence[str] = ("Q", "N", "B", "K", "R"),
     channels: Sequence[str] | None = None,
     diagnostics: bool = False,
+    ci: str = "covariance",
+    n_boot: int = 100,
+    seed: int | None = None,
     columns: _Mapping[str, str] | str | None = None,
     gyro_unit: str | None = None,
     accel_unit: str | None = None,
@@ -240,6 +243,10 @@ def fit(
     quiet: bool = True,
 ) -> Any:
     """IEEE Std 952 noise-model fit of a recording (``inertia fit``).
+
+    ``ci="bootstrap"`` takes the 68 % intervals from a parametric bootstrap of ``n_boot``
+    synthesized records (random stream from ``seed``; a fresh seed is drawn and recorded in
+    each channel's ``fit["seed"]`` when it is None).
 
     ``recording`` is a :class:`~inertia_cli.model.Recording` or a path read with
     :func:`inertia_cli.io.read_recording` and the reading options. Returns a
@@ -258,8 +265,18 @@ def fit(
         rec = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
                              rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
         source = str(recording)
-    return fit_recording(rec, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
-                         diagnostics=diagnostics, source=source)
+    rng = None
+    if ci == "bootstrap":
+        import numpy as np
+
+        seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)  # type: ignore[arg-type]
+        rng = np.random.default_rng(seed)
+    run = fit_recording(rec, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
+                        diagnostics=diagnostics, source=source, ci=ci, n_boot=n_boot, rng=rng)
+    if rng is not None:
+        for ch in run.model.channels.values():
+            ch.fit["seed"] = seed  # type: ignore[index]
+    return run
 
 
 def export(model: Any, fmt: str, path: str | _PathLike[str], *, force: bool = False, axis: str = "worst",

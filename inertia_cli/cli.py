@@ -211,6 +211,9 @@ def fit_cmd(
     plot: Annotated[Optional[Path], typer.Option("--plot", help="Write a plot: ADEV with CIs, fitted terms, PSD vs model.")] = None,
     export: Annotated[Optional[str], typer.Option("--export", help="Also export: kalibr, openvins, matlab or csv.")] = None,
     export_file: Annotated[Optional[Path], typer.Option("--export-file", help="File for --export.")] = None,
+    ci: Annotated[str, typer.Option("--ci", help="68 % intervals from the fit covariance, or a parametric bootstrap.")] = "covariance",
+    n_boot: Annotated[int, typer.Option("--n-boot", help="Bootstrap replicates (--ci bootstrap).")] = 100,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Bootstrap seed (default: fresh, recorded in the JSON).")] = None,
     columns: ColumnsOpt = None,
     gyro_unit: GyroUnitOpt = None,
     accel_unit: AccelUnitOpt = None,
@@ -236,7 +239,7 @@ def fit_cmd(
             check_writable(p, force=force)
     run = fit(input, method=method, gauss_markov=gauss_markov, terms=[t.strip() for t in terms.split(",") if t.strip()],
               channels=[c.strip() for c in channels.split(",")] if channels else None, diagnostics=plot is not None,
-              columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
+              ci=ci, n_boot=n_boot, seed=seed, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
               datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
     if output is not None:
         save_noise_model(run.model, output, force=force)

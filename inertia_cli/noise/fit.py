@@ -49,6 +49,7 @@ B = sigma/0.664, K = sigma sqrt(3/tau), R = sigma sqrt(2)/tau.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -664,15 +665,16 @@ def fit_avar(
         s2 = float(x[i])
         s_s2 = math.sqrt(max(cov[i, i], 0.0))
         s_ltc = math.sqrt(max(cov[len(kept) + gauss_markov + k, len(kept) + gauss_markov + k], 0.0))
+        z = s2 / s_s2 if s_s2 > 0 else (math.inf if s2 > 0 else 0.0)
         gm_out.append({
             "sigma": math.sqrt(max(s2, 0.0)),
             "sigma_ci68": (math.sqrt(max(s2 - s_s2, 0.0)), math.sqrt(s2 + s_s2)),
+            "sigma_ub95": math.sqrt(max(s2, 0.0) + _Z95_ONE * s_s2),
             "tau_c_s": tc,
             "tau_c_ci68": (tc * math.exp(-s_ltc), tc * math.exp(s_ltc)),
-            "significant": bool(s2 > _Z95_TWO * s_s2),
+            "z": z,
+            "significant": bool(z >= min_z),
         })
-        if s2 <= _Z95_TWO * s_s2:
-            notes.append(f"Gauss-Markov term {k + 1} (tau_c = {tc:.4g} s) is not significant at 95 %")
     if not ok:
         notes.append(f"reweighting did not reach a fixed point in {max_iter} iterations")
     theta = x[: len(kept)].copy()
@@ -793,6 +795,79 @@ def ieee_points(
 
 
 # -----------------------------------------------------------------------------------------
+# parametric bootstrap through the team synthesizer
+# -----------------------------------------------------------------------------------------
+
+
+def bootstrap_intervals(
+    fit: AvarFit,
+    m: NDArray[np.int64],
+    n_samples: int,
+    sample_rate_hz: float,
+    *,
+    rng: np.random.Generator,
+    n_boot: int = 100,
+    kind: str = "gyro",
+    correlated: bool = True,
+) -> tuple[dict[str, tuple[float, float]], NDArray[np.float64]]:
+    """68 % intervals of the fitted terms by parametric bootstrap.
+
+    ``n_boot`` records of the same length are synthesized (:func:`inertia_cli.noise.synth.
+    synthesize_channel`) from the fitted model (fitted terms only), their overlapping AVAR is
+    computed at the same ``m`` and refitted with the same terms (same weighting, no
+    elimination). The standard deviation s* of each theta over the replicates replaces the
+    covariance one: interval [sqrt(max(theta - s*, 0)), sqrt(theta + s*)]. This captures
+    what the covariance misses (non-Gaussian AVAR at long tau, the approximate correlation
+    model) at the cost of n_boot syntheses.
+
+    Returns
+    -------
+    (intervals by term name, (n_boot, len(kept)) array of replicate thetas)
+    """
+    from .allan import allan_deviation
+    from .synth import synthesize_channel
+
+    if fit.gauss_markov:
+        from ..errors import UsageError
+
+        raise UsageError("bootstrap intervals are not implemented with Gauss-Markov terms")
+    if n_boot < 10:
+        from ..errors import UsageError
+
+        raise UsageError(f"n_boot={n_boot}: at least 10 replicates are needed for a standard deviation")
+    kept = list(fit.kept)
+    truth = ChannelNoise(kind, {k: Term(math.sqrt(float(t)), None, "given") for k, t in zip(kept, fit.theta)})  # type: ignore[arg-type]
+    m = np.asarray(m, dtype=np.int64)
+    tau = m / float(sample_rate_hz)
+    batch = int(max(1, min(n_boot, 20_000_000 // max(int(n_samples), 1))))
+    thetas = []
+    done = 0
+    while done < n_boot:
+        k = min(batch, n_boot - done)
+        y = synthesize_channel(truth, int(n_samples), float(sample_rate_hz), rng=rng, n_series=k, include_bias=False)
+        dev, _ = allan_deviation(np.ascontiguousarray(y.T), float(sample_rate_hz), m)
+        dev = dev.reshape(m.size, k)
+        for j in range(k):
+            prob = _Problem(tau, dev[:, j] ** 2, m, n_samples, _default_edf(), kind, correlated)
+            x = _irls(prob, kept, 0)[0]
+            thetas.append(x[: len(kept)])
+        done += k
+    th = np.array(thetas)
+    sd = th.std(axis=0, ddof=1)
+    out = {}
+    for i, name in enumerate(kept):
+        t0 = float(fit.theta[i])
+        out[name] = (math.sqrt(max(t0 - sd[i], 0.0)), math.sqrt(t0 + sd[i]))
+    return out, th
+
+
+def _default_edf() -> EdfFunc:
+    from .edf import equivalent_dof
+
+    return equivalent_dof  # type: ignore[return-value]
+
+
+# -----------------------------------------------------------------------------------------
 # the team API: Recording or AllanResult -> NoiseModel
 # -----------------------------------------------------------------------------------------
 
@@ -802,17 +877,19 @@ def _channel_from_fit(kind: str, fit: AvarFit, *, extra: dict[str, Any]) -> Chan
         name: Term(fit.value[name], fit.ci68[name], fit.status[name], fit.message[name])  # type: ignore[arg-type]
         for name in FIT_TERMS
     }
-    gms = tuple(
-        GaussMarkov(
-            g["sigma"], g["tau_c_s"], g["sigma_ci68"], g["tau_c_ci68"], "fitted",
-            None if g["significant"] else "not significant at 95 %",
-        )
-        for g in fit.gauss_markov
-        if g["sigma"] > 0
-    )
+    gms = []
+    for g in fit.gauss_markov:
+        if g["significant"]:
+            gms.append(GaussMarkov(g["sigma"], g["tau_c_s"], g["sigma_ci68"], g["tau_c_ci68"], "fitted"))
+        else:  # same observability rule as the IEEE terms: report the 95 % bound at this tau_c
+            gms.append(GaussMarkov(
+                g["sigma_ub95"], g["tau_c_s"], (0.0, g["sigma_ci68"][1]), g["tau_c_ci68"], "upper-bound",
+                f"not detected (sigma^2/sd = {g['z']:.2f} < sqrt(2)): sigma is the 95 % upper bound "
+                "at the best-fitting correlation time",
+            ))
     info = fit.fit_info()
     info.update(extra)
-    return ChannelNoise(kind, terms, gms, 0.0, info)  # type: ignore[arg-type]
+    return ChannelNoise(kind, terms, tuple(gms), 0.0, info)  # type: ignore[arg-type]
 
 
 def _channel_from_points(kind: str, pts: dict[str, Any], tau_s: NDArray[np.float64], extra: dict[str, Any]) -> ChannelNoise:
@@ -832,6 +909,8 @@ def fit_noise_model(
     channels: Sequence[str] | None = None,
     correlated: bool = True,
     source: str | None = None,
+    ci: str = "covariance",
+    n_boot: int = 100,
 ) -> NoiseModel:
     """Fit the IEEE Std 952 noise model of every channel.
 
@@ -849,13 +928,17 @@ def fit_noise_model(
     terms : sequence of str
         The IEEE terms to fit; the others are ``absent``.
     rng : numpy.random.Generator, optional
-        Unused by the covariance intervals (kept in the signature for a bootstrap).
+        Random source of the parametric bootstrap (``ci="bootstrap"``); required then.
     channels : sequence of str, optional
         Channels to fit (default all).
     correlated : bool
         Weighted method: use the correlation between AVAR points (default True).
     source : str, optional
         Written to the model's ``source``.
+    ci : {"covariance", "bootstrap"}
+        68 % intervals of the fitted terms from the GLS covariance (default) or from a
+        parametric bootstrap of ``n_boot`` records through the team synthesizer
+        (:func:`bootstrap_intervals`; weighted method, no Gauss-Markov terms).
 
     Returns
     -------
@@ -878,6 +961,24 @@ def fit_noise_model(
         from ..errors import UsageError
 
         raise UsageError(f"terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
+    if ci not in ("covariance", "bootstrap"):
+        from ..errors import UsageError
+
+        raise UsageError(f"ci={ci!r}: expected 'covariance' or 'bootstrap'")
+    if ci == "bootstrap" and (method != "weighted" or gauss_markov or rng is None):
+        from ..errors import UsageError
+
+        raise UsageError("ci='bootstrap' needs method='weighted', gauss_markov=0 and an rng (seed)")
+
+    def finish(fit: AvarFit, kind: str, m_used: NDArray[np.int64], n_used: int, fs_used: float) -> tuple[AvarFit, dict[str, Any]]:
+        if ci == "covariance":
+            return fit, {"ci_method": "covariance"}
+        intervals, _ = bootstrap_intervals(fit, m_used, n_used, fs_used, rng=rng, n_boot=n_boot,  # type: ignore[arg-type]
+                                           kind=kind, correlated=correlated)
+        new_ci = dict(fit.ci68)
+        new_ci.update(intervals)
+        return dataclasses.replace(fit, ci68=new_ci), {"ci_method": "bootstrap", "n_boot": n_boot}
+
     if method == "ieee-points" and gauss_markov:
         from ..errors import UsageError
 
@@ -900,8 +1001,9 @@ def fit_noise_model(
             for c, name in enumerate(names):
                 fit = fit_avar(m / fs, dev[:, c] ** 2, m, n, terms=terms, gauss_markov=gauss_markov,
                                kind=channel_kind(name), correlated=correlated)
-                out[name] = _channel_from_fit(channel_kind(name), fit,
-                                              extra={"mean": float(np.mean(rec.channels[name]))})
+                fit, extra = finish(fit, channel_kind(name), m, n, fs)
+                extra["mean"] = float(np.mean(rec.channels[name]))
+                out[name] = _channel_from_fit(channel_kind(name), fit, extra=extra)
         else:
             allan = compute_allan(rec, taus="log:10", channels=names)
             for name, ch in allan.channels.items():
@@ -923,7 +1025,8 @@ def fit_noise_model(
                 m = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
                 fit = fit_avar(ch.tau_s, np.asarray(ch.dev) ** 2, m, n, terms=terms, gauss_markov=gauss_markov,
                                kind=channel_kind(name), correlated=correlated)
-                out[name] = _channel_from_fit(channel_kind(name), fit, extra={})
+                fit, extra = finish(fit, channel_kind(name), m, n, fs)
+                out[name] = _channel_from_fit(channel_kind(name), fit, extra=extra)
             else:
                 pts = ieee_points(ch.tau_s, ch.dev, ch.dev_lo, ch.dev_hi, terms=terms)
                 out[name] = _channel_from_points(channel_kind(name), pts, ch.tau_s, {})
@@ -987,10 +1090,13 @@ def fit_recording(
     channels: Sequence[str] | None = None,
     diagnostics: bool = False,
     source: str | None = None,
+    ci: str = "covariance",
+    n_boot: int = 100,
+    rng: np.random.Generator | None = None,
 ) -> FitRun:
     """:func:`fit_noise_model` of a recording; with ``diagnostics`` also ADEV CIs and PSD."""
     model = fit_noise_model(recording, method=method, gauss_markov=gauss_markov, terms=terms,
-                            channels=channels, source=source)
+                            channels=channels, source=source, ci=ci, n_boot=n_boot, rng=rng)
     if not diagnostics:
         return FitRun(model)
     from .allan import compute_allan

@@ -81,6 +81,9 @@ def render_fit(model: Any) -> str:
                 f"on {len(fit.get('taus_used', []))} octave taus ({fit.get('dof', '?')} dof), "
                 f"{fit.get('n_iter', '?')} reweighting iterations"
             )
+            if fit.get("ci_method") == "bootstrap":
+                lines.append(f"{'':<9} 68 % intervals: parametric bootstrap, {fit.get('n_boot')} replicates, "
+                             f"seed {fit.get('seed')}")
             for note in fit.get("notes", []):
                 notes.append(f"{name}: {note}")
         lines.append("")

@@ -353,6 +353,7 @@ def test_gauss_markov_fit_on_synthesized_data() -> None:
     assert gm["sigma"] == pytest.approx(sigma, rel=0.1)
     assert gm["tau_c_s"] == pytest.approx(tc, rel=0.3)
     assert gm["sigma_ci68"][0] < gm["sigma"] < gm["sigma_ci68"][1]
+    assert gm["significant"]
     assert fit.value["N"] == pytest.approx(N, rel=0.02)
 
 
@@ -386,3 +387,50 @@ def test_cli_fit_outputs_and_exit_codes(cli, fixtures_dir, tmp_path) -> None:  #
     assert cli("fit", src, "--method", "slopes").exit_code == 2
     assert cli("fit", src, "--export", "kalibr").exit_code == 2
     assert cli("fit", src, "--method", "ieee-points").exit_code == 0
+
+
+def test_bootstrap_agrees_with_covariance_where_the_gaussian_approximation_holds() -> None:
+    """White + random walk, 1 h at 20 Hz: most points have many degrees of freedom, so the
+    bootstrap sd of theta and the GLS one agree; with 40 replicates an sd is known to ~11 %,
+    hence the 0.65-1.5 band (3 of its standard errors)."""
+    from inertia_cli.errors import UsageError
+    from inertia_cli.noise.fit import bootstrap_intervals
+    from inertia_cli.noise.taus import tau_grid
+
+    fs, n = 20.0, 72_000
+    N, K = 2e-3, 2e-4
+    m = tau_grid("octave", n, fs, "oadev")
+    g = np.random.default_rng(21)
+    tau, av = oavar(_white_plus_rw(g, n, fs, N, K), fs, m)
+    fit = fit_avar(tau, av, m, n, terms=("N", "K"))
+    assert fit.kept == ("N", "K")
+    intervals, th = bootstrap_intervals(fit, m, n, fs, rng=np.random.default_rng(2), n_boot=40)
+    assert th.shape == (40, 2)
+    sd_boot = th.std(axis=0, ddof=1)
+    sd_cov = np.sqrt(np.diag(fit.theta_cov))
+    assert np.all((sd_boot / sd_cov > 0.65) & (sd_boot / sd_cov < 1.5)), sd_boot / sd_cov
+    # replicates are centred on the fitted values (the fit is unbiased on its own model)
+    assert np.all(np.abs(th.mean(axis=0) / fit.theta - 1) < 3 * sd_boot / fit.theta / math.sqrt(40) + 1e-3)
+    lo, hi = intervals["N"]
+    assert lo < fit.value["N"] < hi
+    with pytest.raises(UsageError):
+        bootstrap_intervals(fit, m, n, fs, rng=np.random.default_rng(2), n_boot=3)
+
+
+def test_fit_noise_model_option_errors() -> None:
+    from inertia_cli.errors import UsageError
+    from inertia_cli.noise.fit import fit_noise_model
+
+    rec = _recording(dict(N=2e-3), 0.2, 50.0, seed=1)
+    with pytest.raises(UsageError, match="bootstrap"):
+        fit_noise_model(rec, ci="bootstrap")
+    with pytest.raises(UsageError, match="method"):
+        fit_noise_model(rec, method="slopes")
+    with pytest.raises(UsageError, match="terms"):
+        fit_noise_model(rec, terms=("N", "X"))
+    with pytest.raises(UsageError, match="channels"):
+        fit_noise_model(rec, channels=["accel_x"])
+    with pytest.raises(UsageError, match="Gauss-Markov"):
+        fit_noise_model(rec, method="ieee-points", gauss_markov=1)
+    m = fit_noise_model(rec, ci="bootstrap", rng=np.random.default_rng(0), n_boot=12)
+    assert m.channels["gyro_x"].fit["ci_method"] == "bootstrap"
