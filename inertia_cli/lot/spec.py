@@ -29,7 +29,6 @@ __all__ = [
     "QualitySpec",
     "Status",
     "COEFFICIENT_UNITS",
-    "DISPLAY_UNITS",
     "display_unit",
     "judge_alignment",
     "judge_coefficient",
@@ -46,47 +45,26 @@ KINDS: tuple[str, ...] = ("gyro", "accel")
 ALIGNERS: tuple[str, ...] = ("two-stage", "optimization")
 ALIGN_CHANNELS: tuple[str, ...] = ("roll", "pitch", "heading")
 
-# Display units allowed in coefficient keys: kind -> term -> key suffix -> (label, factor to SI).
-# Factors are composed from inertia_cli.units (the one place conversion factors are defined).
-_RT_HZ = 1.0  # 1/sqrt(Hz) == sqrt(s)
-COEFFICIENT_UNITS: Mapping[str, Mapping[str, Mapping[str, tuple[str, float]]]] = {
-    "gyro": {
-        "Q": {"rad": ("rad", 1.0), "urad": ("urad", 1e-6), "deg": ("deg", u.DEG_TO_RAD),
-              "arcsec": ("arcsec", u.ARCSEC_TO_RAD)},
-        "N": {"rad_rt_s": ("rad/s^0.5", 1.0), "rad_s_rt_hz": ("rad/s/sqrt(Hz)", _RT_HZ),
-              "deg_rt_h": ("deg/sqrt(h)", u.DEG_TO_RAD / u.RTHOUR_TO_RTS),
-              "deg_h_rt_hz": ("deg/h/sqrt(Hz)", u.DPH_TO_RAD_S * _RT_HZ),
-              "deg_s_rt_hz": ("deg/s/sqrt(Hz)", u.DPS_TO_RAD_S * _RT_HZ)},
-        "B": {"rad_s": ("rad/s", 1.0), "deg_h": ("deg/h", u.DPH_TO_RAD_S), "deg_s": ("deg/s", u.DPS_TO_RAD_S)},
-        "K": {"rad_s_rt_s": ("rad/s^1.5", 1.0),
-              "deg_h_rt_h": ("deg/h/sqrt(h)", u.DPH_TO_RAD_S / u.RTHOUR_TO_RTS),
-              "deg_s_rt_s": ("deg/s/sqrt(s)", u.DPS_TO_RAD_S)},
-        "R": {"rad_s2": ("rad/s^2", 1.0), "deg_h2": ("deg/h^2", u.DPH_TO_RAD_S / u.HOUR_TO_S),
-              "deg_s2": ("deg/s^2", u.DPS_TO_RAD_S)},
-    },
-    "accel": {
-        "Q": {"m_s": ("m/s", 1.0)},
-        "N": {"m_s_rt_s": ("m/s^1.5", 1.0), "m_s2_rt_hz": ("m/s^2/sqrt(Hz)", _RT_HZ),
-              "m_s_rt_h": ("m/s/sqrt(h)", 1.0 / u.RTHOUR_TO_RTS),
-              "ug_rt_hz": ("ug/sqrt(Hz)", u.UG_TO_M_S2 * _RT_HZ),
-              "mg_rt_hz": ("mg/sqrt(Hz)", u.MG_TO_M_S2 * _RT_HZ)},
-        "B": {"m_s2": ("m/s^2", 1.0), "ug": ("ug", u.UG_TO_M_S2), "mg": ("mg", u.MG_TO_M_S2)},
-        "K": {"m_s2_rt_s": ("m/s^2.5", 1.0), "ug_rt_s": ("ug/sqrt(s)", u.UG_TO_M_S2),
-              "ug_rt_h": ("ug/sqrt(h)", u.UG_TO_M_S2 / u.RTHOUR_TO_RTS)},
-        "R": {"m_s3": ("m/s^3", 1.0), "ug_s": ("ug/s", u.UG_TO_M_S2), "ug_h": ("ug/h", u.UG_TO_M_S2 / u.HOUR_TO_S)},
-    },
-}
 
-#: The display unit shown beside SI in reports (a key of :data:`COEFFICIENT_UNITS`) per kind and term.
-DISPLAY_UNITS: Mapping[str, Mapping[str, str]] = {
-    "gyro": {"Q": "arcsec", "N": "deg_rt_h", "B": "deg_h", "K": "deg_h_rt_h", "R": "deg_h2"},
-    "accel": {"Q": "m_s", "N": "ug_rt_hz", "B": "ug", "K": "ug_rt_h", "R": "ug_h"},
+
+def key_token(unit: str) -> str:
+    """The spec-key spelling of a display unit: ``"deg/h/sqrt(Hz)"`` -> ``"deg_h_rt_hz"``."""
+    t = unit.lower().replace("sqrt(", "rt_").replace(")", "").replace("^", "").replace(".", "_").replace("/", "_")
+    return t
+
+
+#: Display units allowed in coefficient keys: kind -> term -> key token -> (unit, factor to SI),
+#: derived from :data:`inertia_cli.units.NOISE_DISPLAY_UNITS` (the one table of display units).
+COEFFICIENT_UNITS: Mapping[str, Mapping[str, Mapping[str, tuple[str, float]]]] = {
+    kind: {term: {key_token(unit): (unit, factor) for unit, factor in u.NOISE_DISPLAY_UNITS[(kind, term)]}
+           for term in TERM_NAMES}
+    for kind in KINDS
 }
 
 
 def display_unit(kind: str, term: str) -> tuple[str, float]:
-    """``(label, factor)`` of the report display unit of a term: display value = SI / factor."""
-    return COEFFICIENT_UNITS[kind][term][DISPLAY_UNITS[kind][term]]
+    """``(unit, factor)`` of the default display unit of a term (display value = SI / factor)."""
+    return u.NOISE_DISPLAY_UNITS[(kind, term)][0]
 
 
 _COEF_KEY = re.compile(r"^([QNBKR])_max_([a-z0-9_]+)$")

@@ -25,7 +25,7 @@ def test_display_units_convert_to_si_by_hand() -> None:
     spec = parse_spec({
         "gyro": {"N_max_deg_rt_h": 0.002, "B_max_deg_h": 0.005, "K_max_deg_h_rt_h": 0.01,
                  "R_max_deg_h2": 1.0, "Q_max_arcsec": 0.5},
-        "accel": {"B_max_ug": 20, "N_max_ug_rt_hz": 30, "K_max_ug_rt_h": 5},
+        "accel": {"B_max_ug": 20, "N_max_ug_rt_hz": 30, "K_max_ug_rt_s": 5},
     })
     deg = math.pi / 180
     assert _lim(spec, "gyro_x", "N").max_si == pytest.approx(0.002 * deg / 60, rel=1e-12)
@@ -36,8 +36,10 @@ def test_display_units_convert_to_si_by_hand() -> None:
     assert _lim(spec, "accel_x", "B").max_si == pytest.approx(20e-6 * 9.80665, rel=1e-12)
     # ug/sqrt(Hz) is ug * sqrt(s): 30 ug/sqrt(Hz) = 30e-6 * g0 m/s^1.5
     assert _lim(spec, "accel_x", "N").max_si == pytest.approx(30e-6 * 9.80665, rel=1e-12)
-    assert _lim(spec, "accel_z", "K").max_si == pytest.approx(5e-6 * 9.80665 / 60, rel=1e-12)
+    assert _lim(spec, "accel_z", "K").max_si == pytest.approx(5e-6 * 9.80665, rel=1e-12)  # ug/sqrt(s)
     assert _lim(spec, "accel_z", "B").display_unit == "ug"
+    vrw = parse_spec({"accel": {"N_max_m_s_rt_h": 0.06}})
+    assert _lim(vrw, "accel_y", "N").max_si == pytest.approx(0.06 / 60, rel=1e-12)  # m/s/sqrt(h)
 
 
 def test_per_axis_override_and_kinds() -> None:
@@ -62,7 +64,7 @@ def test_per_axis_override_and_kinds() -> None:
         ({"alignment": {"kalman": {}}}, r"'kalman'.*two-stage"),
         ({"judge": "upper"}, r"judge"),
         ({"gyro": {"N_max_deg_rt_h": -1}}, r"positive"),
-        ({"gyro": {"N_max_deg_rt_h": 1, "N_max_rad_rt_s": 1}}, r"one unit only"),
+        ({"gyro": {"N_max_deg_rt_h": 1, "N_max_rad_s_rt_hz": 1}}, r"one unit only"),
         ({"quality": {"required_channels": ["gyro_w"]}}, r"required_channels"),
     ],
 )
