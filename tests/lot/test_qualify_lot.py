@@ -216,3 +216,35 @@ def test_html_report_is_self_contained_and_lists_every_sensor(summary) -> None:
     for s in summary["sensors"]:
         assert s["sha256"] in text
     assert "@media print" in page and "inertia report (test)" in text
+
+
+@pytest.mark.slow
+def test_alignment_limits_are_judged_on_the_predicted_alignment(lot_dir, tmp_path) -> None:
+    """A spec with alignment limits runs the prediction per sensor: a generous limit passes,
+    an impossible one (heading aligned in 1 s) fails, and the result is in the summary."""
+    pytest.importorskip("inertia_cli.ins.simulate", reason="needs the aligners (issue 5)")
+    from inertia_cli import api
+
+    (tmp_path / "short.toml").write_text("[run]\nt_max_s = 300\n")
+    (tmp_path / "spec.toml").write_text(
+        '[alignment]\nruns = 2\nscenario = "short.toml"\nunseen = "zero"\n'
+        "[alignment.two-stage]\nroll_median_s_max = 290\nheading_median_s_max = 1\n"
+    )
+    summary = api.qualify([lot_dir / "s00.h5"], tmp_path / "spec.toml", seed=1, workers=1)
+    (s,) = summary["sensors"]
+    got = {c["check"]: c["status"] for c in s["checks"]}
+    assert got["alignment.two-stage.roll_median_s"] == "pass"
+    assert got["alignment.two-stage.heading_median_s"] == "fail"
+    assert s["alignment"]["schema"] == "inertia.alignment/1" and s["alignment"]["scenario"]["t_max_s"] == 300
+    assert summary["exit_code"] == 1
+
+
+def test_scheduler_without_dask_is_a_usage_error(lot_dir, monkeypatch) -> None:
+    import sys
+
+    from inertia_cli import api
+    from inertia_cli.errors import UsageError
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    with pytest.raises(UsageError, match=r"dask"):
+        api.qualify([lot_dir / "s00.h5"], lot_dir / "spec.toml", seed=1, scheduler="tcp://127.0.0.1:1")
