@@ -205,7 +205,8 @@ def synth(
         path, names = None, rec.channel_names
     else:
         rec = None
-        with Progress(n, "writing", quiet=quiet) as prog:
+        n_ch = len(channels) if channels is not None else (len(model.channels) if model is not None else 6)
+        with Progress(2 * n * n_ch, "synthesizing", quiet=quiet) as prog:
             path = write_synthesized(output, model, duration_s, sample_rate_hz, rng=rng, force=force,
                                      progress=prog, **opts)  # type: ignore[arg-type]
         names = tuple(channels) if channels is not None else (
@@ -216,6 +217,80 @@ def synth(
         None if noise_only else (DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)),
         noise_only, model_source, color, level, rec,
     )
+
+
+# ---- fit (issue 4, part B) ----------------------------------------------------------------
+
+__all__ += ["fit", "export"]
+
+
+def fit(
+    recording: Recording | str | _PathLike[str],
+    *,
+    method: str = "weighted",
+    gauss_markov: int = 0,
+    terms: Sequence[str] = ("Q", "N", "B", "K", "R"),
+    channels: Sequence[str] | None = None,
+    diagnostics: bool = False,
+    ci: str = "covariance",
+    n_boot: int = 100,
+    seed: int | None = None,
+    columns: _Mapping[str, str] | str | None = None,
+    gyro_unit: str | None = None,
+    accel_unit: str | None = None,
+    rate_hz: float | None = None,
+    datasets: _Mapping[str, str] | str | None = None,
+    allow_gaps: bool = False,
+    quiet: bool = True,
+) -> Any:
+    """IEEE Std 952 noise-model fit of a recording (``inertia fit``).
+
+    ``ci="bootstrap"`` takes the 68 % intervals from a parametric bootstrap of ``n_boot``
+    synthesized records (random stream from ``seed``; a fresh seed is drawn and recorded in
+    each channel's ``fit["seed"]`` when it is None).
+
+    ``recording`` is a :class:`~inertia_cli.model.Recording` or a path read with
+    :func:`inertia_cli.io.read_recording` and the reading options. Returns a
+    :class:`~inertia_cli.noise.fit.FitRun` (``.model`` the NoiseModel; with ``diagnostics``
+    also the ADEV with CIs and the PSD the plot shows). See
+    :func:`inertia_cli.noise.fit.fit_noise_model` for the method.
+    """
+    from .model import Recording as _Recording
+    from .noise.fit import fit_recording
+
+    if isinstance(recording, _Recording):
+        rec, source = recording, recording.meta.source if recording.meta is not None else None
+    else:
+        from .io import read_recording
+
+        rec = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
+                             rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
+        source = str(recording)
+    rng = None
+    if ci == "bootstrap":
+        import numpy as np
+
+        seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)  # type: ignore[arg-type]
+        rng = np.random.default_rng(seed)
+    run = fit_recording(rec, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
+                        diagnostics=diagnostics, source=source, ci=ci, n_boot=n_boot, rng=rng)
+    if rng is not None:
+        for ch in run.model.channels.values():
+            ch.fit["seed"] = seed  # type: ignore[index]
+    return run
+
+
+def export(model: Any, fmt: str, path: str | _PathLike[str], *, force: bool = False, axis: str = "worst",
+           update_rate_hz: float | None = None) -> _Path:
+    """Write a NoiseModel (or a noise-model JSON path) for Kalibr, OpenVINS, MATLAB or as CSV.
+
+    See :mod:`inertia_cli.noise.export` for the conventions of each format.
+    """
+    from .noise.export import export_model
+    from .noise.model import NoiseModel, load_noise_model
+
+    m = model if isinstance(model, NoiseModel) else load_noise_model(model)
+    return export_model(m, fmt, path, force=force, axis=axis, update_rate_hz=update_rate_hz)
 
 
 # =========================================================================================
@@ -358,6 +433,7 @@ def predict(
     force: bool = False,
     attribute: bool = True,
     unseen: str = "bound",
+    draws: int | None = None,
     command: str | None = None,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
@@ -366,7 +442,8 @@ def predict(
     whose runs each draw their coefficients from the fit's confidence intervals, attributes
     the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
     ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
-    ``outdir`` atomically (``docs/lot.md``). Returns the ``inertia.predict/1`` document.
+    ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
+    :func:`~inertia_cli.lot.predict.predict_alignment`. Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
@@ -374,7 +451,7 @@ def predict(
     from .lot.outdir import atomic_output_dir, check_output_dir
     from .lot.predict import analyse_recording, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
-    from .report.html import allan_figures, render_html, transients_figure
+    from .report.html import allan_figure, render_html, transients_figure
     from .report.json import dumps_json
 
     check_output_dir(outdir, force=force)
@@ -383,7 +460,7 @@ def predict(
     fit_rng, align_seed = job_streams(seed)
     allan, model = analyse_recording(rec, rng=fit_rng)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
-                             unseen=unseen)
+                             unseen=unseen, **({} if draws is None else {"draws": draws}))
     from pathlib import Path
 
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
@@ -398,8 +475,9 @@ def predict(
         (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
         (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
         (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
-        for kind, png in allan_figures(sensor["allan"], sensor["model"]).items():
-            (tmp / f"allan_{kind}.png").write_bytes(png)
+        png = allan_figure(sensor["allan"], sensor["model"])
+        if png is not None:
+            (tmp / "allan.png").write_bytes(png)
         png = transients_figure(sensor["transients"])
         if png is not None:
             (tmp / "transients.png").write_bytes(png)

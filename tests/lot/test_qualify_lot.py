@@ -115,9 +115,9 @@ def test_lot_statistics_flag_the_deviant_sensor(summary) -> None:
 
 
 def test_cli_exit_code_junit_json_and_report(lot_dir, cli, tmp_path) -> None:
-    junit, js, rep = tmp_path / "q.xml", tmp_path / "q.json", tmp_path / "q.html"
+    junit, js = tmp_path / "q.xml", tmp_path / "q.json"
     r = cli("qualify", lot_dir, "--spec", lot_dir / "spec.toml", "--seed", "42", "--workers", "1",
-            "--junit", junit, "--json", js, "--report", rep, "--quiet")
+            "--junit", junit, "--json", js, "--quiet")
     assert r.exit_code == 1, r.stderr
     assert "s02" in r.stdout and "FAIL" in r.stdout and "gyro_y.N" in r.stdout
     root = ET.parse(junit).getroot()
@@ -137,8 +137,12 @@ def test_cli_exit_code_junit_json_and_report(lot_dir, cli, tmp_path) -> None:
 def test_every_input_unreadable_is_exit_3(tmp_path, cli) -> None:
     (tmp_path / "a.csv").write_text("garbage\n")
     (tmp_path / "spec.toml").write_text(SPEC)
-    r = cli("qualify", tmp_path / "a.csv", "--spec", tmp_path / "spec.toml", "--quiet", "--workers", "1")
+    rep = tmp_path / "q.html"
+    r = cli("qualify", tmp_path / "a.csv", "--spec", tmp_path / "spec.toml", "--quiet", "--workers", "1",
+            "--report", rep, "--json", "-")
     assert r.exit_code == 3
+    assert json.loads(r.stdout)["status"] == "error"
+    assert "a.csv" in rep.read_text()
     bad_spec = tmp_path / "bad.toml"
     bad_spec.write_text("[gyro]\nN_max_furlong = 1\n")
     r = cli("qualify", tmp_path / "a.csv", "--spec", bad_spec, "--quiet")
@@ -205,10 +209,42 @@ def test_html_report_is_self_contained_and_lists_every_sensor(summary) -> None:
     for src in p.imgs:
         assert src.startswith("data:image/png;base64,")
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
-    # per sensor Allan plots (6 readable sensors x 2 kinds) plus the lot distribution plot
-    assert len(p.imgs) == 6 * 2 + 1
+    # one Allan plot per readable sensor plus the lot distribution plot
+    assert len(p.imgs) == 6 + 1
     assert all(link.startswith("#") for link in p.links)  # only in-page anchors, no network
     assert "script" not in p.tags
     for s in summary["sensors"]:
         assert s["sha256"] in text
     assert "@media print" in page and "inertia report (test)" in text
+
+
+@pytest.mark.slow
+def test_alignment_limits_are_judged_on_the_predicted_alignment(lot_dir, tmp_path) -> None:
+    """A spec with alignment limits runs the prediction per sensor: a generous limit passes,
+    an impossible one (heading aligned in 1 s) fails, and the result is in the summary."""
+    pytest.importorskip("inertia_cli.ins.simulate", reason="needs the aligners (issue 5)")
+    from inertia_cli import api
+
+    (tmp_path / "short.toml").write_text("[run]\nt_max_s = 300\n")
+    (tmp_path / "spec.toml").write_text(
+        '[alignment]\nruns = 2\nscenario = "short.toml"\nunseen = "zero"\n'
+        "[alignment.two-stage]\nroll_median_s_max = 290\nheading_median_s_max = 1\n"
+    )
+    summary = api.qualify([lot_dir / "s00.h5"], tmp_path / "spec.toml", seed=1, workers=1)
+    (s,) = summary["sensors"]
+    got = {c["check"]: c["status"] for c in s["checks"]}
+    assert got["alignment.two-stage.roll_median_s"] == "pass"
+    assert got["alignment.two-stage.heading_median_s"] == "fail"
+    assert s["alignment"]["schema"] == "inertia.alignment/1" and s["alignment"]["scenario"]["t_max_s"] == 300
+    assert summary["exit_code"] == 1
+
+
+def test_scheduler_without_dask_is_a_usage_error(lot_dir, monkeypatch) -> None:
+    import sys
+
+    from inertia_cli import api
+    from inertia_cli.errors import UsageError
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    with pytest.raises(UsageError, match=r"dask"):
+        api.qualify([lot_dir / "s00.h5"], lot_dir / "spec.toml", seed=1, scheduler="tcp://127.0.0.1:1")
