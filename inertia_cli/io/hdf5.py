@@ -9,6 +9,7 @@ are chunked and compressed (byte shuffle + deflate, the standard filters every H
 from __future__ import annotations
 
 import os
+import re
 import struct
 import zlib
 from collections import deque
@@ -47,20 +48,36 @@ def _list_datasets(f: h5py.File) -> list[str]:
     return found
 
 
-def _dataset(f: h5py.File, where: str, path: str, label: str) -> h5py.Dataset:
+_COLUMN = re.compile(r"^(?P<path>.*?)\[(?P<col>\d+)\]$")
+
+
+def _dataset(f: h5py.File, where: str, path: str, label: str) -> tuple[h5py.Dataset, int | None]:
+    """The dataset at ``path`` and, for ``/path[k]``, the column k of a 2-D (n, m) dataset."""
+    col: int | None = None
+    m = _COLUMN.match(path)
+    if m and not isinstance(f.get(path), h5py.Dataset):
+        path, col = m.group("path"), int(m.group("col"))
     obj = f.get(path)
     if not isinstance(obj, h5py.Dataset):
         listing = ", ".join(_list_datasets(f)) or "none"
         raise InputDataError(
             f"{where}: no dataset {path!r} for {label}; datasets in the file: {listing}"
         )
-    if obj.ndim == 2 and obj.shape[1] == 1:
-        pass
+    if col is not None:
+        if obj.ndim != 2 or col >= obj.shape[1]:
+            raise InputDataError(
+                f"{where}: {path}[{col}] ({label}): dataset has shape {obj.shape}; expected (n, m) with m > {col}"
+            )
+    elif obj.ndim == 2 and obj.shape[1] == 1:
+        col = 0
     elif obj.ndim != 1:
-        raise InputDataError(f"{where}: dataset {path!r} ({label}) has shape {obj.shape}; expected a 1-D dataset")
+        raise InputDataError(
+            f"{where}: dataset {path!r} ({label}) has shape {obj.shape}; expected a 1-D dataset "
+            f"(or pick a column: {path}[0])"
+        )
     if obj.dtype.kind not in "fiu":
         raise InputDataError(f"{where}: dataset {path!r} ({label}) has dtype {obj.dtype}; expected numbers")
-    return obj
+    return obj, col
 
 
 def _unit_attr(ds: h5py.Dataset) -> str | None:
@@ -99,8 +116,8 @@ def _open(
     accel_unit: str | None,
     chunk_rows: int,
 ) -> RawSource:
-    dsets: dict[str, h5py.Dataset] = {}
-    time_ds: h5py.Dataset | None = None
+    dsets: dict[str, tuple[h5py.Dataset, int | None]] = {}
+    time_ds: tuple[h5py.Dataset, int | None] | None = None
     attrs: dict[str, Any] = {}
     if datasets:
         for key, p in datasets.items():
@@ -109,7 +126,7 @@ def _open(
                 time_ds = ds
             else:
                 dsets[key] = ds
-        parent = next(iter(dsets.values())).parent if dsets else f
+        parent = next(iter(dsets.values()))[0].parent if dsets else f
         attrs = dict(parent.attrs)
         if not dsets:
             raise InputDataError(f"{where}: the --dataset mapping names no channel; expected e.g. gyro_x=/path")
@@ -136,26 +153,27 @@ def _open(
             raise InputDataError(
                 f"{where}: /{GROUP} holds no channel dataset; expected some of {', '.join(ALL_CHANNELS)}"
             )
-    n = dsets[next(iter(dsets))].shape[0]
-    for name, ds in [*dsets.items(), *([("time_s", time_ds)] if time_ds is not None else [])]:
+    n = dsets[next(iter(dsets))][0].shape[0]
+    for name, (ds, _) in [*dsets.items(), *([("time_s", time_ds)] if time_ds is not None else [])]:
         if ds.shape[0] != n:
             raise InputDataError(
                 f"{where}: dataset {ds.name} ({name}) has {ds.shape[0]} samples but {next(iter(dsets))} has {n}; "
                 "expected equal lengths"
             )
     units: dict[str, UnitSpec] = {}
-    for name, ds in dsets.items():
+    for name, (ds, _) in dsets.items():
         arg = gyro_unit if channel_kind(name) == "gyro" else accel_unit
         units[name] = choose_unit(name, _unit_attr(ds), arg, where=f"{where}: dataset {ds.name}")
     time_factor = None
     if time_ds is not None:
-        time_factor = time_unit_factor(_unit_attr(time_ds), where=f"{where}: dataset {time_ds.name}")
+        time_factor = time_unit_factor(_unit_attr(time_ds[0]), where=f"{where}: dataset {time_ds[0].name}")
     meta_kw, rate, gap_count = meta_from_attrs(attrs, where=where)
     ordered = [c for c in ALL_CHANNELS if c in dsets]
 
-    def read(ds: h5py.Dataset, s: int, e: int) -> NDArray[np.float64]:
-        a = ds[s:e]
-        return np.asarray(a.reshape(-1), dtype=np.float64)
+    def read(src: tuple[h5py.Dataset, int | None], s: int, e: int) -> NDArray[np.float64]:
+        ds, col = src
+        a = ds[s:e] if col is None else ds[s:e, col]
+        return np.asarray(a, dtype=np.float64)
 
     def chunks() -> Iterator[tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]]:
         try:

@@ -261,6 +261,17 @@ def test_hdf5_other_layouts(cli, tmp_path) -> None:  # type: ignore[no-untyped-d
     d = json.loads(r.stdout)
     assert d["sample_rate_hz"] == 50.0 and d["channels"]["gyro_z"]["input_unit"] == "deg/h"
     assert d["channels"]["gyro_z"]["mean"] == pytest.approx(11.2 * 4.84813681109536e-06, rel=0.02)
+    # a triad stored as one (n, 3) dataset: pick columns with [k]
+    with h5py.File(p, "a") as f:
+        f["sensors/acc"] = np.column_stack([1e-4 * rng.standard_normal(500), 1e-4 * rng.standard_normal(500), 1.0 + 1e-4 * rng.standard_normal(500)])
+    args = [f"--dataset=accel_{a}=/sensors/acc[{i}]" for i, a in enumerate("xyz")]
+    r = cli("info", p, *args, "--dataset", "time_s=/sensors/fog/t", "--accel-unit", "g", "--json")
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["channels"]["accel_z"]["mean"] == pytest.approx(9.80665, rel=1e-4)
+    r = cli("info", p, "--dataset", "accel_x=/sensors/acc", "--rate", "50")
+    assert r.exit_code == 3 and "has shape (500, 3); expected a 1-D dataset (or pick a column: /sensors/acc[0])" in r.stderr
+    r = cli("info", p, "--dataset", "accel_x=/sensors/acc[3]", "--rate", "50")
+    assert r.exit_code == 3 and "expected (n, m) with m > 3" in r.stderr
     r = cli("info", p, "--dataset", "gyro_z=/nope")
     assert r.exit_code == 3 and "no dataset '/nope' for gyro_z" in r.stderr
     r = cli("info", p, "--columns", "gyro_z=x")
