@@ -133,3 +133,37 @@ def test_csv_to_hdf5_to_recording_is_exact(cli, tmp_path: Path, fixtures_dir: Pa
     assert back.sample_rate_hz == direct.sample_rate_hz
     assert back.meta == direct.meta  # source and input units carried through
     assert back.meta.input_units["gyro_x"] == "deg/h" and back.meta.source == str(src)
+
+
+def test_hdf5_increment_units_from_attributes(tmp_path: Path) -> None:
+    """A logger file with delta-theta [arcsec] and delta-v [m/s] per sample at 400 Hz."""
+    import h5py
+
+    n, fs = 1000, 400.0
+    rng = np.random.default_rng(11)
+    dtheta = (15.0 / 3600 / fs) * 3600 + 1e-3 * rng.standard_normal(n)  # 15 deg/h as arcsec per sample
+    dv = 9.80665 / fs + 1e-6 * rng.standard_normal(n)
+    p = tmp_path / "logger.h5"
+    with h5py.File(p, "w") as f:
+        g = f.create_group("raw")
+        g.attrs["sample_rate_hz"] = fs
+        g["dtheta_z"] = dtheta
+        g["dtheta_z"].attrs["unit"] = "arcsec"
+        g["dv_z"] = dv
+        g["dv_z"].attrs["units"] = "m/s"
+    rec = read_recording(p, datasets={"gyro_z": "/raw/dtheta_z", "accel_z": "/raw/dv_z"})
+    assert rec.sample_rate_hz == fs
+    np.testing.assert_allclose(rec.channels["gyro_z"], dtheta * PI / 180 / 3600 * 400, rtol=1e-14)
+    np.testing.assert_allclose(rec.channels["accel_z"], dv * 400, rtol=1e-14)
+    assert rec.meta.input_units == {"gyro_z": "arcsec", "accel_z": "m/s"}
+    np.testing.assert_allclose(np.mean(rec.channels["gyro_z"]), 7.27220521664304e-05, rtol=1e-3)
+
+
+def test_gzip_csv_through_the_cli(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    cols = static_table()
+    gz = tmp_path / "bench.csv.gz"
+    gz.write_bytes(gzip.compress(csv_text(cols, BENCH_HEADER).encode()))
+    r = cli("ingest", gz, "-o", tmp_path / "b.h5", "--quiet")
+    assert r.exit_code == 0, r.stderr
+    rec = read_recording(tmp_path / "b.h5")
+    np.testing.assert_allclose(rec.channels["gyro_z"], cols["gyro_z"] * PI / 180 / 3600, rtol=1e-15)
