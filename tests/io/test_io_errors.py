@@ -9,7 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import BENCH_HEADER, csv_text, static_table
+from io_helpers import BENCH_HEADER, csv_text, static_table
 
 from inertia_cli.errors import InputDataError
 from inertia_cli.io import read_recording
