@@ -79,6 +79,10 @@ INPUT_UNIT_ALIASES: dict[str, str] = {
     "dph": "deg/h",
     "deg/hr": "deg/h",
     "µg": "ug",
+    "m/s²": "m/s^2",
+    "°/s": "deg/s",
+    "°/h": "deg/h",
+    "°": "deg",
     "sec": "s",
     "µs": "us",
 }

@@ -52,7 +52,7 @@ def parse_header_cell(cell: str) -> tuple[str, str | None]:
 
 
 def _canonical_unit_name(unit: str) -> str:
-    u = unit.strip()
+    u = "".join(unit.split())  # "deg / h" -> "deg/h"
     return INPUT_UNIT_ALIASES.get(u, u)
 
 

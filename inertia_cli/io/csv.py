@@ -37,6 +37,7 @@ _DEC_COMMA = re.compile(r"^\s*[+-]?\d*,\d+([eE][+-]?\d+)?\s*$")
 _DEC_POINT = re.compile(r"^\s*[+-]?\d*\.\d+([eE][+-]?\d+)?\s*$")
 _DELIM_NAMES = {";": "semicolons", "\t": "tabs", ",": "commas", None: "whitespace"}
 _NEWLINE = re.compile(r"\r\n|\r|\n")
+_EXCEL_SEP = re.compile(r"^\s*sep=(.)\s*$")
 _LONE_CR = re.compile(r"\r(?!\n)")
 _PARSER_LINE = re.compile(r"line (\d+)")
 #: Smallest block of bytes handed to the parser at once.
@@ -206,9 +207,18 @@ def open_csv_source(
         break
     if header_idx is None:
         raise InputDataError(f"{where}: no header row; expected a first line naming the columns (time_s, gyro_x, ...)")
+    forced = _EXCEL_SEP.match(lines[header_idx])
+    if forced:  # Excel's "sep=;" line names the delimiter; the header follows it
+        header_idx = next((i for i in range(header_idx + 1, len(lines)) if lines[i].strip()), None)
+        if header_idx is None:
+            raise InputDataError(f"{where}: no header row after the sep= line")
     header = lines[header_idx]
     data = [ln for ln in lines[header_idx + 1 :] if ln.strip()][:_SNIFF_LINES]
-    delim, n_fields = _sniff_delimiter(where, header, data)
+    if forced:
+        sep = forced.group(1)
+        delim, n_fields = (None if sep == " " else sep), len(_split(header, None if sep == " " else sep))
+    else:
+        delim, n_fields = _sniff_delimiter(where, header, data)
     decimal = _sniff_decimal(delim, data)
     cells = [c.strip() for c in _split(header, delim)]
     if all(_is_number(c, decimal) for c in cells if c):

@@ -78,6 +78,8 @@ def _dialects(cols: dict[str, np.ndarray]) -> dict[str, str]:
     ws = ["   ".join(names)] + [" ".join(f"{v:>24}" for v in r) for r in rows]
     tab_dc = ["\t".join(names)] + ["\t".join(v.replace(".", ",") for v in r) for r in rows]
     crlf_bom = "\ufeff" + "\r\n".join(["# sensor_id: X1", "", *comma]) + "\r\n"
+    excel_header = ["time_s"] + [f"gyro_{a} [° / h]" for a in "xyz"] + [f"accel_{a} [g]" for a in "xyz"]
+    excel = ["sep=;", ";".join(excel_header)] + [";".join(v.replace(".", ",") for v in r) for r in rows]
     return {
         "comma": "\n".join(comma) + "\n",
         "semicolon+decimal-comma": "\n".join(semi_dc) + "\n",
@@ -85,6 +87,7 @@ def _dialects(cols: dict[str, np.ndarray]) -> dict[str, str]:
         "whitespace": "\n".join(ws) + "\n",
         "tab+decimal-comma": "\n".join(tab_dc) + "\n",
         "crlf+bom+comments": crlf_bom,
+        "excel sep= line, degree sign": "\n".join(excel) + "\n",
     }
 
 
