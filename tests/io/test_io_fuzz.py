@@ -81,6 +81,8 @@ def _csvish(draw: st.DrawFn) -> str:
     lines = [sep.join(header)] + [sep.join(r) for r in cells]
     if draw(st.booleans()):
         lines.insert(0, "# " + draw(st.sampled_from(["sensor_id: A", "sample_rate_hz: 100", "sample_rate_hz: x", "attributes: {", "input_units: []"])))
+    if draw(st.booleans()):
+        lines.insert(0, draw(st.sampled_from(["sep=;", "sep=,", "sep=", "sep=\t", "sep= "])))
     return "\n".join(lines) + draw(st.sampled_from(["\n", "", "\n\n"]))
 
 
