@@ -58,6 +58,10 @@ Backend = Literal["auto", "numba", "numpy"]
 #: "auto" uses the numba kernels when N * channels * taus exceeds this (below it numba's
 #: import and cache-load time, ~0.4 s, would dominate).
 _NUMBA_MIN_WORK = 5_000_000
+#: Noise identification uses at most this many consecutive m-averages (from the start of
+#: the record): the lag-1 ACF then has a standard error of ~0.006, far below the 0.25
+#: spacing of its decision thresholds, and the ID costs little even on dense tau grids.
+_ID_MAX_AVERAGES = 1 << 15
 #: rows per chunk of the numpy path (bounds its temporaries).
 _NUMPY_CHUNK = 1 << 18
 
@@ -181,7 +185,7 @@ def _use_numba(backend: Backend, work: int) -> bool:
 def phase_from_rates(
     rates: Sequence[NDArray[np.float64]], tau0_s: float, *, backend: Backend = "auto"
 ) -> NDArray[np.float64]:
-    """Integrate rate channels into one (n + 1, C) phase array, mean rate removed.
+    """Integrate rate channels into one (C, n + 1) phase array, mean rate removed.
 
     Parameters
     ----------
@@ -192,8 +196,9 @@ def phase_from_rates(
 
     Returns
     -------
-    (n + 1, C) float64 [unit * s]
-        x[0] = 0, x[j] = tau0 * sum_{k<j} (y_k - mean(y)); Kahan-compensated on the numba path.
+    (C, n + 1) float64 [unit * s]
+        x[c, 0] = 0, x[c, j] = tau0 * sum_{k<j} (y_k - mean(y)); Kahan-compensated on the
+        numba path.
 
     Raises
     ------
@@ -202,7 +207,7 @@ def phase_from_rates(
     """
     n = int(np.asarray(rates[0]).shape[0])
     c_count = len(rates)
-    x = np.empty((n + 1, c_count), dtype=np.float64)
+    x = np.empty((c_count, n + 1), dtype=np.float64)
     use_nb = _use_numba(backend, n * c_count * 8)
     for c, r in enumerate(rates):
         y = np.asarray(r, dtype=np.float64)
@@ -216,9 +221,9 @@ def phase_from_rates(
 
             phase_from_rate(y, mean, float(tau0_s), x, c)
         else:
-            x[0, c] = 0.0
-            np.cumsum(y - mean, out=x[1:, c])
-            x[1:, c] *= float(tau0_s)
+            x[c, 0] = 0.0
+            np.cumsum(y - mean, out=x[c, 1:])
+            x[c, 1:] *= float(tau0_s)
     return x
 
 
@@ -236,28 +241,30 @@ def _n_terms(n_phase: int, m: NDArray[np.int64], estimator: str) -> NDArray[np.i
 
 def _diff(x: NDArray[np.float64], lo: int, hi: int, m: int, d: int) -> NDArray[np.float64]:
     if d == 2:
-        return x[lo + 2 * m : hi + 2 * m] - 2.0 * x[lo + m : hi + m] + x[lo:hi]
-    return x[lo + 3 * m : hi + 3 * m] - 3.0 * x[lo + 2 * m : hi + 2 * m] + 3.0 * x[lo + m : hi + m] - x[lo:hi]
+        return x[:, lo + 2 * m : hi + 2 * m] - 2.0 * x[:, lo + m : hi + m] + x[:, lo:hi]
+    return (
+        x[:, lo + 3 * m : hi + 3 * m] - 3.0 * x[:, lo + 2 * m : hi + 2 * m] + 3.0 * x[:, lo + m : hi + m] - x[:, lo:hi]
+    )
 
 
 def _sums_numpy(x: NDArray[np.float64], m: NDArray[np.int64], estimator: str) -> NDArray[np.float64]:
-    n_phase, c_count = x.shape
+    c_count, n_phase = x.shape
     d = _ORDER[estimator]
     out = np.zeros((m.size, c_count))
     for k, mk in enumerate(int(v) for v in m):
         if estimator in ("adev", "hdev"):
-            dd = np.diff(x[::mk], n=d, axis=0)
-            out[k] = np.einsum("ij,ij->j", dd, dd)
+            dd = np.diff(x[:, ::mk], n=d, axis=1)
+            out[k] = np.einsum("ij,ij->i", dd, dd)
         elif estimator == "mdev":
             dd = _diff(x, 0, n_phase - 2 * mk, mk, 2)
-            cs = np.concatenate([np.zeros((1, c_count)), np.cumsum(dd, axis=0)])
-            w = cs[mk:] - cs[:-mk]
-            out[k] = np.einsum("ij,ij->j", w, w)
+            cs = np.concatenate([np.zeros((c_count, 1)), np.cumsum(dd, axis=1)], axis=1)
+            w = cs[:, mk:] - cs[:, :-mk]
+            out[k] = np.einsum("ij,ij->i", w, w)
         else:
             total = n_phase - d * mk
             for lo in range(0, total, _NUMPY_CHUNK):
                 dd = _diff(x, lo, min(lo + _NUMPY_CHUNK, total), mk, d)
-                out[k] += np.einsum("ij,ij->j", dd, dd)
+                out[k] += np.einsum("ij,ij->i", dd, dd)
     return out
 
 
@@ -269,7 +276,7 @@ def _sums_numba(x: NDArray[np.float64], m: NDArray[np.int64], estimator: str) ->
     if estimator == "mdev":
         return ak.modified_sums(x, m)
     if _OVERLAPPING[estimator]:
-        return ak.overlapping_sums(x, m, d, ak.TILE_ROWS)
+        return ak.overlapping_sums(x, m, d, ak.TILE_POINTS)
     return ak.strided_sums(x, m, d)
 
 
@@ -281,13 +288,13 @@ def deviations_from_phase(
     *,
     backend: Backend = "auto",
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Deviations of every channel of a phase array ``x`` (n + 1, C) at averaging factors ``m``.
+    """Deviations of every channel of a phase array ``x`` (C, n + 1) at averaging factors ``m``.
 
     Returns ``(dev (k, C), n_terms (k,))``. See :func:`allan_deviation`.
     """
     if estimator not in ESTIMATORS:
         raise UsageError(f"estimator={estimator!r}: expected one of {', '.join(ESTIMATORS)}")
-    n_phase, c_count = x.shape
+    c_count, n_phase = x.shape
     m = np.asarray(m, dtype=np.int64).ravel()
     mmax = max_m(n_phase - 1, estimator)
     if m.size == 0:
@@ -412,19 +419,23 @@ def _identify_alphas(
     x: NDArray[np.float64], c: int, m: NDArray[np.int64], tau0_s: float, estimator: str
 ) -> tuple[NDArray[np.int64], tuple[str, ...]]:
     """Data-driven alpha at each m for channel ``c`` of phase ``x`` (lag-1, B1, neighbour)."""
-    n = x.shape[0] - 1
+    n = x.shape[1] - 1
     dmax = 3 if estimator in ("ohdev", "hdev") else 2
     alphas = np.zeros(m.size, dtype=np.int64)
     sources: list[str] = []
     prev: int | None = None
     for k, mk in enumerate(int(v) for v in m):
-        n_avg = min(n // mk, 1 << 20)
-        xs = x[: (n_avg + 1) * mk : mk, c]
+        n_avg = min(n // mk, _ID_MAX_AVERAGES)
+        xs = x[c, : (n_avg + 1) * mk : mk]
         ybar = np.diff(xs) / (mk * tau0_s)
         if n_avg >= _edf.LAG1_MIN_AVERAGES:
             a, src = _edf.lag1_alpha_from_averages(ybar, dmax=dmax)[0], "lag1"
         elif n_avg >= _edf.B1_MIN_AVERAGES:
+            # the dominant exponent of a sum of power laws can only fall with tau, so a
+            # noisy B1 from few averages is not allowed above the shorter tau's alpha
             a, src = _edf.b1_alpha_from_averages(ybar), "b1"
+            if prev is not None:
+                a = min(a, prev)
         else:
             a, src = (prev if prev is not None else 0), "neighbour"
         a = _edf.clamp_alpha(a, estimator)
@@ -484,8 +495,10 @@ def compute_allan(
     Notes
     -----
     Without a model, alpha at each tau comes from the lag-1 autocorrelation of the m-averaged
-    rate (>= 30 averages, Riley & Greenhall 2004), else from Barnes' B1 ratio (4-29 averages),
-    else from the next shorter tau; it is then clipped into the estimator's valid EDF range.
+    rate (>= 30 averages, Riley & Greenhall 2004), else from Barnes' B1 ratio (4-29 averages,
+    capped at the shorter tau's alpha: the dominant exponent of a sum of power-law noises
+    never increases with tau), else from the next shorter tau; it is then clipped into the
+    estimator's valid EDF range.
     """
     if estimator not in ESTIMATORS:
         raise UsageError(f"estimator={estimator!r}: expected one of {', '.join(ESTIMATORS)}")

@@ -61,6 +61,9 @@ ALPHA_RANGE: dict[str, tuple[int, int]] = {
     "hdev": (-4, 2),
 }
 
+#: Longest exact Greenhall basic sum evaluated in the white-PM fallback.
+_EXACT_SUM_MAX = 3000
+
 #: Fewest m-averages for the lag-1 ACF noise identification (Riley & Greenhall 2004).
 LAG1_MIN_AVERAGES = 30
 #: Fewest m-averages for the B1-ratio identification.
@@ -88,11 +91,16 @@ def _edf_cached(alpha: int, m: int, n_phase: int, estimator: str) -> float:
     try:
         edf = float(edf_greenhall(alpha, d, m, n_phase, overlapping=overlapping, modified=modified))
     except NotImplementedError:
-        # Greenhall's tabulated cases skip white PM with fewer than d + 1 strides; the exact
-        # basic sum of the same paper (eq. 13) covers it.
+        # Greenhall's algorithm has no formula for white PM (alpha = 2) on an unmodified
+        # variance with fewer than d + 1 strides (allantools raises). Where the exact basic
+        # sum of the same paper (eq. 13) is short we evaluate it; otherwise (its cost grows
+        # with m) NIST SP 1065 table 5's white-PM approximation.
         s = m if overlapping else 1
         f = 1 if modified else m
-        edf = float(edf_greenhall_simple(alpha, d, m, s, f, n_phase))
+        if (d + 1) * s <= _EXACT_SUM_MAX:
+            edf = float(edf_greenhall_simple(alpha, d, m, s, f, n_phase))
+        else:
+            edf = float(edf_simple(n_phase, m, alpha))
     if not (math.isfinite(edf) and edf > 0):  # pragma: no cover - defensive
         edf = float(edf_simple(n_phase, m, alpha))
     return edf
@@ -165,21 +173,27 @@ def chi2_interval(
 # --- noise identification ----------------------------------------------------------------
 
 
+def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    # not np.dot: OpenBLAS threads its 1-D dot above ~10^4 points, which costs 100x on a
+    # loaded machine; einsum stays single-threaded
+    return float(np.einsum("i,i->", a, b))
+
+
 def _detrend_linear(z: NDArray[np.float64]) -> NDArray[np.float64]:
     t = np.arange(z.size, dtype=np.float64)
     t -= t.mean()
     zc = z - z.mean()
-    denom = float(np.dot(t, t))
-    slope = float(np.dot(t, zc)) / denom if denom > 0 else 0.0
+    denom = _dot(t, t)
+    slope = _dot(t, zc) / denom if denom > 0 else 0.0
     return zc - slope * t
 
 
 def _lag1(z: NDArray[np.float64]) -> float:
     zc = z - z.mean()
-    den = float(np.dot(zc, zc))
+    den = _dot(zc, zc)
     if den <= 0.0:
         return 0.0
-    return float(np.dot(zc[:-1], zc[1:])) / den
+    return _dot(zc[:-1], zc[1:]) / den
 
 
 def lag1_alpha_from_averages(ybar: NDArray[np.float64], *, dmax: int = 2) -> tuple[int, float]:
