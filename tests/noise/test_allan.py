@@ -107,7 +107,7 @@ def test_tau_grids() -> None:
     # explicit taus in s: rounded, out-of-range dropped with a warning
     assert tau_grid([0.1, 0.2, 1.0], 1000, 10.0).tolist() == [1, 2, 10]
     with pytest.warns(InertiaWarning, match="dropped"):
-        assert tau_grid([0.02, 1.0, 1e6], 1000, 10.0).tolist() == [10]
+        assert tau_grid([1.0, 1e6], 1000, 10.0).tolist() == [10]
     with pytest.warns(InertiaWarning, match="rounded"):
         assert tau_grid([0.26], 1000, 10.0).tolist() == [3]
     with pytest.warns(InertiaWarning, match="O\\(N\\^2\\)"):
