@@ -15,7 +15,8 @@ Estimator (``method="weighted"``)
    AVAR points has
    - variances Var(AVAR_i) = 2 model_i^2 / EDF_i, EDF_i Greenhall's equivalent degrees of
      freedom (Greenhall & Riley, PTTI 2003) for the power-law exponent alpha of the term that
-     dominates the *current model* at tau_i;
+     dominates the *current model* at tau_i, scaled by V_dom/V_mix (large-record relative
+     variances of the dominant term alone and of the whole model) where terms mix;
    - correlations from the model spectrum: for Gaussian data the AVAR estimates are quadratic
      forms, Cov(AVAR_a, AVAR_b) ~ int |H_a|^2 |H_b|^2 S^2 df. Octave points are far from
      independent (adjacent-octave correlation 0.5 for white noise, 0.9 for a random walk;
@@ -32,7 +33,8 @@ Estimator (``method="weighted"``)
    theta / s < sqrt(2) (it does not lower Akaike's information criterion: for one linear
    parameter the chi^2 drop is z^2), it is removed and the rest refitted. A removed term is
    ``upper-bound``: it is refitted together with the kept ones, and its value is the one-sided
-   95 % bound max(theta, 0) + 1.645 s, its ``ci68`` [0, sqrt(max(theta, 0) + s)]. The message
+   95 % score-type bound t with t - theta = 1.645 sd_t (sd_t from weights recomputed at
+   theta = t), its ``ci68`` [0, sqrt(t at 1 sd_t)]. The message
    says why the data cannot see it: K and R are limited by the record length (the tau beyond
    which the term at its bound would exceed the rest of the model, and the degrees of freedom
    there), Q by the sample rate, N and B by their neighbours.
@@ -213,6 +215,8 @@ _SPECTRAL_CACHE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
 class _Problem:
     """One channel's data plus the EDF table and the spectral grid, shared by the fit steps."""
 
+    mixture = True
+
     def __init__(self, tau_s, avar, m, n_samples, edf_func, kind, correlated):  # type: ignore[no-untyped-def]
         self.tau = np.asarray(tau_s, dtype=np.float64)
         self.y = np.asarray(avar, dtype=np.float64)
@@ -256,6 +260,41 @@ class _Problem:
             M = (self.h2 * (sa * sb * self.df)) @ self.h2.T
             self._pairs[key] = M
         return M
+
+    def _gain(self, a: str) -> NDArray[np.float64]:
+        """int |H_i|^2 s_a df for the unit spectrum of term a (its AVAR shape, up to a constant)."""
+        key = (a, "")
+        g = self._pairs.get(key)
+        if g is None:
+            sa = _discrete_psd(self.f, self.fs, (a,), np.ones(1), ())
+            g = self.h2 @ (sa * self.df)
+            self._pairs[key] = g
+        return g
+
+    def mixture_edf_factor(self, terms: Sequence[str], x: NDArray[np.float64], dominant: Sequence[str]) -> NDArray[np.float64]:
+        """EDF(mixture) / EDF(dominant term alone) at each tau, from the large-record forms.
+
+        The relative variance of an AVAR estimate is V = int |H|^4 S^2 / (int |H|^2 S)^2 (up to
+        the record length, which cancels in the ratio). Greenhall's EDF is exact for one power
+        law; where several terms contribute, EDF_mix = EDF_dom * V_dom / V_mix.
+        """
+        act = [(name, float(x[j])) for j, name in enumerate(terms) if name in _PSD_TERMS and x[j] > 0]
+        k = self.tau.size
+        if not self.correlated or len(act) < 2:
+            return np.ones(k)
+        G = np.zeros(k)
+        a = np.zeros(k)
+        for i, (na, xa) in enumerate(act):
+            a += xa * self._gain(na)
+            for nb, xb in act[i:]:
+                G += (1.0 if na == nb else 2.0) * xa * xb * np.diag(self._pair(na, nb))
+        v_mix = G / a**2
+        out = np.ones(k)
+        for i, d in enumerate(dominant):
+            if d in _PSD_TERMS:
+                v_dom = self._pair(d, d)[i, i] / self._gain(d)[i] ** 2
+                out[i] = v_dom / v_mix[i]
+        return out
 
     def correlation(self, terms: Sequence[str], x: NDArray[np.float64], tau_c: Sequence[float]) -> NDArray[np.float64]:
         """Correlation matrix of the AVAR estimates at the fitted taus under the current model.
@@ -341,6 +380,8 @@ def _whitener(prob: _Problem, terms, x, tau_c, model):  # type: ignore[no-untype
     """Matrix W with chi^2 = |W r|^2 for Var(AVAR_i) = 2 model_i^2/EDF_i and the model correlation."""
     alpha = _dominant_alpha(prob, terms, x, tau_c)
     edf = prob.edf(alpha)
+    if prob.mixture and not tau_c:
+        edf = edf * prob.mixture_edf_factor(terms, x, _dominant_names(prob, terms, x))
     floor = 1e-12 * float(np.max(prob.y))
     sd = np.maximum(model, floor) * np.sqrt(2.0 / edf)
     if not prob.correlated:
@@ -349,6 +390,11 @@ def _whitener(prob: _Problem, terms, x, tau_c, model):  # type: ignore[no-untype
     cov = P * np.outer(sd, sd)
     L = np.linalg.cholesky(cov + 1e-10 * np.diag(np.diag(cov)))
     return np.linalg.solve(L, np.eye(L.shape[0])), alpha, edf
+
+
+def _dominant_names(prob: _Problem, terms: Sequence[str], x: NDArray[np.float64]) -> list[str]:
+    comp = avar_basis(prob.tau, terms) * x[None, : len(terms)]
+    return [terms[j] for j in np.argmax(comp, axis=1)] if len(terms) else []
 
 
 def _gm_alpha(tau: NDArray[np.float64], tau_c: float) -> NDArray[np.int64]:
@@ -513,6 +559,40 @@ class _State:
     z: NDArray[np.float64]
 
 
+def _score_bound(prob: _Problem, terms: Sequence[str], x: NDArray[np.float64], tau_c: Sequence[float],
+                 i: int, scale: float, s0: float, z: float) -> float:
+    """Upper bound t of theta_i with (t - theta_i) = z sd_t(theta_i), score-type.
+
+    sd_t is the GLS standard deviation with the weights recomputed for theta_i = t (the other
+    parameters at their estimates). A Wald bound theta + z sd would take sd from the estimate,
+    which for a term estimated near zero assumes that the term adds no scatter at all, and
+    gave 95 % bounds below the truth in 7 % of the survey-case seeds; this one does not.
+    """
+    A = _design(prob.tau, terms, tau_c)
+    th = max(float(x[i]), 0.0)
+
+    def g(t: float) -> float:
+        x2 = np.array(x, dtype=np.float64)
+        x2[i] = t
+        wh, _, _ = _whitener(prob, terms, x2, tau_c, A @ x2)
+        return (t - th) - z * math.sqrt(max(float(_covariance(A, wh)[i, i]) * scale, 0.0))
+
+    a, b = th, th + max(z * s0, 1e-300)
+    for _ in range(200):
+        if g(b) > 0:
+            break
+        a, b = b, th + 2.0 * (b - th)
+    for _ in range(50):
+        if b - a <= 1e-3 * b:
+            break
+        mid = 0.5 * (a + b)
+        if g(mid) > 0:
+            b = mid
+        else:
+            a = mid
+    return b
+
+
 def _fit_state(prob: _Problem, kept: Sequence[str], n_gm: int, max_iter: int) -> _State:
     """IRLS fit of ``kept`` (+ GM terms) and its covariance, chi^2 and Wald z of theta."""
     x, tau_c, wh, alpha, edf, n_iter, ok = _irls(prob, kept, n_gm, max_iter=max_iter)
@@ -653,9 +733,11 @@ def fit_avar(
         i = with_j.index(name)
         th = max(float(sj.x[i]), 0.0)
         s_ = math.sqrt(max(float(sj.cov_bound[i, i]), 0.0))
-        ub95 = th + _Z95_ONE * s_
+        scale = max(1.0, sj.red) if math.isfinite(sj.red) else 1.0
+        ub95 = _score_bound(prob, with_j, sj.x, sj.tau_c, i, scale, s_, _Z95_ONE)
+        ub68 = _score_bound(prob, with_j, sj.x, sj.tau_c, i, scale, s_, 1.0)
         value[name] = math.sqrt(ub95)
-        ci68[name] = (0.0, math.sqrt(th + s_))
+        ci68[name] = (0.0, math.sqrt(ub68))
         status[name] = "upper-bound"
         message[name] = _why_unseen(name, kind, ub95, prob, kept, x, tau_c, edf)
 
