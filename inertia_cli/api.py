@@ -205,7 +205,8 @@ def synth(
         path, names = None, rec.channel_names
     else:
         rec = None
-        with Progress(n, "writing", quiet=quiet) as prog:
+        n_ch = len(channels) if channels is not None else (len(model.channels) if model is not None else 6)
+        with Progress(2 * n * n_ch, "synthesizing", quiet=quiet) as prog:
             path = write_synthesized(output, model, duration_s, sample_rate_hz, rng=rng, force=force,
                                      progress=prog, **opts)  # type: ignore[arg-type]
         names = tuple(channels) if channels is not None else (
@@ -432,6 +433,7 @@ def predict(
     force: bool = False,
     attribute: bool = True,
     unseen: str = "bound",
+    draws: int | None = None,
     command: str | None = None,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
@@ -440,7 +442,8 @@ def predict(
     whose runs each draw their coefficients from the fit's confidence intervals, attributes
     the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
     ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
-    ``outdir`` atomically (``docs/lot.md``). Returns the ``inertia.predict/1`` document.
+    ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
+    :func:`~inertia_cli.lot.predict.predict_alignment`. Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
@@ -448,7 +451,7 @@ def predict(
     from .lot.outdir import atomic_output_dir, check_output_dir
     from .lot.predict import analyse_recording, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
-    from .report.html import allan_figures, render_html, transients_figure
+    from .report.html import allan_figure, render_html, transients_figure
     from .report.json import dumps_json
 
     check_output_dir(outdir, force=force)
@@ -457,7 +460,7 @@ def predict(
     fit_rng, align_seed = job_streams(seed)
     allan, model = analyse_recording(rec, rng=fit_rng)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
-                             unseen=unseen)
+                             unseen=unseen, **({} if draws is None else {"draws": draws}))
     from pathlib import Path
 
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
@@ -472,8 +475,9 @@ def predict(
         (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
         (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
         (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
-        for kind, png in allan_figures(sensor["allan"], sensor["model"]).items():
-            (tmp / f"allan_{kind}.png").write_bytes(png)
+        png = allan_figure(sensor["allan"], sensor["model"])
+        if png is not None:
+            (tmp / "allan.png").write_bytes(png)
         png = transients_figure(sensor["transients"])
         if png is not None:
             (tmp / "transients.png").write_bytes(png)
