@@ -33,8 +33,7 @@ Estimator (``method="weighted"``)
    theta / s < sqrt(2) (it does not lower Akaike's information criterion: for one linear
    parameter the chi^2 drop is z^2), it is removed and the rest refitted. A removed term is
    ``upper-bound``: it is refitted together with the kept ones, and its value is the one-sided
-   95 % score-type bound t with t - theta = 1.645 sd_t (sd_t from weights recomputed at
-   theta = t), its ``ci68`` [0, sqrt(t at 1 sd_t)]. The message
+   95 % bound max(theta, 0) + 1.645 s, its ``ci68`` [0, sqrt(max(theta, 0) + s)]. The message
    says why the data cannot see it: K and R are limited by the record length (the tau beyond
    which the term at its bound would exceed the rest of the model, and the degrees of freedom
    there), Q by the sample rate, N and B by their neighbours.
@@ -559,40 +558,6 @@ class _State:
     z: NDArray[np.float64]
 
 
-def _score_bound(prob: _Problem, terms: Sequence[str], x: NDArray[np.float64], tau_c: Sequence[float],
-                 i: int, scale: float, s0: float, z: float) -> float:
-    """Upper bound t of theta_i with (t - theta_i) = z sd_t(theta_i), score-type.
-
-    sd_t is the GLS standard deviation with the weights recomputed for theta_i = t (the other
-    parameters at their estimates). A Wald bound theta + z sd would take sd from the estimate,
-    which for a term estimated near zero assumes that the term adds no scatter at all, and
-    gave 95 % bounds below the truth in 7 % of the survey-case seeds; this one does not.
-    """
-    A = _design(prob.tau, terms, tau_c)
-    th = max(float(x[i]), 0.0)
-
-    def g(t: float) -> float:
-        x2 = np.array(x, dtype=np.float64)
-        x2[i] = t
-        wh, _, _ = _whitener(prob, terms, x2, tau_c, A @ x2)
-        return (t - th) - z * math.sqrt(max(float(_covariance(A, wh)[i, i]) * scale, 0.0))
-
-    a, b = th, th + max(z * s0, 1e-300)
-    for _ in range(200):
-        if g(b) > 0:
-            break
-        a, b = b, th + 2.0 * (b - th)
-    for _ in range(50):
-        if b - a <= 1e-3 * b:
-            break
-        mid = 0.5 * (a + b)
-        if g(mid) > 0:
-            b = mid
-        else:
-            a = mid
-    return b
-
-
 def _fit_state(prob: _Problem, kept: Sequence[str], n_gm: int, max_iter: int) -> _State:
     """IRLS fit of ``kept`` (+ GM terms) and its covariance, chi^2 and Wald z of theta."""
     x, tau_c, wh, alpha, edf, n_iter, ok = _irls(prob, kept, n_gm, max_iter=max_iter)
@@ -733,11 +698,9 @@ def fit_avar(
         i = with_j.index(name)
         th = max(float(sj.x[i]), 0.0)
         s_ = math.sqrt(max(float(sj.cov_bound[i, i]), 0.0))
-        scale = max(1.0, sj.red) if math.isfinite(sj.red) else 1.0
-        ub95 = _score_bound(prob, with_j, sj.x, sj.tau_c, i, scale, s_, _Z95_ONE)
-        ub68 = _score_bound(prob, with_j, sj.x, sj.tau_c, i, scale, s_, 1.0)
+        ub95 = th + _Z95_ONE * s_
         value[name] = math.sqrt(ub95)
-        ci68[name] = (0.0, math.sqrt(ub68))
+        ci68[name] = (0.0, math.sqrt(th + s_))
         status[name] = "upper-bound"
         message[name] = _why_unseen(name, kind, ub95, prob, kept, x, tau_c, edf)
 
@@ -954,6 +917,20 @@ def _default_edf() -> EdfFunc:
 # -----------------------------------------------------------------------------------------
 
 
+def _one_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
+    """Indices of the averaging factors nearest (in log) to 1, 2, 4, ... (each used once)."""
+    m = np.asarray(m)
+    if m.size == 0:
+        return np.arange(0)
+    logm = np.log2(m.astype(np.float64))
+    picks = []
+    for k in range(int(math.floor(logm.max())) + 1):
+        i = int(np.argmin(np.abs(logm - k)))
+        if abs(logm[i] - k) <= 0.5 and i not in picks:
+            picks.append(i)
+    return np.array(sorted(picks), dtype=np.intp)
+
+
 def _channel_from_fit(kind: str, fit: AvarFit, *, extra: dict[str, Any]) -> ChannelNoise:
     terms = {
         name: Term(fit.value[name], fit.ci68[name], fit.status[name], fit.message[name])  # type: ignore[arg-type]
@@ -1104,10 +1081,17 @@ def fit_noise_model(
                     from ..errors import UsageError
 
                     raise UsageError(f"the weighted fit needs the overlapping Allan deviation (oadev), got {al.estimator}")
-                m = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
-                fit = fit_avar(ch.tau_s, np.asarray(ch.dev) ** 2, m, n, terms=terms, gauss_markov=gauss_markov,
+                m_all = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
+                sel = _one_per_octave(m_all)
+                m = m_all[sel]
+                fit = fit_avar(m / fs, np.asarray(ch.dev)[sel] ** 2, m, n, terms=terms, gauss_markov=gauss_markov,
                                kind=channel_kind(name), correlated=correlated)
                 fit, extra = finish(fit, channel_kind(name), m, n, fs)
+                if m.size < m_all.size:
+                    extra["notes"] = list(fit.notes) + [
+                        f"used {m.size} of the {m_all.size} taus of the Allan result, one per octave "
+                        "(denser points are nearly collinear and add no information to the fit)"
+                    ]
                 out[name] = _channel_from_fit(channel_kind(name), fit, extra=extra)
             else:
                 pts = ieee_points(ch.tau_s, ch.dev, ch.dev_lo, ch.dev_hi, terms=terms)
