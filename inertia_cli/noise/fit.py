@@ -1052,6 +1052,17 @@ def fit_noise_model(
 
             raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the recording")
         fs, n, dur = rec.sample_rate_hz, rec.n_samples, rec.duration_s
+        if rec.gaps:
+            import warnings
+
+            from ..errors import InertiaWarning
+
+            lost = sum(g.duration_s for g in rec.gaps)
+            warnings.warn(
+                f"the recording has {len(rec.gaps)} sampling gap(s) ({lost:.3g} s in all); the Allan "
+                "variance treats the samples as contiguous, which biases the long-tau points",
+                InertiaWarning, stacklevel=2,
+            )
         if method == "weighted":
             m = tau_grid("octave", n, fs, "oadev")
             x = phase_from_rates([rec.channels[c] for c in names], 1.0 / fs)

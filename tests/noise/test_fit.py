@@ -441,3 +441,18 @@ def test_fit_noise_model_option_errors() -> None:
         fit_noise_model(rec, method="ieee-points", gauss_markov=1)
     m = fit_noise_model(rec, ci="bootstrap", rng=np.random.default_rng(0), n_boot=12)
     assert m.channels["gyro_x"].fit["ci_method"] == "bootstrap"
+
+
+def test_gaps_are_warned_about() -> None:
+    from inertia_cli.errors import InertiaWarning
+    from inertia_cli.model import Gap, Recording
+    from inertia_cli.noise.fit import fit_noise_model
+
+    fs, n = 10.0, 20_000
+    t = np.arange(n) / fs
+    t[10_000:] += 5.0  # a 5 s hole
+    y = 1e-3 * math.sqrt(fs) * np.random.default_rng(4).standard_normal(n)
+    rec = Recording(t, {"gyro_x": y}, fs, gaps=(Gap(10_000, float(t[9_999]), 5.1),))
+    with pytest.warns(InertiaWarning, match="gap"):
+        m = fit_noise_model(rec, terms=("N",))
+    assert m.channels["gyro_x"].value("N") == pytest.approx(1e-3, rel=0.05)
