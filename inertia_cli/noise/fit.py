@@ -89,9 +89,8 @@ FIT_TERMS: tuple[str, ...] = TERM_NAMES
 #: conservative choice.
 TERM_ALPHA: dict[str, int] = {"Q": 2, "N": 0, "B": -1, "K": -2, "R": -2}
 
-#: one-sided 95 % and two-sided 95 % normal quantiles
+#: one-sided 95 % normal quantile
 _Z95_ONE = 1.6448536269514722
-_Z95_TWO = 1.959963984540054
 
 EdfFunc = Callable[[int, int, int], float]
 

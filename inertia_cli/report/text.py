@@ -13,15 +13,6 @@ from ..units import to_display
 
 __all__ = ["render_fit", "format_term"]
 
-_TERM_LABEL = {
-    "Q": "quantization",
-    "N": "white noise (ARW / VRW)",
-    "B": "bias instability",
-    "K": "rate / accel random walk",
-    "R": "rate / accel ramp",
-}
-
-
 def _g(v: float) -> str:
     return f"{v:.4g}"
 
