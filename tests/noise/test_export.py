@@ -186,3 +186,34 @@ def test_export_never_overwrites_without_force(tmp_path: Path) -> None:
     assert "gyroscope_noise_density" in p.read_text()
     with pytest.raises(UsageError):
         render_export(_model(), "vins")
+
+
+def test_round_trips_hold_for_any_coefficients() -> None:
+    """Property test: arbitrary positive coefficients survive every text format exactly."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    pos = st.floats(min_value=1e-300, max_value=1e3, allow_nan=False, allow_infinity=False)
+
+    @settings(max_examples=40, deadline=None)
+    @given(st.lists(st.tuples(pos, pos, pos), min_size=3, max_size=3), st.sampled_from(["gyro", "accel"]))
+    def check(coefs, kind):  # type: ignore[no-untyped-def]
+        names = [f"{kind}_{a}" for a in "xyz"]
+        chans = {n: ChannelNoise(kind, {"N": Term(c[0], None, "fitted"), "B": Term(c[1], None, "fitted"),
+                                        "K": Term(c[2], None, "fitted")}) for n, c in zip(names, coefs)}
+        model = NoiseModel(chans, 100.0, None, None)
+        d = parse_simple_yaml(render_export(model, "kalibr"))
+        prefix = "gyroscope" if kind == "gyro" else "accelerometer"
+        assert d[f"{prefix}_noise_density"] == max(c[0] for c in coefs)
+        assert d[f"{prefix}_random_walk"] == max(c[2] for c in coefs)
+        obj = "gyroparams" if kind == "gyro" else "accelparams"
+        mat = parse_matlab(render_export(model, "matlab"))[obj]
+        assert mat["NoiseDensity"] == [c[0] for c in coefs]
+        assert mat["BiasInstability"] == [c[1] for c in coefs]
+        assert mat["RandomWalk"] == [c[2] for c in coefs]
+        rows = list(csv.DictReader(io.StringIO(render_export(model, "csv"))))
+        got = {(r["channel"], r["term"]): float(r["value"]) for r in rows}
+        for n, c in zip(names, coefs):
+            assert (got[(n, "N")], got[(n, "B")], got[(n, "K")]) == c
+
+    check()
