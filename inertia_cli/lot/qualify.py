@@ -250,7 +250,7 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
     spec = job.spec
     entry: dict[str, Any] = {"id": _sensor_id_from_path(job.path), "file": job.path, "sha256": job.sha256,
                              "seed": job.seed, "status": "error", "checks": [], "recording": None,
-                             "model": None, "allan": None, "alignment": None, "notes": []}
+                             "model": None, "allan": None, "alignment": None, "transients": None, "notes": []}
     checks: list[CheckResult] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -305,6 +305,7 @@ def _alignment_checks(model: Any, spec: QualificationSpec, seed: int, entry: dic
         return [CheckResult(lim.check_id, "error", f"alignment prediction failed: {msg}", None, lim.maximum,
                             lim.unit) for lim in spec.alignment_limits]
     entry["alignment"] = prediction.alignment
+    entry["transients"] = prediction.transients
     entry["notes"] = entry.get("notes", []) + prediction.notes
     return [judge_alignment(prediction.alignment, lim) for lim in spec.alignment_limits]
 

@@ -511,8 +511,11 @@ def judge_alignment(alignment: Mapping[str, Any], limit: AlignmentLimit) -> Chec
             value = float(t.get("censored", 0)) / runs if runs else None
     except (KeyError, TypeError) as exc:
         return CheckResult(cid, "error", f"{txt}: the alignment result has no {exc}", None, limit.maximum, limit.unit)
-    if value is None:
-        return CheckResult(cid, "fail", f"{txt}: not reached (censored runs)", None, limit.maximum, limit.unit)
+    censored = limit.metric in ("median_s", "p95_s") and bool(t.get(f"{limit.metric[:-2]}_censored"))
+    if value is None or censored:
+        shown = "" if value is None else f" (> {_fmt(float(value))} s, the end of the run)"
+        return CheckResult(cid, "fail", f"{txt}: not reached within the run: censored{shown}", None,
+                           limit.maximum, limit.unit)
     value = float(value)
     status: Status = "pass" if value <= limit.maximum else "fail"
     verb = "within" if status == "pass" else "exceeds"

@@ -189,6 +189,10 @@ def _checks_table(checks: Sequence[Mapping[str, Any]]) -> str:
                                        [c["status"] for c in checks])
 
 
+def _time(t: Mapping[str, Any], stat: str) -> str:
+    return ("&gt; " if t.get(f"{stat}_censored") else "") + _num(t.get(stat), ".1f")
+
+
 def _budget_table(alignment: Mapping[str, Any]) -> str:
     rows = []
     for aligner, a in alignment.get("aligners", {}).items():
@@ -196,12 +200,22 @@ def _budget_table(alignment: Mapping[str, Any]) -> str:
             t = c.get("alignment_time_s", {})
             fe = c.get("final_error_deg", {})
             ci = t.get("ci95_median")
-            rows.append([_e(aligner), _e(ch), _num(t.get("median"), ".1f"),
+            rows.append([_e(aligner), _e(ch), _time(t, "median"),
                          f"[{_num(ci[0], '.1f')}, {_num(ci[1], '.1f')}]" if ci else "&ndash;",
-                         _num(t.get("p95"), ".1f"), _e(t.get("censored", 0)), _num(fe.get("mean")),
+                         _time(t, "p95"), _e(t.get("censored", 0)), _num(fe.get("mean")),
                          _num(fe.get("std")), _e(a.get("runs", ""))])
-    return _table(["aligner", "channel", "median time [s]", "95 % CI of median [s]", "p95 time [s]", "censored",
-                   "final error mean [deg]", "final error std [deg]", "runs"], rows)
+    out = _table(["aligner", "channel", "median time [s]", "95 % CI of median [s]", "p95 time [s]", "censored",
+                  "final error mean [deg]", "final error std [deg]", "runs"], rows)
+    lim = alignment.get("information_limit") or {}
+    lrows = [[_e(a), _num(li.get("gyrocompassing_time_s"), ".0f"), _num(li.get("limit_deg")),
+              _num(li.get("achieved_std_deg")), _num(li.get("ratio"), ".2f")]
+             for a, li in (lim.get("aligners") or {}).items() if li.get("limit_deg") is not None]
+    if lrows:
+        out += (f'<p class="note">Heading information limit: {_e(lim.get("formula", ""))}. '
+                "&gt; marks a time statistic that falls on censored runs (not aligned by the end).</p>"
+                + _table(["aligner", "gyrocompassing time [s]", "limit [deg]", "achieved steady std [deg]", "ratio"],
+                         lrows))
+    return out
 
 
 def _contributions_table(contrib: Mapping[str, Any] | None) -> str:

@@ -20,6 +20,12 @@ def _g(x: Any) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
+def _t(t: Mapping[str, Any], stat: str) -> str:
+    """A time statistic, prefixed with '>' when it falls on censored runs."""
+    v = t.get(stat)
+    return ("> " if t.get(f"{stat}_censored") else "") + _g(v)
+
+
 def qualify_text(summary: Mapping[str, Any]) -> str:
     """The sensor table, every check that did not pass, and the lot statistics with outliers."""
     rows = []
@@ -63,10 +69,21 @@ def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] |
     for aligner, a in alignment.get("aligners", {}).items():
         for ch, c in a.get("channels", {}).items():
             t, fe = c.get("alignment_time_s", {}), c.get("final_error_deg", {})
-            rows.append([aligner, ch, _g(t.get("median")), _g(t.get("p95")), str(t.get("censored", 0)),
+            rows.append([aligner, ch, _t(t, "median"), _t(t, "p95"), f"{t.get('censored', 0)}/{a.get('runs', '?')}",
                          _g(fe.get("std")), _g(fe.get("mean"))])
-    out = [_grid(["aligner", "channel", "median time [s]", "p95 time [s]", "censored", "final std [deg]",
+    out = [_grid(["aligner", "channel", "median time [s]", "p95 time [s]", "censored/runs", "final std [deg]",
                   "final mean [deg]"], rows)]
+    for aligner, a in alignment.get("aligners", {}).items():
+        t2 = a.get("channels", {}).get("heading", {}).get("alignment_time_from_stage2_s")
+        if t2:
+            out.append(f"{aligner}: heading time counted from the start of gyrocompassing: median {_t(t2, 'median')} s, "
+                       f"p95 {_t(t2, 'p95')} s")
+    lim = alignment.get("information_limit") or {}
+    for aligner, li in (lim.get("aligners") or {}).items():
+        if li.get("limit_deg") is not None:
+            out.append(f"{aligner}: heading std {_g(li.get('achieved_std_deg'))} deg vs the white-gyro-noise information "
+                       f"limit {_g(li['limit_deg'])} deg after {_g(li.get('gyrocompassing_time_s'))} s of gyrocompassing "
+                       f"(ratio {_g(li.get('ratio'))})")
     if contributions:
         for aligner, c in contributions.get("aligners", {}).items():
             share = {i["term"]: i.get("share") for i in c.get("terms", [])}

@@ -123,3 +123,7 @@ def test_alignment_judging() -> None:
     assert judge_alignment(res, AlignmentLimit("two-stage", "heading", "mean_abs_deg", 0.005, "k")).status == "pass"
     assert judge_alignment(res, AlignmentLimit("two-stage", "heading", "censored_fraction", 0.05, "k")).status == "fail"
     assert judge_alignment(res, AlignmentLimit("optimization", "heading", "p95_s", 1.0, "k")).status == "error"
+    # a censored percentile (the runs did not stay in the tube) fails whatever the limit
+    res["aligners"]["two-stage"]["channels"]["heading"]["alignment_time_s"]["p95_censored"] = True
+    cens = judge_alignment(res, AlignmentLimit("two-stage", "heading", "p95_s", 1e6, "k"))
+    assert cens.status == "fail" and "censored" in cens.message
