@@ -352,6 +352,7 @@ def qualify(
     keep_curves: bool = True,
     command: str | None = None,
     progress: Any = None,
+    read_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Qualify a lot of recordings against a spec; return the ``inertia.qualify/1`` summary.
 
@@ -367,7 +368,7 @@ def qualify(
     spec_obj = spec if isinstance(spec, QualificationSpec) else load_spec(spec)
     lot_seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
     return qualify_lot(inputs, spec_obj, seed=lot_seed, workers=workers, scheduler=scheduler,
-                       keep_curves=keep_curves, command=command, progress=progress)
+                       keep_curves=keep_curves, command=command, progress=progress, read_options=read_options)
 
 
 def load_results(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
@@ -417,6 +418,7 @@ def predict(
     attribute: bool = True,
     unseen: str = "bound",
     draws: int | None = None,
+    read_options: dict[str, Any] | None = None,
     command: str | None = None,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
@@ -426,7 +428,8 @@ def predict(
     the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
     ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
     ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
-    :func:`~inertia_cli.lot.predict.predict_alignment`. Returns the ``inertia.predict/1`` document.
+    :func:`~inertia_cli.lot.predict.predict_alignment`; ``read_options`` are passed to
+    :func:`~inertia_cli.io.read_recording`. Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
@@ -439,7 +442,7 @@ def predict(
 
     check_output_dir(outdir, force=force)
     seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
-    rec = read_recording(recording, quiet=True)
+    rec = read_recording(recording, quiet=True, **(read_options or {}))
     fit_rng, align_seed = job_streams(seed)
     allan, model = analyse_recording(rec, rng=fit_rng)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,

@@ -382,6 +382,14 @@ def _command_line() -> str:
     return " ".join(["inertia"] + [shlex.quote(a) for a in sys.argv[1:]])
 
 
+def _read_options(columns: Optional[list[str]], gyro_unit: Optional[str], accel_unit: Optional[str],
+                  rate: Optional[float], dataset: Optional[list[str]]) -> dict[str, object]:
+    """Reader options given on the command line (the ingest section's options), for read_recording."""
+    given = {"columns": _joined(columns), "gyro_unit": gyro_unit, "accel_unit": accel_unit, "rate_hz": rate,
+             "datasets": _joined(dataset)}
+    return {k: v for k, v in given.items() if v is not None}
+
+
 @app.command("predict")
 def predict_cmd(
     recording: Annotated[Path, typer.Argument(help="A static recording (CSV, CSV.gz or HDF5).")],
@@ -390,6 +398,12 @@ def predict_cmd(
     runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
     unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
+    allow_gaps: AllowGapsOpt = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
@@ -399,8 +413,9 @@ def predict_cmd(
     from .report.json import dumps_json
     from .report.lot_text import budget_text
 
+    read = _read_options(columns, gyro_unit, accel_unit, rate, dataset)
     doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force,
-                      unseen=unseen, command=_command_line())
+                      unseen=unseen, read_options={**read, "allow_gaps": allow_gaps}, command=_command_line())
     _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
     return 0
@@ -416,6 +431,11 @@ def qualify_cmd(
     workers: Annotated[Optional[int], typer.Option("--workers", min=1, help="Local worker processes (default: all cores).")] = None,
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Lot seed (default: fresh, printed).")] = None,
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
 ) -> int:
@@ -431,8 +451,8 @@ def qualify_cmd(
     for p in outs:
         check_writable(p, force=force)
     with Progress(None, "qualify", quiet=quiet) as bar:
-        summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler,
-                              command=_command_line(), progress=bar)
+        summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler, command=_command_line(),
+                              progress=bar, read_options=_read_options(columns, gyro_unit, accel_unit, rate, dataset))
     if junit is not None:
         atomic_write_text(junit, junit_xml(summary), force=force)
     if json_file is not None and json_file != "-":

@@ -41,8 +41,10 @@ __all__ = [
 ]
 
 SCHEMA = "inertia.qualify/1"
-#: File name endings searched for in folders (the formats ``inertia_cli.io.read_recording`` reads).
-RECORDING_SUFFIXES: tuple[str, ...] = (".csv", ".csv.gz", ".h5", ".hdf5")
+#: File name endings searched for in folders: what :func:`inertia_cli.io.reader.input_format`
+#: accepts (``docs/data-format.md``); used for messages and sensor ids.
+RECORDING_SUFFIXES: tuple[str, ...] = (".csv", ".txt", ".tsv", ".dat", ".csv.gz", ".txt.gz", ".tsv.gz",
+                                       ".dat.gz", ".h5", ".hdf5")
 
 
 # =========================================================================================
@@ -51,8 +53,15 @@ RECORDING_SUFFIXES: tuple[str, ...] = (".csv", ".csv.gz", ".h5", ".hdf5")
 
 
 def _is_recording_name(p: Path) -> bool:
-    name = p.name.lower()
-    return any(name.endswith(s) for s in RECORDING_SUFFIXES) and not name.startswith(".")
+    from ..io.reader import input_format
+
+    if p.name.startswith("."):
+        return False
+    try:
+        input_format(p)
+    except InputDataError:
+        return False
+    return True
 
 
 def discover_inputs(inputs: Sequence[str | os.PathLike[str]]) -> list[Path]:
@@ -141,6 +150,7 @@ class SensorJob:
     seed: int
     spec: QualificationSpec
     keep_curves: bool = True
+    read_options: tuple[tuple[str, Any], ...] = ()
 
 
 def _sensor_id_from_path(path: str) -> str:
@@ -214,16 +224,25 @@ def _fit_quality_checks(model_dict: dict[str, Any], spec: QualificationSpec) -> 
     return out
 
 
-def _coefficient_checks(model_dict: dict[str, Any] | None, spec: QualificationSpec, fit_error: str | None) -> list[CheckResult]:
+def _coefficient_checks(model_dict: dict[str, Any] | None, spec: QualificationSpec, fit_error: str | None,
+                        present: Sequence[str], notes: list[str]) -> list[CheckResult]:
+    """Judge every limit of a channel the recording has; limits of absent channels are not applied
+    (a note says so; ``quality.required_channels`` is the way to require a channel)."""
     out = []
     channels = (model_dict or {}).get("channels", {})
+    absent = [ch for ch in spec.limited_channels if ch not in present]
+    if absent:
+        notes.append(f"{', '.join(absent)} not in the recording: their limits were not applied "
+                     "(quality.required_channels requires channels)")
     for ch in spec.limited_channels:
+        if ch in absent:
+            continue
         for lim in spec.limits_for(ch):
             if fit_error is not None:
                 out.append(CheckResult(lim.check_id, "error", f"no fit: {fit_error}", None, lim.display_value,
                                        lim.display_unit))
             elif ch not in channels:
-                out.append(CheckResult(lim.check_id, "error", f"the recording has no {ch} channel", None,
+                out.append(CheckResult(lim.check_id, "error", f"the fit has no {ch} channel", None,
                                        lim.display_value, lim.display_unit))
             else:
                 out.append(judge_coefficient(channels[ch].get("terms", {}).get(lim.term), lim, spec.judge))
@@ -257,7 +276,7 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
         try:
             from ..io import read_recording
 
-            rec = read_recording(job.path, allow_gaps=True, quiet=True)
+            rec = read_recording(job.path, allow_gaps=True, quiet=True, **dict(job.read_options))
         except Exception as exc:  # noqa: BLE001 - one bad file is one error sensor
             checks.append(CheckResult("read", "error", _error_text(exc)))
             rec = None
@@ -281,7 +300,7 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
                 checks.append(CheckResult("fit", "error", fit_error))
             if entry["model"] is not None:
                 checks += _fit_quality_checks(entry["model"], spec)
-            checks += _coefficient_checks(entry["model"], spec, fit_error)
+            checks += _coefficient_checks(entry["model"], spec, fit_error, rec.channel_names, entry["notes"])
             if spec.needs_alignment:
                 checks += _alignment_checks(model, spec, align_seed, entry, fit_error)
     entry["notes"] = sorted({str(w.message) for w in caught}) + entry["notes"]
@@ -393,6 +412,7 @@ def qualify_lot(
     keep_curves: bool = True,
     command: str | None = None,
     progress: Any = None,
+    read_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Qualify every recording found in ``inputs`` against ``spec``; return ``inertia.qualify/1``.
 
@@ -415,6 +435,9 @@ def qualify_lot(
         The command line, recorded for the report.
     progress
         An object with ``advance(k)`` (e.g. :class:`~inertia_cli.report.progress.Progress`).
+    read_options
+        Keyword arguments of :func:`inertia_cli.io.read_recording` for every file (``columns``,
+        ``gyro_unit``, ``accel_unit``, ``rate_hz``, ``datasets``); gaps are always kept.
     """
     paths = discover_inputs(inputs)
     jobs = []
@@ -423,7 +446,8 @@ def qualify_lot(
             digest = file_sha256(p)
         except OSError:
             digest = "0" * 64  # unreadable: the job reports the read error
-        jobs.append(SensorJob(os.fspath(p), digest, sensor_seed(seed, digest), spec, keep_curves))
+        jobs.append(SensorJob(os.fspath(p), digest, sensor_seed(seed, digest), spec, keep_curves,
+                              tuple(sorted((read_options or {}).items()))))
 
     if progress is not None and getattr(progress, "total", 0) is None:
         progress.total = len(jobs)

@@ -451,7 +451,7 @@ def judge_coefficient(term: Mapping[str, Any] | None, limit: CoefficientLimit, j
       pass when the bound is within the limit; otherwise marginal (the data can neither accept
       nor reject the sensor on this term), in both judging modes.
     - status ``absent`` or no such term: error (the spec asks for a term the fit did not
-      estimate).
+      estimate). (Limits of channels the recording does not have are not applied at all.)
     """
     cid, unit, f = limit.check_id, limit.display_unit, limit.factor_to_si
     lim_txt = f"{limit.term} <= {_fmt(limit.display_value)} {unit}"

@@ -10,7 +10,7 @@ from inertia_cli.lot.qualify import discover_inputs, file_sha256, sensor_seed
 
 def test_discovery_of_files_folders_and_globs(tmp_path) -> None:
     (tmp_path / "lot" / "sub").mkdir(parents=True)
-    for name in ("a.csv", "b.csv.gz", "sub/c.h5", "sub/d.hdf5", "notes.txt", ".hidden.csv"):
+    for name in ("a.csv", "b.csv.gz", "sub/c.h5", "sub/d.hdf5", "notes.md", "log.txt.bak", ".hidden.csv"):
         (tmp_path / "lot" / name).write_text("x")
     (tmp_path / "other.dat").write_text("x")
     lot = tmp_path / "lot"
