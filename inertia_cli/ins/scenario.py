@@ -9,7 +9,6 @@ units appear only in key names (``lat_deg``, ``gyro_bias_deg_h``); the dataclass
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -167,14 +166,14 @@ class Scenario:
     @classmethod
     def from_toml(cls, path: str | Path) -> "Scenario":
         """Read a scenario file (TOML); missing keys keep their defaults."""
+        from ..io.textfile import load_toml
+
         p = Path(path)
+        data = load_toml(p, "scenario")
         try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except FileNotFoundError as exc:
-            raise InputDataError(f"scenario file {p}: not found") from exc
-        except tomllib.TOMLDecodeError as exc:
-            raise InputDataError(f"scenario file {p}: invalid TOML ({exc})") from exc
-        return cls.from_dict(data, base_dir=p.parent)
+            return cls.from_dict(data, base_dir=p.parent)
+        except InputDataError as exc:  # name the file in every message about its content
+            raise InputDataError(f"scenario file {p}: {str(exc).removeprefix('scenario: ')}") from exc
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, base_dir: Path | None = None) -> "Scenario":

@@ -18,7 +18,6 @@ The JSON format (schema ``inertia.noise-model/1``) is documented in ``docs/noise
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
@@ -701,13 +700,7 @@ def load_noise_model(path: str | os.PathLike[str]) -> NoiseModel:
     InputDataError
         If the file cannot be read, is not JSON, or does not follow the schema.
     """
+    from ..io.textfile import load_json
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputDataError(f"{p}: cannot read the noise model: {exc.strerror or exc}") from exc
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputDataError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc
-    return NoiseModel.from_dict(d, where=str(p))
+    return NoiseModel.from_dict(load_json(p, "noise model"), where=str(p))
