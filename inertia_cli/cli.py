@@ -300,6 +300,7 @@ def align_cmd(
 ) -> int:
     """Simulate platform-INS initial alignment (two-stage and optimization aligners) on a static pad."""
     from .api import align
+    from .ins.scenario import check_cli_values
     from .io.output import atomic_write_text, check_writable
     from .report.align_report import alignment_text
     from .report.json import dumps_json
@@ -311,13 +312,20 @@ def align_cmd(
             check_writable(p, force=force)
     ini = _triple(initial_deg, "--initial-deg")
     gb, ab = _triple(gyro_bias_deg_h, "--gyro-bias-deg-h"), _triple(accel_bias_m_s2, "--accel-bias-m-s2")
+    si = dict(lat_rad=None if lat_deg is None else lat_deg * DEG_TO_RAD,
+              initial_rad=None if ini is None else (ini[1] * DEG_TO_RAD, ini[0] * DEG_TO_RAD, ini[2] * DEG_TO_RAD),
+              tolerance_rad=None if tolerance_deg is None else tolerance_deg * DEG_TO_RAD)
+    check_cli_values({  # bad option values are usage errors (exit 2), before any work
+        "--aligner": ("aligner", aligner), "--optimizer": ("optimizer", optimizer), "--priority": ("priority", priority),
+        "--noise-color": ("noise_color", noise_color), "--noise-level": ("noise_level", noise_level),
+        "--lat-deg": ("lat_rad", si["lat_rad"]), "--initial-deg": ("initial_rad", si["initial_rad"]),
+        "--tolerance-deg": ("tolerance_rad", si["tolerance_rad"]), "--t-max-s": ("t_max_s", t_max_s),
+        "--sample-rate-hz": ("sample_rate_hz", sample_rate_hz), "--runs": ("runs", runs), "--seed": ("seed", seed),
+    })
     with Progress(runs, "align", quiet=quiet) as prog:
         res = align(
             scenario, noise_model_path=noise_model, progress=prog, aligner=aligner, optimizer=optimizer,
-            priority=priority, noise_color=noise_color, noise_level=noise_level,
-            lat_rad=None if lat_deg is None else lat_deg * DEG_TO_RAD,
-            initial_rad=None if ini is None else (ini[1] * DEG_TO_RAD, ini[0] * DEG_TO_RAD, ini[2] * DEG_TO_RAD),
-            tolerance_rad=None if tolerance_deg is None else tolerance_deg * DEG_TO_RAD, t_max_s=t_max_s,
+            priority=priority, noise_color=noise_color, noise_level=noise_level, **si, t_max_s=t_max_s,
             sample_rate_hz=sample_rate_hz, runs=runs, seed=seed,
             gyro_bias_rad_s=None if gb is None else [v * DPH_TO_RAD_S for v in gb], accel_bias_m_s2=ab,
         )
@@ -353,10 +361,9 @@ def reproduce_paper_cmd(
     from .report.json import dumps_json
     from .report.progress import Progress
 
-    if runs < 1:
-        from .errors import UsageError
+    from .ins.scenario import check_cli_values
 
-        raise UsageError(f"--runs: expected >= 1, got {runs}")
+    check_cli_values({"--runs": ("runs", runs), "--seed": ("seed", seed)})
     if output.is_dir():  # refuse before hours of simulation, not after
         for p in reproduction_files(output):
             check_writable(p, force=force)

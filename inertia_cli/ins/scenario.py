@@ -22,10 +22,85 @@ from .platform import MOUNTING_ANGLE_NAMES, GimbalActuator, SensorErrors
 from .earth import Site
 from .two_stage import TwoStageParams
 
-__all__ = ["NoiseSpec", "Scenario", "ALIGNERS", "COLORS", "TOML_KEYS", "apply_overrides"]
+__all__ = ["NoiseSpec", "Scenario", "ALIGNERS", "COLORS", "TOML_KEYS", "apply_overrides", "value_problem",
+           "check_cli_values"]
 
 ALIGNERS = ("two-stage", "optimization", "both")
 COLORS = ("violet", "blue", "white", "pink", "red")
+
+
+#: Largest |latitude| the aligners accept [deg] (gyrocompassing degrades towards the poles).
+LAT_LIMIT_DEG = 80.0
+#: Largest |initial error| per channel [deg] (the aligners are small-angle).
+INITIAL_LIMIT_DEG = 20.0
+
+
+def value_problem(name: str, value: Any) -> str | None:
+    """Why ``value`` is not allowed for the scenario setting ``name``; None when it is fine.
+
+    The one place the allowed values live: :class:`Scenario` and :class:`NoiseSpec` use it for
+    values from a scenario file or the library (:class:`~inertia_cli.errors.InputDataError`
+    naming the file and key), the CLI for option values (UsageError naming the flag, exit 2).
+
+    Parameters
+    ----------
+    name : str
+        A setting in SI units: ``lat_rad``, ``initial_rad`` (one angle), ``tolerance_rad``,
+        ``t_max_s``, ``sample_rate_hz``, ``runs``, ``seed``, ``aligner``, ``optimizer``,
+        ``priority``, ``noise_color``, ``noise_level``.
+    value : the value (angles in rad; the message shows them in deg)
+
+    Returns
+    -------
+    str or None
+        "expected <allowed values>, got <value>" in display units.
+    """
+    choices = {"aligner": ALIGNERS, "optimizer": OPTIMIZERS, "priority": tuple(PRIORITY_PRESETS),
+               "noise_color": COLORS}
+    if name in choices:
+        return None if value in choices[name] else f"expected one of {', '.join(choices[name])}, got {value!r}"
+    if name in ("runs", "seed"):
+        low = 1 if name == "runs" else 0
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= low
+        return None if ok else f"expected an integer >= {low}, got {value!r}"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f"expected a number, got {value!r}"
+    finite = math.isfinite(value)
+    if name in ("lat_rad", "initial_rad"):
+        limit = LAT_LIMIT_DEG if name == "lat_rad" else INITIAL_LIMIT_DEG
+        ok = finite and abs(value) <= limit * DEG_TO_RAD
+        return None if ok else f"expected a value within -{limit:g}..{limit:g} deg, got {value * RAD_TO_DEG:g} deg"
+    if name == "tolerance_rad":
+        return None if finite and value > 0 else f"expected a value > 0 deg, got {value * RAD_TO_DEG:g} deg"
+    if name in ("t_max_s", "sample_rate_hz"):
+        return None if finite and value > 0 else f"expected a finite value > 0, got {value!r}"
+    if name == "noise_level":
+        return None if finite and value >= 0 else f"expected a finite value >= 0, got {value!r}"
+    raise KeyError(f"value_problem: unknown setting {name!r}")  # a bug in the caller
+
+
+def _check_value(name: str, value: Any, label: str) -> None:
+    problem = value_problem(name, value)
+    if problem is not None:
+        raise InputDataError(f"{label}: {problem}")
+
+
+def check_cli_values(values: dict[str, tuple[str, Any]]) -> None:
+    """Check command-line values before any work: ``{flag: (setting, SI value or None)}``.
+
+    Raises
+    ------
+    UsageError
+        "<flag>: expected ..., got ..." for the first invalid value (exit 2).
+    """
+    from ..errors import UsageError
+
+    for flag, (name, value) in values.items():
+        items = value if name == "initial_rad" and value is not None else (value,)
+        for v in items:
+            problem = None if v is None else value_problem(name, v)
+            if problem is not None:
+                raise UsageError(f"{flag}: {problem}")
 
 
 @dataclass(frozen=True)
@@ -61,10 +136,8 @@ class NoiseSpec:
     def __post_init__(self) -> None:
         if self.kind not in ("none", "color", "model"):
             raise InputDataError(f"noise kind must be none|color|model, got {self.kind!r}")
-        if self.color not in COLORS:
-            raise InputDataError(f"noise color must be one of {'|'.join(COLORS)}, got {self.color!r}")
-        if not (math.isfinite(self.level) and self.level >= 0):
-            raise InputDataError(f"noise level must be a finite number >= 0, got {self.level!r}")
+        _check_value("noise_color", self.color, "noise.color")
+        _check_value("noise_level", self.level, "noise.level")
         if self.kind == "model" and self.model is None:
             raise InputDataError("noise kind 'model' needs a NoiseModel (noise.model = \"file.json\")")
 
@@ -104,22 +177,20 @@ class Scenario:
     optimization: OptimizationParams = field(default_factory=OptimizationParams)
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.lat_rad) and abs(self.lat_rad) <= 80 * DEG_TO_RAD):
-            raise InputDataError(f"latitude must be within +/-80 deg, got {self.lat_rad * RAD_TO_DEG:g} deg")
-        if not (self.tolerance_rad > 0):
-            raise InputDataError(f"tolerance must be > 0, got {self.tolerance_rad * RAD_TO_DEG:g} deg")
-        if not (self.sample_rate_hz > 0 and math.isfinite(self.sample_rate_hz)):
-            raise InputDataError(f"sample_rate_hz must be > 0, got {self.sample_rate_hz!r}")
-        if not (self.t_max_s > 0 and math.isfinite(self.t_max_s)) or self.t_max_s * self.sample_rate_hz < 10:
-            raise InputDataError(f"t_max_s must give at least 10 samples, got {self.t_max_s!r} s")
-        if not (isinstance(self.runs, int) and self.runs >= 1):
-            raise InputDataError(f"runs must be an integer >= 1, got {self.runs!r}")
-        if self.aligner not in ALIGNERS:
-            raise InputDataError(f"aligner must be one of {'|'.join(ALIGNERS)}, got {self.aligner!r}")
-        if self.seed is not None and not (isinstance(self.seed, int) and self.seed >= 0):
-            raise InputDataError(f"seed must be an integer >= 0, got {self.seed!r}")
-        if any(abs(a) > 20 * DEG_TO_RAD for a in self.initial_rad):
-            raise InputDataError("initial errors must be within +/-20 deg (small-angle aligners)")
+        # messages name the scenario-file key (from_toml adds the file name)
+        _check_value("lat_rad", self.lat_rad, "site.lat_deg")
+        _check_value("tolerance_rad", self.tolerance_rad, "run.tolerance_deg")
+        _check_value("sample_rate_hz", self.sample_rate_hz, "run.sample_rate_hz")
+        _check_value("t_max_s", self.t_max_s, "run.t_max_s")
+        if self.t_max_s * self.sample_rate_hz < 10:
+            raise InputDataError(f"run.t_max_s must give at least 10 samples, got {self.t_max_s!r} s "
+                                 f"at {self.sample_rate_hz!r} Hz")
+        _check_value("runs", self.runs, "run.runs")
+        _check_value("aligner", self.aligner, "run.aligner")
+        if self.seed is not None:
+            _check_value("seed", self.seed, "run.seed")
+        for a, key in zip(self.initial_rad, ("initial.pitch_deg", "initial.roll_deg", "initial.heading_deg")):
+            _check_value("initial_rad", a, f"{key} (small-angle aligners)")
         w = self.window_s
         if not (0 <= w[0] < w[1] <= self.t_max_s + 1e-9):
             raise InputDataError(f"steady_window_s {w} must lie inside [0, t_max_s = {self.t_max_s}]")
@@ -352,12 +423,9 @@ def _two_stage(d: dict[str, Any]) -> TwoStageParams:
 
 def _optimization(d: dict[str, Any], a: dict[str, Any]) -> OptimizationParams:
     kw: dict[str, Any] = {}
-    if "optimizer" in d and d["optimizer"] not in OPTIMIZERS:
-        raise InputDataError(f"scenario: optimization.optimizer must be one of {'|'.join(OPTIMIZERS)}, got {d['optimizer']!r}")
-    if "priority" in d and d["priority"] not in PRIORITY_PRESETS:
-        raise InputDataError(f"scenario: optimization.priority must be one of {'|'.join(PRIORITY_PRESETS)}, got {d['priority']!r}")
     for key in ("optimizer", "priority"):
         if key in d:
+            _check_value(key, d[key], f"scenario: optimization.{key}")
             kw[key] = d[key]
     for key in ("settle_s", "avg_level_s", "avg_heading_s", "heading_weight"):
         if key in d:
@@ -414,12 +482,10 @@ def apply_overrides(
         raise InputDataError("give either a noise model or a noise colour, not both")
     opt = sc.optimization
     if optimizer is not None:
-        if optimizer not in OPTIMIZERS:
-            raise InputDataError(f"optimizer must be one of {'|'.join(OPTIMIZERS)}, got {optimizer!r}")
+        _check_value("optimizer", optimizer, "optimizer")
         opt = replace(opt, optimizer=optimizer)
     if priority is not None:
-        if priority not in PRIORITY_PRESETS:
-            raise InputDataError(f"priority must be one of {'|'.join(PRIORITY_PRESETS)}, got {priority!r}")
+        _check_value("priority", priority, "priority")
         opt = replace(opt, priority=priority)
     sens = sc.sensors
     try:

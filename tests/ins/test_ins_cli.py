@@ -107,7 +107,7 @@ def test_cli_align_flags_and_errors(cli, tmp_path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text("[run]\nnope = 1\n")
     assert cli("align", "--scenario", str(bad), "-q").exit_code == 3
-    assert cli("align", "--optimizer", "newton", "-q").exit_code == 3
+    assert cli("align", "--optimizer", "newton", "-q").exit_code == 2  # option value: usage error
     assert cli("align", "--initial-deg", "1,2", "-q").exit_code == 2
     assert cli("align", "--scenario", str(tmp_path / "missing.toml"), "-q").exit_code == 3
 

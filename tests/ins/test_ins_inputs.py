@@ -40,3 +40,43 @@ def test_scenario_content_errors_name_the_file_and_key(tmp_path) -> None:
     p.write_text("[run]\nnope = 1\n")
     with pytest.raises(InputDataError, match=r"scenario file .*s\.toml: unknown key\(s\) nope in \[run\]"):
         Scenario.from_toml(p)
+    p.write_text("[run]\nruns = 0\n")
+    with pytest.raises(InputDataError, match=r"scenario file .*s\.toml: run\.runs: expected an integer >= 1, got 0"):
+        Scenario.from_toml(p)
+
+
+# (flag, value, allowed-values text, the same value as a scenario-file line, key in the message)
+BAD_OPTIONS = [
+    ("--runs", "0", ">= 1", "[run]\nruns = 0", "run.runs"),
+    ("--optimizer", "foo", "sd, fr, pr, hs, dfp, bfgs", '[optimization]\noptimizer = "foo"', "optimization.optimizer"),
+    ("--aligner", "foo", "two-stage, optimization, both", '[run]\naligner = "foo"', "run.aligner"),
+    ("--tolerance-deg", "-1", "> 0 deg", "[run]\ntolerance_deg = -1.0", "run.tolerance_deg"),
+    ("--lat-deg", "95", "-80..80 deg", "[site]\nlat_deg = 95.0", "site.lat_deg"),
+    ("--priority", "fast", "speed", '[optimization]\npriority = "fast"', "optimization.priority"),
+    ("--noise-color", "green", "violet, blue, white, pink, red", '[noise]\ncolor = "green"', "noise.color"),
+    ("--noise-level", "-2", ">= 0", "[noise]\nlevel = -2.0", "noise.level"),
+    ("--seed", "-1", ">= 0", "[run]\nseed = -1", "run.seed"),
+    ("--initial-deg", "1,2,30", "-20..20 deg", "[initial]\nheading_deg = 30.0", "initial.heading_deg"),
+]
+
+
+@pytest.mark.parametrize("flag,value,allowed,toml,key", BAD_OPTIONS, ids=[b[0] for b in BAD_OPTIONS])
+def test_bad_option_value_is_usage_error_but_bad_file_value_is_input_error(cli, tmp_path, flag, value, allowed,
+                                                                           toml, key) -> None:
+    out = tmp_path / "a.json"
+    r = cli("align", flag, value, "-q", "-o", str(out))
+    assert r.exit_code == 2, (r.exit_code, r.stderr)
+    assert flag in r.stderr and allowed in r.stderr, r.stderr
+    assert not out.exists()
+    sc = tmp_path / "s.toml"
+    sc.write_text(toml + "\n")
+    r = cli("align", "--scenario", str(sc), "-q")
+    assert r.exit_code == 3, (r.exit_code, r.stderr)
+    assert str(sc) in r.stderr and key in r.stderr and allowed in r.stderr, r.stderr
+
+
+def test_reproduce_bad_runs_and_seed_are_usage_errors(cli, tmp_path) -> None:
+    r = cli("reproduce", "paper", "-o", str(tmp_path / "out"), "--runs", "0", "-q")
+    assert r.exit_code == 2 and "--runs: expected an integer >= 1, got 0" in r.stderr, r.stderr
+    r = cli("reproduce", "paper", "-o", str(tmp_path / "out"), "--seed", "-3", "-q")
+    assert r.exit_code == 2 and "--seed" in r.stderr, r.stderr
