@@ -301,15 +301,16 @@ def align_cmd(
     """Simulate platform-INS initial alignment (two-stage and optimization aligners) on a static pad."""
     from .api import align
     from .ins.scenario import check_cli_values
-    from .io.output import atomic_write_text, check_writable
+    from .io.output import atomic_write_text, check_plot_path, check_writable
     from .report.align_report import alignment_text
     from .report.json import dumps_json
     from .report.progress import Progress
     from .units import DEG_TO_RAD, DPH_TO_RAD_S
 
-    for p in (output, plot):
-        if p is not None:
-            check_writable(p, force=force)
+    if output is not None:
+        check_writable(output, force=force)
+    if plot is not None:
+        check_plot_path(plot, force=force)
     ini = _triple(initial_deg, "--initial-deg")
     gb, ab = _triple(gyro_bias_deg_h, "--gyro-bias-deg-h"), _triple(accel_bias_m_s2, "--accel-bias-m-s2")
     si = dict(lat_rad=None if lat_deg is None else lat_deg * DEG_TO_RAD,

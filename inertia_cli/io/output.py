@@ -12,9 +12,13 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import OutputError
+from ..errors import OutputError, UsageError
 
-__all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes", "check_writable"]
+__all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes", "check_writable", "check_plot_path",
+           "PLOT_SUFFIXES"]
+
+#: Figure formats the tool writes (chosen by the file suffix, case-insensitive).
+PLOT_SUFFIXES: tuple[str, ...] = (".png", ".svg", ".pdf")
 
 
 def check_writable(path: str | os.PathLike[str], *, force: bool = False) -> Path:
@@ -76,3 +80,23 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, force: bool
     with atomic_output(path, force=force) as tmp:
         tmp.write_bytes(data)
     return Path(path)
+
+
+def check_plot_path(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Check, before any work, that a figure may be written to ``path``.
+
+    The format follows the suffix, one of :data:`PLOT_SUFFIXES` (case-insensitive); then the
+    checks of :func:`check_writable` apply.
+
+    Raises
+    ------
+    UsageError
+        If the suffix is not a supported figure format (exit 2).
+    OutputError
+        As :func:`check_writable` (exit 5).
+    """
+    p = Path(path)
+    if p.suffix.lower() not in PLOT_SUFFIXES:
+        got = repr(p.suffix) if p.suffix else "no suffix"
+        raise UsageError(f"{p}: plot format from the file suffix must be one of {', '.join(PLOT_SUFFIXES)}, got {got}")
+    return check_writable(p, force=force)

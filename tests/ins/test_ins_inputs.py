@@ -80,3 +80,10 @@ def test_reproduce_bad_runs_and_seed_are_usage_errors(cli, tmp_path) -> None:
     assert r.exit_code == 2 and "--runs: expected an integer >= 1, got 0" in r.stderr, r.stderr
     r = cli("reproduce", "paper", "-o", str(tmp_path / "out"), "--seed", "-3", "-q")
     assert r.exit_code == 2 and "--seed" in r.stderr, r.stderr
+
+
+def test_bad_plot_suffix_is_refused_before_any_work(cli, tmp_path) -> None:
+    out, plot = tmp_path / "a.json", tmp_path / "t.xyz"
+    r = cli("align", "--runs", "1", "-q", "-o", str(out), "--plot", str(plot))
+    assert r.exit_code == 2, (r.exit_code, r.stderr)
+    assert ".png, .svg, .pdf" in r.stderr and not out.exists() and not plot.exists()
