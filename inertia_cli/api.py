@@ -99,29 +99,79 @@ def ingest(
 # =========================================================================================
 
 
+def _read_for_allan(recording, reading):  # type: ignore[no-untyped-def]
+    from .model import Recording as _Rec
+
+    if isinstance(recording, _Rec):
+        return recording
+    from .io import read_recording
+
+    return read_recording(recording, **reading)
+
+
+def _noise_model_arg(noise_model: Any) -> Any:
+    """A path to an ``inertia.noise-model/1`` JSON is loaded; anything else passes through."""
+    if isinstance(noise_model, (str, os.PathLike)):
+        from .noise.model import load_noise_model
+
+        return load_noise_model(noise_model)
+    return noise_model
+
+
 def allan(
-    recording: Recording,
+    recording: Recording | str | os.PathLike[str],
     *,
     taus: str | Sequence[float] = "octave",
     estimator: str = "oadev",
     ci_level: float = 0.683,
     channels: Sequence[str] | None = None,
     noise_model: Any = None,
+    columns: Any = None,
+    gyro_unit: str | None = None,
+    accel_unit: str | None = None,
+    rate_hz: float | None = None,
+    datasets: Any = None,
+    allow_gaps: bool = False,
+    quiet: bool = True,
 ) -> AllanResult:
     """Allan-family deviation with confidence intervals of a recording (``inertia allan``).
 
-    A thin wrapper of :func:`inertia_cli.noise.allan.compute_allan`; see it for the
-    parameters. Returns an :class:`~inertia_cli.noise.allan.AllanResult` (SI units).
+    ``recording`` is a :class:`~inertia_cli.model.Recording` or a path read with
+    :func:`inertia_cli.io.read_recording` and the reading options (``columns`` ...
+    ``quiet``). ``noise_model`` may also be the path of a noise-model JSON. See
+    :func:`inertia_cli.noise.allan.compute_allan` for the other parameters. Returns an
+    :class:`~inertia_cli.noise.allan.AllanResult` (SI units).
     """
     from .noise.allan import compute_allan
 
-    return compute_allan(
-        recording, taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
-        noise_model=noise_model,
-    )
+    rec = _read_for_allan(recording, dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
+                                          rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet))
+    return compute_allan(rec, taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
+                         noise_model=_noise_model_arg(noise_model))
 
 
-__all__ += ["allan"]
+def psd(
+    recording: Recording | str | os.PathLike[str],
+    *,
+    channels: Sequence[str] | None = None,
+    segment_samples: int | None = None,
+    columns: Any = None,
+    gyro_unit: str | None = None,
+    accel_unit: str | None = None,
+    rate_hz: float | None = None,
+    datasets: Any = None,
+    allow_gaps: bool = False,
+    quiet: bool = True,
+) -> Any:
+    """Two-sided Welch PSD with per-decade log-log slopes (:func:`inertia_cli.noise.psd.compute_psd`)."""
+    from .noise.psd import compute_psd
+
+    rec = _read_for_allan(recording, dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
+                                          rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet))
+    return compute_psd(rec, channels=channels, segment_samples=segment_samples)
+
+
+__all__ += ["allan", "psd"]
 
 
 # =========================================================================================

@@ -146,6 +146,57 @@ def info_cmd(
 # =========================================================================================
 
 
+@app.command("allan")
+def allan_cmd(
+    input: Annotated[Path, typer.Argument(help="Recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
+    taus: Annotated[str, typer.Option("--taus", help="octave, decade, log:N (N per decade), all (O(N^2)), or taus in s: 0.1,1,10.")] = "octave",
+    estimator: Annotated[str, typer.Option("--estimator", help="oadev (overlapping Allan), ohdev (overlapping Hadamard), mdev (modified), adev, hdev.")] = "oadev",
+    ci: Annotated[float, typer.Option("--ci", help="Confidence level of the intervals (0.683 = 1 sigma).")] = 0.683,
+    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="CSV file: one row per channel and tau (SI).")] = None,
+    plot: Annotated[Optional[Path], typer.Option("--plot", help="Plot file: .png, .svg or .pdf.")] = None,
+    psd_out: Annotated[Optional[Path], typer.Option("--psd", help="Also write the two-sided Welch PSD as CSV.")] = None,
+    channels: Annotated[Optional[str], typer.Option("--channels", help="Channels, e.g. gyro_x,gyro_y (default all).")] = None,
+    noise_model: Annotated[Optional[Path], typer.Option("--noise-model", help="Noise-model JSON giving the noise type per tau for the CIs.")] = None,
+    display_units: Annotated[bool, typer.Option("--display-units", help="Table and plot in deg/h, ug or mg (never JSON/CSV).")] = False,
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
+    allow_gaps: AllowGapsOpt = False,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Allan / Hadamard / modified deviation of every channel with confidence intervals."""
+    from .api import allan, psd
+    from .io.output import atomic_write_text, check_writable
+    from .noise.taus import parse_tau_spec
+    from .report.allan_text import allan_csv, psd_csv, render_allan
+    from .report.json import dumps_json
+
+    for p in (output, plot, psd_out):
+        if p is not None:
+            check_writable(p, force=force)
+    chans = [c.strip() for c in channels.split(",") if c.strip()] if channels else None
+    reading = dict(columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
+                   datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
+    from .io import read_recording
+
+    rec = read_recording(input, **reading)  # type: ignore[arg-type]
+    res = allan(rec, taus=parse_tau_spec(taus), estimator=estimator, ci_level=ci, channels=chans, noise_model=noise_model)
+    if output is not None:
+        atomic_write_text(output, allan_csv(res), force=force)
+    if psd_out is not None:
+        atomic_write_text(psd_out, psd_csv(psd(rec, channels=chans)), force=force)
+    if plot is not None:
+        from .report.allan_plot import plot_allan
+
+        plot_allan(res, plot, display_units=display_units, force=force, title=str(input.name))
+    _echo(dumps_json(res) if json_ else render_allan(res, display_units=display_units))
+    return 0
+
+
 # =========================================================================================
 # fit / synth (issue 4)
 # =========================================================================================
