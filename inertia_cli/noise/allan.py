@@ -100,7 +100,7 @@ class ChannelAllan:
         Greenhall equivalent degrees of freedom.
     alpha_source : tuple of str
         Where each alpha came from: ``"lag1"`` (lag-1 ACF of the data), ``"b1"`` (B1 ratio,
-        4-29 averages), ``"neighbour"`` (too few averages: alpha of the next shorter tau),
+        8-29 averages), ``"neighbour"`` (too few averages: alpha of the next shorter tau),
         ``"model"`` (the given noise model's AVAR slope) or ``"given"`` (explicit alphas).
     """
 
@@ -495,7 +495,7 @@ def compute_allan(
     Notes
     -----
     Without a model, alpha at each tau comes from the lag-1 autocorrelation of the m-averaged
-    rate (>= 30 averages, Riley & Greenhall 2004), else from Barnes' B1 ratio (4-29 averages,
+    rate (>= 30 averages, Riley & Greenhall 2004), else from Barnes' B1 ratio (8-29 averages,
     capped at the shorter tau's alpha: the dominant exponent of a sum of power-law noises
     never increases with tau), else from the next shorter tau; it is then clipped into the
     estimator's valid EDF range.

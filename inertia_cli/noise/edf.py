@@ -10,7 +10,7 @@
   using the lag 1 autocorrelation", EFTF 2004), needing at least 30 averages.
 * :func:`noise_id_b1` - Barnes' B1 ratio (standard variance / Allan variance of the
   averages; D. A. Howe et al., 2000, table 3, via ``allantools.ci.b1_theory``), the
-  fallback for 4 to 29 averages.
+  fallback for 8 to 29 averages.
 * :func:`chi2_interval` - the chi-square interval of a variance with ``edf`` degrees of
   freedom (NIST SP 1065 eq. (43)), identical to ``allantools.confidence_interval``.
 
@@ -67,7 +67,7 @@ _EXACT_SUM_MAX = 3000
 #: Fewest m-averages for the lag-1 ACF noise identification (Riley & Greenhall 2004).
 LAG1_MIN_AVERAGES = 30
 #: Fewest m-averages for the B1-ratio identification.
-B1_MIN_AVERAGES = 4
+B1_MIN_AVERAGES = 8
 
 
 def _greenhall_params(estimator: str) -> tuple[int, bool, bool]:
@@ -223,7 +223,7 @@ def lag1_alpha_from_averages(ybar: NDArray[np.float64], *, dmax: int = 2) -> tup
 
 
 def b1_alpha_from_averages(ybar: NDArray[np.float64]) -> int:
-    """Noise ID from Barnes' B1 ratio of the averages (for 4 to 29 averages).
+    """Noise ID from Barnes' B1 ratio of the averages (for 8 to 29 averages).
 
     B1 = sample variance / Allan variance of the L averages; its expectation for the tau
     exponent mu of AVAR ~ tau^mu is ``allantools.ci.b1_theory(L, mu)``. The measured ratio

@@ -199,3 +199,27 @@ def test_noise_model_alphas(rng) -> None:
     assert set(r.alpha_source) == {"model"}
     g = compute_allan(rec, noise_model={"gyro_x": -1}).channels["gyro_x"]
     assert np.all(g.alpha == -1) and set(g.alpha_source) == {"given"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["white", "random-walk"])
+def test_monte_carlo_coverage_of_68_percent_intervals(kind) -> None:
+    """The 68.3 % intervals (alpha identified from each data set) cover the truth 55-80 %.
+
+    Discrete white rate noise of unit std: AVAR(m) = 1/m. Discrete random-walk rate with unit
+    steps: AVAR(m) = (2 m^2 + 1) / (6 m) (sum of the triangular weights of the steps).
+    400 seeds: the binomial standard error of a coverage is 2.3 %, so 55-80 % is a > 5 sigma
+    band around 68.3 % for a correct interval; pooled over the 12 taus it is much tighter.
+    """
+    n, reps = 4096, 400
+    m = tau_grid("octave", n, 1.0)
+    truth = np.sqrt(1.0 / m) if kind == "white" else np.sqrt((2.0 * m**2 + 1.0) / (6.0 * m))
+    hits = np.zeros(m.size)
+    for ss in np.random.SeedSequence(20261212).spawn(reps):
+        w = np.random.default_rng(ss).normal(size=n)
+        y = w if kind == "white" else np.cumsum(w)
+        r = compute_allan(Recording.from_uniform({"gyro_x": y}, 1.0), taus="octave").channels["gyro_x"]
+        hits += (r.dev_lo <= truth) & (truth <= r.dev_hi)
+    cover = hits / reps
+    assert np.all((cover >= 0.55) & (cover <= 0.80)), cover
+    assert 0.63 <= cover.mean() <= 0.75, cover.mean()
