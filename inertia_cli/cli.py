@@ -348,7 +348,7 @@ app.add_typer(reproduce_app, name="reproduce")
 
 @reproduce_app.command("paper")
 def reproduce_paper_cmd(
-    output: Annotated[Path, typer.Option("--output", "-o", help="Output folder.")] = Path("paper-reproduction"),
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output folder (a non-empty one is replaced only with --force).")] = Path("paper-reproduction"),
     runs: Annotated[int, typer.Option("--runs", help="Monte Carlo runs per noise case.")] = 30,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Root seed (default 20261212).")] = None,
     force: ForceOpt = False,
@@ -357,17 +357,15 @@ def reproduce_paper_cmd(
 ) -> int:
     """The paper's set-up (no noise and five colours) through both aligners: Tables 2 and 3 beside the paper's."""
     from .api import reproduce_paper
-    from .io.output import check_writable
-    from .ins.reproduce import reproduction_files, write_reproduction
+    from .io.output import check_output_dir
+    from .ins.reproduce import write_reproduction
     from .report.json import dumps_json
     from .report.progress import Progress
 
     from .ins.scenario import check_cli_values
 
     check_cli_values({"--runs": ("runs", runs), "--seed": ("seed", seed)})
-    if output.is_dir():  # refuse before hours of simulation, not after
-        for p in reproduction_files(output):
-            check_writable(p, force=force)
+    check_output_dir(output, force=force)  # refuse before hours of simulation, not after
     with Progress(6 * runs, "reproduce", quiet=quiet) as prog:
         rep = reproduce_paper(runs=runs, seed=seed, progress=prog)
     files = write_reproduction(rep, output, force=force)

@@ -170,24 +170,22 @@ def reproduction_files(folder: str | Path, cases: tuple[str, ...] = CASES) -> li
 
 def write_reproduction(rep: PaperReproduction, folder: str | Path, *, force: bool = False) -> list[Path]:
     """Write ``tables.md``, ``table2.csv``, ``table3.csv``, ``reproduction.json`` and one
-    ``transients_<case>.png`` per case into ``folder`` (created); existing files need ``force``."""
-    from ..io.output import atomic_write_text, check_writable
+    ``transients_<case>.png`` per case into the folder ``folder``, atomically
+    (:func:`~inertia_cli.io.output.atomic_output_dir`): an existing non-empty folder is refused
+    without ``force`` and replaced as a whole with it; a failure leaves ``folder`` as it was.
+    Returns the paths of the files in ``folder``."""
+    from ..io.output import atomic_output_dir
     from ..report.align_plot import plot_transients
     from ..report.align_report import reproduction_markdown, rows_csv
     from ..report.json import dumps_json
 
     out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
-    for p in reproduction_files(out, tuple(rep.results)):  # refuse before writing anything
-        check_writable(p, force=force)
     d = rep.to_dict()
-    written = [
-        atomic_write_text(out / "tables.md", reproduction_markdown(d), force=force),
-        atomic_write_text(out / "table2.csv", rows_csv(d["table2"]), force=force),
-        atomic_write_text(out / "table3.csv", rows_csv(d["table3"]), force=force),
-        atomic_write_text(out / "reproduction.json", dumps_json(d), force=force),
-    ]
-    for case, res in rep.results.items():
-        written.append(plot_transients(res, out / f"transients_{case}.png", force=force,
-                                       title=f"paper set-up, noise: {case} ({rep.runs} runs)"))
-    return written
+    texts = {"tables.md": reproduction_markdown(d), "table2.csv": rows_csv(d["table2"]),
+             "table3.csv": rows_csv(d["table3"]), "reproduction.json": dumps_json(d)}
+    with atomic_output_dir(out, force=force) as tmp:
+        for name, text in texts.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        for case, res in rep.results.items():
+            plot_transients(res, tmp / f"transients_{case}.png", title=f"paper set-up, noise: {case} ({rep.runs} runs)")
+    return reproduction_files(out, tuple(rep.results))

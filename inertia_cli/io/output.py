@@ -2,11 +2,14 @@
 
 Every file the tool writes goes through :func:`atomic_output` so that an interrupted or
 failed run leaves either the complete new file or nothing (and an existing file untouched).
+Commands that write a folder of files use :func:`atomic_output_dir` (the same rule for the
+whole folder).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -15,7 +18,7 @@ from pathlib import Path
 from ..errors import OutputError, UsageError
 
 __all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes", "check_writable", "check_plot_path",
-           "PLOT_SUFFIXES"]
+           "PLOT_SUFFIXES", "check_output_dir", "atomic_output_dir"]
 
 #: Figure formats the tool writes (chosen by the file suffix, case-insensitive).
 PLOT_SUFFIXES: tuple[str, ...] = (".png", ".svg", ".pdf")
@@ -100,3 +103,85 @@ def check_plot_path(path: str | os.PathLike[str], *, force: bool = False) -> Pat
         got = repr(p.suffix) if p.suffix else "no suffix"
         raise UsageError(f"{p}: plot format from the file suffix must be one of {', '.join(PLOT_SUFFIXES)}, got {got}")
     return check_writable(p, force=force)
+
+
+def check_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Check, before any work, that the folder ``path`` may be written by :func:`atomic_output_dir`.
+
+    A missing or empty folder is fine; a non-empty one needs ``force`` (it will be replaced
+    as a whole).
+
+    Raises
+    ------
+    OutputError
+        If ``path`` is a file, a non-empty folder without ``force``, the file-system root, or
+        its parent folder does not exist.
+    """
+    p = Path(path)
+    full = Path(os.path.abspath(p))
+    if full.parent == full:
+        raise OutputError(f"{p}: cannot use the file-system root as an output folder")
+    if p.exists() and not p.is_dir():
+        raise OutputError(f"{p}: exists and is not a folder")
+    if p.is_dir() and any(p.iterdir()) and not force:
+        raise OutputError(f"{p}: output folder exists and is not empty; use --force to replace it")
+    if not full.parent.is_dir():
+        raise OutputError(f"{p}: parent folder {full.parent} does not exist")
+    return p
+
+
+@contextmanager
+def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[Path]:
+    """Yield a new temporary folder; when the block succeeds it becomes the folder ``path``.
+
+    The temporary folder is created beside ``path`` (same file system, so the final rename is
+    atomic on POSIX) with ordinary permissions. An existing non-empty ``path`` is refused
+    without ``force`` (before the block runs, and again at the end in case it appeared
+    meanwhile). With ``force`` the old folder is renamed aside, the new one renamed in, and only
+    then the old one deleted; if the second rename fails the old folder is put back. If the block
+    raises or is interrupted, the temporary folder is removed and ``path`` is left as it was
+    (no empty folder is created).
+
+    Raises
+    ------
+    OutputError
+        As :func:`check_output_dir`, or if a folder cannot be created or renamed (exit 5).
+
+    Examples
+    --------
+    >>> with atomic_output_dir("results") as tmp:  # doctest: +SKIP
+    ...     (tmp / "table.csv").write_text("a,b\n")
+    """
+    p = check_output_dir(path, force=force)
+    full = Path(os.path.abspath(p))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{full.name}.", suffix=".tmp", dir=full.parent))
+    except OSError as exc:
+        raise OutputError(f"{p}: cannot create a temporary folder in {full.parent}: {exc.strerror}") from exc
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700; the result is an ordinary folder
+    try:
+        yield tmp
+        check_output_dir(p, force=force)  # something may have appeared while we worked
+        aside = None
+        if full.exists():
+            aside = Path(tempfile.mkdtemp(prefix=f".{full.name}.", suffix=".old", dir=full.parent))
+            os.replace(full, aside / "previous")
+        try:
+            os.replace(tmp, full)
+        except OSError:
+            if aside is not None:
+                os.replace(aside / "previous", full)
+                aside.rmdir()
+            raise
+        if aside is not None:
+            shutil.rmtree(aside, ignore_errors=True)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OutputError):
+            raise
+        raise OutputError(f"{p}: cannot write the output folder: {exc.strerror or exc}") from exc
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
