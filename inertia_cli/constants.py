@@ -20,3 +20,12 @@ WGS84_E2: float = 6.69437999014e-3
 
 #: Schuler angular frequency sqrt(g/R) [rad/s] with the two constants above (period 84.4 min).
 SCHULER_RAD_S: float = (G0_M_S2 / EARTH_RADIUS_M) ** 0.5
+
+# =========================================================================================
+# WGS84 normal gravity (issue 5: ins/earth.py, Somigliana closed form)
+# =========================================================================================
+#: WGS84 normal gravity at the equator [m/s^2] (NIMA TR8350.2, table 3.4).
+WGS84_GAMMA_E_M_S2: float = 9.7803253359
+
+#: WGS84 Somigliana constant k = (b gamma_p)/(a gamma_e) - 1 [-] (NIMA TR8350.2, eq. 4-1).
+WGS84_SOMIGLIANA_K: float = 1.931852652458e-3

@@ -12,14 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..constants import EARTH_RADIUS_M, OMEGA_IE_RAD_S, WGS84_E2
+from ..constants import EARTH_RADIUS_M, OMEGA_IE_RAD_S, WGS84_E2, WGS84_GAMMA_E_M_S2, WGS84_SOMIGLIANA_K
 
 __all__ = ["Site", "normal_gravity_m_s2", "earth_rate_n_rad_s"]
-
-#: WGS84 normal gravity at the equator [m/s^2] (NIMA TR8350.2, table 3.4).
-_GAMMA_E_M_S2 = 9.7803253359
-#: WGS84 Somigliana constant k = (b gamma_p)/(a gamma_e) - 1 [-] (NIMA TR8350.2, eq. 4-1).
-_SOMIGLIANA_K = 1.931852652458e-3
 
 
 def normal_gravity_m_s2(lat_rad: float) -> float:
@@ -40,7 +35,7 @@ def normal_gravity_m_s2(lat_rad: float) -> float:
     NIMA TR8350.2 (WGS84), eq. (4-1).
     """
     s2 = math.sin(lat_rad) ** 2
-    return _GAMMA_E_M_S2 * (1.0 + _SOMIGLIANA_K * s2) / math.sqrt(1.0 - WGS84_E2 * s2)
+    return WGS84_GAMMA_E_M_S2 * (1.0 + WGS84_SOMIGLIANA_K * s2) / math.sqrt(1.0 - WGS84_E2 * s2)
 
 
 def earth_rate_n_rad_s(lat_rad: float) -> NDArray[np.float64]:

@@ -34,6 +34,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..units import DEG_TO_RAD
 from .earth import Site
 from .platform import GimbalActuator, SensorErrors, accel_reading, gyro_reading_geo_held
 from .rotation import angles_from_dcm, exp_so3
@@ -45,12 +46,11 @@ Array = NDArray[np.float64]
 Optimizer = Literal["sd", "fr", "pr", "hs", "dfp", "bfgs"]
 OPTIMIZERS: tuple[str, ...] = ("sd", "fr", "pr", "hs", "dfp", "bfgs")
 
-_DEG = math.pi / 180.0
 #: Documented parameter sets of ``priority`` (settle, averaging level/heading [s], trust radius [rad]).
 PRIORITY_PRESETS: dict[str, dict[str, float]] = {
-    "speed": {"settle_s": 1.0, "avg_level_s": 10.0, "avg_heading_s": 20.0, "trust_radius_rad": 2.0 * _DEG},
-    "balance": {"settle_s": 1.0, "avg_level_s": 15.0, "avg_heading_s": 30.0, "trust_radius_rad": 2.0 * _DEG},
-    "accuracy": {"settle_s": 1.0, "avg_level_s": 30.0, "avg_heading_s": 60.0, "trust_radius_rad": 2.0 * _DEG},
+    "speed": {"settle_s": 1.0, "avg_level_s": 10.0, "avg_heading_s": 20.0, "trust_radius_rad": 2.0 * DEG_TO_RAD},
+    "balance": {"settle_s": 1.0, "avg_level_s": 15.0, "avg_heading_s": 30.0, "trust_radius_rad": 2.0 * DEG_TO_RAD},
+    "accuracy": {"settle_s": 1.0, "avg_level_s": 30.0, "avg_heading_s": 60.0, "trust_radius_rad": 2.0 * DEG_TO_RAD},
 }
 
 
@@ -89,9 +89,9 @@ class OptimizationParams:
     avg_level_s: float | None = None
     avg_heading_s: float | None = None
     trust_radius_rad: float | None = None
-    tilt_gate_rad: float = 0.1 * _DEG
-    step_tol_rad: tuple[float, float, float] = (0.005 * _DEG,) * 3
-    line_search_rad: float = 10.0 * _DEG
+    tilt_gate_rad: float = 0.1 * DEG_TO_RAD
+    step_tol_rad: tuple[float, float, float] = (0.005 * DEG_TO_RAD,) * 3
+    line_search_rad: float = 10.0 * DEG_TO_RAD
     heading_weight: float = 1.0
     cg_restart: int = 3
     keep_cycling: bool = True

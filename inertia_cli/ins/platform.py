@@ -18,13 +18,13 @@ theta_yz = 0 defines the block frame), i.e. sensor axis i is sensitive along
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..units import ARCSEC_TO_RAD, DEG_TO_RAD
 from .earth import Site
 from .rotation import exp_so3
 
@@ -195,10 +195,10 @@ class GimbalActuator:
     error_sigma_rad : float [rad]
     """
 
-    rate_max_rad_s: float = math.radians(1.0)
-    accel_max_rad_s2: float = math.radians(2.0)
+    rate_max_rad_s: float = 1.0 * DEG_TO_RAD
+    accel_max_rad_s2: float = 2.0 * DEG_TO_RAD
     scale_error: float = 1e-3
-    error_sigma_rad: float = math.radians(3.0 / 3600.0)
+    error_sigma_rad: float = 3.0 * ARCSEC_TO_RAD
 
     def duration_s(self, step_rad: Array) -> Array:
         """Move duration [s] for increments ``step_rad`` (..., 3)."""

@@ -9,7 +9,6 @@ size.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -185,7 +184,9 @@ class AlignmentResult:
 def _white_gyro_n(sc: Scenario) -> float:
     nz = sc.noise
     if nz.kind == "color" and nz.color == "white":
-        return nz.level * nz.gyro_level_rad_s / math.sqrt(sc.sample_rate_hz)  # per-sample std = N sqrt(fs)
+        from ..noise.synth import color_coefficients  # the synthesizer's own level -> N relation
+
+        return color_coefficients("white", nz.level * nz.gyro_level_rad_s, sc.sample_rate_hz)["N"]
     if nz.kind == "model":
         ch = nz.model.channels.get("gyro_x")
         return float(ch.value("N")) if ch is not None else 0.0

@@ -28,6 +28,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..units import DEG_TO_RAD
 from .earth import Site
 from .platform import SensorErrors, accel_reading, propagate_torqued, torqued_rate
 from .rotation import angles_from_dcm, exp_so3, rot_z
@@ -66,7 +67,7 @@ class TwoStageParams:
     damping: float = math.sqrt(0.5)
     handover: Literal["time", "criterion"] = "time"
     handover_s: float = 250.0
-    criterion_tilt_rad: float = math.radians(0.02)
+    criterion_tilt_rad: float = 0.02 * DEG_TO_RAD
     criterion_tau_s: float = 10.0
     criterion_hold_s: float = 20.0
     criterion_min_s: float = 60.0

@@ -9,6 +9,8 @@ import csv
 import io
 from typing import Any
 
+from ..units import RAD_TO_DEG
+
 __all__ = ["alignment_text", "reproduction_markdown", "rows_csv"]
 
 _ORDER = ("roll", "pitch", "heading")
@@ -28,8 +30,8 @@ def alignment_text(d: dict[str, Any]) -> str:
     """Human-readable summary of an ``inertia.alignment/1`` dictionary."""
     sc = d["scenario"]
     lines = [
-        f"alignment simulation: {sc['runs']} run(s), seed {sc['seed']}, latitude {sc['lat_rad'] * 57.29577951308232:.3f} deg, "
-        f"tube +/-{sc['tolerance_rad'] * 57.29577951308232:.4f} deg, t_max {sc['t_max_s']:g} s, noise {sc['noise']['kind']}"
+        f"alignment simulation: {sc['runs']} run(s), seed {sc['seed']}, latitude {sc['lat_rad'] * RAD_TO_DEG:.3f} deg, "
+        f"tube +/-{sc['tolerance_rad'] * RAD_TO_DEG:.4f} deg, t_max {sc['t_max_s']:g} s, noise {sc['noise']['kind']}"
         + (f" ({sc['noise'].get('color')}, level {sc['noise'].get('level')})" if sc["noise"]["kind"] == "color" else ""),
         f"steady-state window {sc['steady_window_s'][0]:g}-{sc['steady_window_s'][1]:g} s",
         "",
