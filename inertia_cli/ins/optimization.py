@@ -13,15 +13,21 @@ Objective (dimensionless, both terms ~ angle^2)::
     f = R(d)^T f_mean,  w = R(d)^T w_mean,   w_E^l = cos(gamma) w_x + sin(gamma) w_z,
     gamma = atan2(-f_x, f_z)  (east gyro in the frame levelled by the predicted f)
 
-Gradient by central differences (h = 1e-6 rad) on the predicted J; direction by steepest
-descent (``sd``), conjugate gradient (``fr`` Fletcher-Reeves, ``pr`` Polak-Ribiere+, ``hs``
-Hestenes-Stiefel; restart every ``cg_restart`` cycles and at the phase switch) or quasi-Newton
-(``dfp``, ``bfgs``; H0 = I, update skipped when y.s <= 1e-12 |s||y|); every direction
-that is not a sufficient descent direction (CG: -d.g < 0.1 |g|^2, QN: d.g >= 0) is replaced
-by -g; virtual golden-section
-line search over +/- ``line_search_rad`` along the direction (costs no platform time); step
-clipped to the trust radius. LEVEL -> HEADING when the predicted residual tilt is below
-``tilt_gate_rad``. Stop rule (paper eq. 7): in the HEADING phase every channel of the step
+Gradient by central differences (h = 1e-6 rad) on the predicted J. The Hessian of J is
+block-diagonal near the optimum: the tilt block (platform x, y) comes from the accelerometers
+through J_L (2 I), the heading block (z) from the east gyro through J_H (2 mu); the level
+compensation makes w_E^l invariant to roll, so the cross terms are products of residual
+errors. The direction and the line search therefore work block by block (:data:`BLOCKS`):
+direction by steepest descent (``sd``), conjugate gradient (``fr`` Fletcher-Reeves, ``pr``
+Polak-Ribiere+, ``hs`` Hestenes-Stiefel; beta per block; restart every ``cg_restart`` cycles
+and at the phase switch) or quasi-Newton (``dfp``, ``bfgs``; block-diagonal inverse Hessian,
+H0 = I, each block updated with its own secant pair, update skipped when
+y.s <= 1e-12 |s||y|); every block direction that is not a sufficient descent direction (CG:
+-d.g < 0.1 |g|^2, QN: d.g >= 0) is replaced by -g; virtual golden-section line search over
++/- ``line_search_rad`` along the tilt direction, then along the heading direction from the
+tilted point (costs no platform time; no heading search in the LEVEL phase, where J does not
+depend on heading); step clipped to the trust radius. LEVEL -> HEADING when the predicted
+residual tilt is below ``tilt_gate_rad``. Stop rule (paper eq. 7): in the HEADING phase every channel of the step
 (the angle change between neighbouring cycles) is below its ``step_tol_rad``, or t >= t_max.
 """
 
@@ -165,31 +171,39 @@ def _gradient(f: Array, w: Array, heading: Array, omega_n: float, mu: float, h: 
     return grad
 
 
-def _line_search(f: Array, w: Array, heading: Array, omega_n: float, mu: float, dhat: Array, half: float) -> Array:
-    """Golden-section minimum of J(alpha dhat) over alpha in [-half, half]; (runs,) [rad]."""
+def _line_search(f: Array, w: Array, heading: Array, omega_n: float, mu: float, dhat: Array, half: float,
+                 origin: Array | None = None) -> Array:
+    """Golden-section minimum of J(origin + alpha dhat) over alpha in [-half, half]; (runs,) [rad]."""
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    x0 = np.zeros(f.shape) if origin is None else origin
     lo = np.full(f.shape[0], -half)
     hi = np.full(f.shape[0], half)
     x1 = hi - ratio * (hi - lo)
     x2 = lo + ratio * (hi - lo)
-    j1 = _j_at(f, w, heading, omega_n, mu, x1[:, None] * dhat)
-    j2 = _j_at(f, w, heading, omega_n, mu, x2[:, None] * dhat)
+    j1 = _j_at(f, w, heading, omega_n, mu, x0 + x1[:, None] * dhat)
+    j2 = _j_at(f, w, heading, omega_n, mu, x0 + x2[:, None] * dhat)
     for _ in range(48):  # interval 20 deg * 0.618^48 ~ 3e-11 rad
         left = j1 < j2  # the minimum lies in [lo, x2]
         hi = np.where(left, x2, hi)
         lo = np.where(left, lo, x1)
         xn = np.where(left, hi - ratio * (hi - lo), lo + ratio * (hi - lo))
-        jn = _j_at(f, w, heading, omega_n, mu, xn[:, None] * dhat)
+        jn = _j_at(f, w, heading, omega_n, mu, x0 + xn[:, None] * dhat)
         x1, j1, x2, j2 = (
             np.where(left, xn, x2), np.where(left, jn, j2), np.where(left, x1, xn), np.where(left, j1, jn)
         )
     return 0.5 * (lo + hi)
 
 
-def _direction(method: str, g: Array, g_prev: Array, d_prev: Array, s_prev: Array, hmat: Array,
-               has_prev: Array, restart: Array) -> tuple[Array, Array]:
-    """New search direction (runs, 3) and updated inverse-Hessian estimate (runs, 3, 3)."""
-    fresh = ~has_prev | restart
+#: Blocks of the step (platform axes): tilt (x, y) is set by the accelerometers through J_L,
+#: heading (z) by the east gyro through J_H. The Hessian of J is block-diagonal near the optimum
+#: (2 I for the tilt, 2 mu (w_N / Omega_N)^2 for the heading; the cross terms are products of
+#: the residual errors), so every direction method works block by block.
+BLOCKS: tuple[tuple[int, ...], ...] = ((0, 1), (2,))
+
+
+def _block_direction(method: str, g: Array, g_prev: Array, d_prev: Array, s_prev: Array, hmat: Array,
+                     fresh: Array) -> tuple[Array, Array]:
+    """Direction (runs, k) and inverse-Hessian block (runs, k, k) of one block (see :func:`_direction`)."""
     if method == "sd":
         return -g, hmat
     if method in ("fr", "pr", "hs"):
@@ -211,17 +225,18 @@ def _direction(method: str, g: Array, g_prev: Array, d_prev: Array, s_prev: Arra
         bad = -np.einsum("ri,ri->r", d, g) < 0.1 * np.einsum("ri,ri->r", g, g)
         return np.where(bad[:, None], -g, d), hmat
     # quasi-Newton
-    eye = np.broadcast_to(np.eye(3), hmat.shape)
+    k = g.shape[1]
+    eye = np.broadcast_to(np.eye(k), hmat.shape)
     hmat = np.where(fresh[:, None, None], eye, hmat)
     y = g - g_prev
     s = s_prev
     ys = np.einsum("ri,ri->r", y, s)
-    ok = has_prev & ~restart & (ys > 1e-12 * np.linalg.norm(s, axis=1) * np.linalg.norm(y, axis=1))
+    ok = ~fresh & (ys > 1e-12 * np.linalg.norm(s, axis=1) * np.linalg.norm(y, axis=1))
     if ok.any():
         hs, ys_, ss, yy = hmat[ok], ys[ok], s[ok], y[ok]
         if method == "bfgs":
             rho = 1.0 / ys_
-            a = np.eye(3) - rho[:, None, None] * np.einsum("ri,rj->rij", ss, yy)
+            a = np.eye(k) - rho[:, None, None] * np.einsum("ri,rj->rij", ss, yy)
             new = a @ hs @ np.swapaxes(a, 1, 2) + rho[:, None, None] * np.einsum("ri,rj->rij", ss, ss)
         else:  # dfp
             hy = np.einsum("rij,rj->ri", hs, yy)
@@ -233,6 +248,28 @@ def _direction(method: str, g: Array, g_prev: Array, d_prev: Array, s_prev: Arra
     bad = np.einsum("ri,ri->r", d, g) >= 0
     hmat = np.where(bad[:, None, None], eye, hmat)
     return np.where(bad[:, None], -g, d), hmat
+
+
+def _direction(method: str, g: Array, g_prev: Array, d_prev: Array, s_prev: Array, hmat: Array,
+               has_prev: Array, restart: Array) -> tuple[Array, Array]:
+    """New search direction (runs, 3) and updated inverse-Hessian estimate (runs, 3, 3).
+
+    Every method runs separately on each of :data:`BLOCKS`: its own CG beta, its own secant
+    pair (s, y) restricted to the block, and an inverse-Hessian estimate that stays
+    block-diagonal. A full 3x3 quasi-Newton update with the gyro-noise-dominated heading part
+    of y_k learns tilt-heading cross terms, which then turn each cycle's noisy heading gradient
+    into a tilt step (tilt std 0.036 deg instead of the 0.0008-deg actuator floor with white
+    gyro noise, found in testing); CG's beta mixes the blocks the same way.
+    """
+    fresh = ~has_prev | restart
+    d = np.empty_like(g)
+    hnew = np.zeros_like(hmat)
+    for blk in BLOCKS:
+        ix = np.asarray(blk)
+        sub = np.ix_(np.arange(g.shape[0]), ix, ix)
+        d[:, ix], hnew[sub] = _block_direction(method, g[:, ix], g_prev[:, ix], d_prev[:, ix], s_prev[:, ix],
+                                               hmat[sub], fresh)
+    return d, hnew
 
 
 def _ffill_time(hist: Array) -> Array:
@@ -328,11 +365,20 @@ def run_optimization(
             restart = since_restart[idx] % max(1, p.cg_restart) == 0
         d, hnew = _direction(p.optimizer, grad, g_prev[idx], d_prev[idx], s_prev[idx], hmat[idx], has_prev[idx], restart)
         hmat[idx] = hnew
-        dn = np.linalg.norm(d, axis=1)
-        moving = dn > 0
-        dhat = d / np.where(moving, dn, 1.0)[:, None]
-        alpha = _line_search(fbar, wbar, hd, omega_n, mu, dhat, p.line_search_rad)
-        step = np.where(moving[:, None], alpha[:, None] * dhat, 0.0)
+        d[:, 2] = np.where(hd, d[:, 2], 0.0)  # J_L does not depend on heading: nothing to search
+        # virtual line search block by block (tilt, then heading from the tilted point): one
+        # search along the joint direction sets a single step length from the heading term,
+        # which dominates J in steady state, and so scales the tilt correction by the ratio of
+        # the two blocks' curvature estimates - heading noise would leak into the tilt again
+        step = np.zeros_like(d)
+        for blk in BLOCKS:
+            db = np.zeros_like(d)
+            db[:, blk] = d[:, blk]
+            dn = np.linalg.norm(db, axis=1)
+            moving = dn > 0
+            dhat = db / np.where(moving, dn, 1.0)[:, None]
+            alpha = _line_search(fbar, wbar, hd, omega_n, mu, dhat, p.line_search_rad, origin=step)
+            step = step + np.where(moving[:, None], alpha[:, None] * dhat, 0.0)
         sn = np.linalg.norm(step, axis=1)
         step = step * np.minimum(1.0, p.trust_radius_rad / np.where(sn > 0, sn, 1.0))[:, None]  # type: ignore[operator]
         # phase switch on the predicted residual tilt after the step

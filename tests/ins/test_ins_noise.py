@@ -98,10 +98,18 @@ def test_heading_std_against_information_limit() -> None:
     opt = res.aligners["optimization"].steady_std_rad()[2]
     limit_cycle = heading_information_limit_rad(n_si, lat, 30.0)
     assert opt == pytest.approx(limit_cycle, rel=0.15)
-    # quasi-Newton learns a curvature smaller than the Newton one from noisy gradients, so its
-    # steps under-correct and smooth over cycles: lower std than one cycle's limit
-    bfgs = simulate_alignment(sc, seed=5).aligners["optimization"].steady_std_rad()[2]
-    assert bfgs < opt
+    # every other method too: the heading block of the step is one-dimensional and its virtual
+    # line search exact, so each cycle is a full correction whatever the CG beta or the
+    # learned curvature; and the gyro noise never reaches the tilt (actuator floor 3").
+    # (Before the block-wise update and search, BFGS/DFP reached 0.77-0.80 of the limit only
+    # by kicking the tilt with the heading noise: tilt std 6-7x the floor.)
+    only_opt = replace(sc, aligner="optimization")
+    for method in ("fr", "pr", "hs", "dfp", "bfgs"):
+        other = replace(only_opt, optimization=replace(sc.optimization, optimizer=method))
+        std = simulate_alignment(other, seed=5).aligners["optimization"].steady_std_rad()
+        assert std[2] == pytest.approx(limit_cycle, rel=0.15), method
+        assert std[2] <= opt * 1.02, method
+        assert np.all(std[:2] < 1.5 * sc.optimization.actuator.error_sigma_rad), method
     # nothing beats the limit over the whole gyrocompassing time
     ts = res.aligners["two-stage"].steady_std_rad()[2]
     assert ts > heading_information_limit_rad(n_si, lat, 900.0 - 250.0)
