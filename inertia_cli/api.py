@@ -181,9 +181,10 @@ __all__ += ["allan", "psd"]
 
 # ---- synth (issue 4, part A) --------------------------------------------------------------
 
-from .noise.synth import SynthResult  # noqa: E402
+if TYPE_CHECKING:  # pragma: no cover - imported lazily: scipy.signal is heavy at CLI start-up
+    from .noise.synth import SynthResult
 
-__all__ += ["synth", "SynthResult"]
+__all__ += ["synth"]
 
 
 def synth(
@@ -232,7 +233,13 @@ def synth(
     from .errors import UsageError
     from .model import ALL_CHANNELS
     from .noise.model import NoiseModel, load_noise_model
-    from .noise.synth import DEFAULT_LAT_RAD, _n_from_duration, synthesize_recording, write_synthesized
+    from .noise.synth import (
+        DEFAULT_LAT_RAD,
+        SynthResult,
+        _n_from_duration,
+        synthesize_recording,
+        write_synthesized,
+    )
     from .report.progress import Progress
 
     model_source = None
