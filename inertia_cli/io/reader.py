@@ -161,6 +161,7 @@ class RecordingStream:
             row_name=src.row_name,
             allow_gaps=allow_gaps or src.gap_count > 0,
             time_measured=src.time_factor is not None,
+            at_rest=not _is_noise_only(self.meta),
         )
         #: Estimated number of rows (exact for HDF5; None when unknown, e.g. gzip).
         self.total_rows = src.total_rows
@@ -308,3 +309,9 @@ def read_recording(
         meta = stream.meta
     channels = {c: bufs[c][:n] for c in stream.channels}
     return Recording(bufs["time_s"][:n], channels, res.sample_rate_hz, meta, res.gaps)
+
+
+def _is_noise_only(meta: RecordingMeta) -> bool:
+    """True for files marked noise-only (no gravity, no Earth rate) by ``inertia synth``."""
+    flag = meta.attributes.get("noise_only", 0)
+    return str(flag).strip().lower() in ("1", "true", "yes")

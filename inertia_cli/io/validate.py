@@ -176,6 +176,9 @@ class StreamChecker:
         Keep gaps (returned in :attr:`CheckResult.gaps`) instead of refusing the file.
     time_measured : bool
         False when the time axis was generated from the sample rate (no jitter statistics).
+    at_rest : bool
+        False for noise-only data (``inertia synth --noise-only`` marks its files with the
+        attribute ``noise_only = 1``): the accelerometer magnitude is then not expected near 1 g.
     """
 
     def __init__(
@@ -187,8 +190,10 @@ class StreamChecker:
         row_name: Callable[[int], str],
         allow_gaps: bool = False,
         time_measured: bool = True,
+        at_rest: bool = True,
     ) -> None:
         self.source = source
+        self.at_rest = at_rest
         self.units = dict(units)
         self.fs = float(sample_rate_hz)
         self.dt_nominal = 1.0 / self.fs
@@ -260,7 +265,8 @@ class StreamChecker:
         for name, st in self.stats.items():
             self._check_stuck(name, st)
             self._check_clipped(name, st)
-        self._check_accel_units()
+        if self.at_rest:
+            self._check_accel_units()
         self._check_gyro_units()
         jit_rms = math.sqrt(self._jit_s2 / self._jit_n) if self._jit_n else 0.0
         return CheckResult(

@@ -299,3 +299,27 @@ def test_output_exists_force_and_atomicity(cli, bench_csv, tmp_path, write_csv) 
     assert r.exit_code == 5 and "does not exist" in r.stderr
     r = cli("ingest", bench_csv, "-o", tmp_path / "x.parquet")
     assert r.exit_code == 2 and "unsupported output file type" in r.stderr
+
+
+@pytest.mark.parametrize("suffix", [".h5", ".csv"])
+def test_noise_only_synthesized_files_read_back(tmp_path, cli, suffix):  # type: ignore[no-untyped-def]
+    """Files marked noise_only = 1 (inertia synth --noise-only) skip the 1 g accelerometer check;
+    an unmarked file with the same content is still refused with the units hint."""
+    from inertia_cli.noise.model import NoiseModel, save_noise_model
+
+    model = NoiseModel.merge(
+        NoiseModel.from_coefficients("gyro", N=1e-6), NoiseModel.from_coefficients("accel", N=1e-4)
+    )
+    save_noise_model(model, tmp_path / "m.json")
+    out = tmp_path / f"noise{suffix}"
+    r = cli("synth", tmp_path / "m.json", "--duration", "20", "--rate", "100", "--seed", "3",
+            "-o", out, "--noise-only", "-q")
+    assert r.exit_code == 0, r.stderr
+    r = cli("info", out)
+    assert r.exit_code == 0, r.stderr
+    if suffix == ".csv":  # drop the metadata lines: now it claims to be at rest and is refused
+        text = "\n".join(ln for ln in out.read_text().splitlines() if not ln.startswith("#"))
+        bare = tmp_path / "bare.csv"
+        bare.write_text(text + "\n")
+        r = cli("info", bare)
+        assert r.exit_code == 3 and "accel" in r.stderr
