@@ -21,6 +21,11 @@ Files (total well under 2 MB):
 ``single_axis_gyro.csv``
     A tactical-grade single-axis gyro on the vertical axis (``gyro_z[deg/s]``), 200 Hz, 60 s,
     no time column (read it with ``--rate 200``).
+``example_fog_imu.h5``
+    The README's main-job example: a high-grade FOG IMU, 1 h at 10 Hz, canonical HDF5, with
+    white noise AND bias instability (flicker) from the team synthesizer
+    (``inertia_cli.noise.synth``), so that the fit sees N and B and the alignment prediction is
+    meaningful: gyro N 0.0002 deg/sqrt(h), B 0.002 deg/h; accel N 5 ug/sqrt(Hz), B 1 ug.
 """
 
 from __future__ import annotations
@@ -115,6 +120,36 @@ def write_single_axis_csv(path: Path, rng: np.random.Generator, force: bool) -> 
     atomic_write_text(path, text, force=force)
 
 
+#: README example: high-grade FOG IMU (IEEE 952 coefficients in display units).
+FOG_GYRO_N_DEG_RTH, FOG_GYRO_B_DPH = 0.0002, 0.002
+FOG_ACCEL_N_UG_RTHZ, FOG_ACCEL_B_UG = 5.0, 1.0
+
+
+def write_example_fog_h5(path: Path, rng: np.random.Generator, force: bool) -> None:
+    from inertia_cli.noise.model import NoiseModel
+    from inertia_cli.noise.synth import synthesize_recording
+    from inertia_cli.units import DEG_RTH_TO_RAD_RTS
+
+    fs, duration_s = 10.0, 3600.0
+    model = NoiseModel.merge(
+        NoiseModel.from_coefficients("gyro", N=FOG_GYRO_N_DEG_RTH * DEG_RTH_TO_RAD_RTS, B=FOG_GYRO_B_DPH * DPH_TO_RAD_S),
+        NoiseModel.from_coefficients("accel", N=FOG_ACCEL_N_UG_RTHZ * UG_TO_M_S2, B=FOG_ACCEL_B_UG * UG_TO_M_S2),
+    )
+    rec = synthesize_recording(model, duration_s, fs, rng=rng, lat_rad=LAT_DEG * DEG_TO_RAD)
+    order = ["gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z"]
+    bias = dict(zip(order, [*NAV_GYRO_BIAS_RAD_S * 0.1, *NAV_ACCEL_BIAS_M_S2 * 0.2]))
+    meta = RecordingMeta(
+        sensor_id="FOG-IMU-0007",
+        lot="LOT-2026-B",
+        serial="0007",
+        source="scripts/make_fixtures.py",
+        input_units={k: ("rad/s" if k.startswith("gyro") else "m/s^2") for k in order},
+        attributes={"latitude_deg": LAT_DEG, "grade": "navigation (high-grade FOG)"},
+    )
+    with open_recording_writer(path, order, fs, meta=meta, force=force) as w:
+        w.append(rec.time_s, {k: rec.channels[k] + bias[k] for k in order})
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--force", action="store_true", help="overwrite existing fixtures")
@@ -126,12 +161,13 @@ def main() -> None:
 
 
 def make_all(out: Path, *, force: bool = False) -> None:
-    """Write the three fixtures into ``out``."""
+    """Write the four fixtures into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(SEED).spawn(3)]
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(SEED).spawn(4)]
     write_bench_csv(out / "static_imu_bench.csv", streams[0], force)
     write_canonical_h5(out / "static_imu.h5", streams[1], force)
     write_single_axis_csv(out / "single_axis_gyro.csv", streams[2], force)
+    write_example_fog_h5(out / "example_fog_imu.h5", streams[3], force)
 
 
 if __name__ == "__main__":
