@@ -97,7 +97,13 @@ def main() -> None:
                   f"{c['pass']} pass, {c['marginal']} marginal, {c['fail']} fail, {c['error']} error; "
                   f"load average {os.getloadavg()[0]:.2f}")
         if len(set(texts.values())) > 1:
-            print("WARNING: summaries differ between worker counts")
+            import difflib
+
+            (w0, t0_), (w1, t1_) = list(texts.items())[:2]
+            diff = [l for l in difflib.unified_diff(t0_.splitlines(), t1_.splitlines(), lineterm="", n=0)
+                    if l[:1] in "+-" and not l.startswith(("+++", "---"))]
+            print(f"WARNING: summaries differ between worker counts ({len(diff)} lines), e.g.:")
+            print("\n".join(diff[:12]))
         else:
             print("summaries identical across worker counts")
 
