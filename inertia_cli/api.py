@@ -494,6 +494,7 @@ def predict(
     draws: int | None = None,
     read_options: dict[str, Any] | None = None,
     command: str | None = None,
+    progress: Any = None,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
 
@@ -503,7 +504,7 @@ def predict(
     ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
     ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
     :func:`~inertia_cli.lot.predict.predict_alignment`; ``read_options`` are passed to
-    :func:`~inertia_cli.io.read_recording`. Returns the ``inertia.predict/1`` document.
+    :func:`~inertia_cli.io.read_recording`; ``progress`` (``advance(k)``) counts simulated runs. Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
@@ -520,7 +521,7 @@ def predict(
     fit_rng, align_seed = job_streams(seed)
     allan, model = analyse_recording(rec, rng=fit_rng)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
-                             unseen=unseen, **({} if draws is None else {"draws": draws}))
+                             unseen=unseen, progress=progress, **({} if draws is None else {"draws": draws}))
     from pathlib import Path
 
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),

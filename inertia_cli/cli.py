@@ -473,9 +473,15 @@ def predict_cmd(
     from .report.json import dumps_json
     from .report.lot_text import budget_text
 
+    from .errors import UsageError
+    from .report.progress import Progress
+
+    if unseen not in ("bound", "zero"):
+        raise UsageError(f"--unseen must be 'bound' or 'zero', got {unseen!r}")
     read = _read_options(columns, gyro_unit, accel_unit, rate, dataset)
-    doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force,
-                      unseen=unseen, read_options={**read, "allow_gaps": allow_gaps}, command=_command_line())
+    with Progress(None, "predict: Monte Carlo runs", quiet=quiet) as bar:
+        doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force, unseen=unseen,
+                          read_options={**read, "allow_gaps": allow_gaps}, command=_command_line(), progress=bar)
     _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
     return 0
@@ -483,7 +489,7 @@ def predict_cmd(
 
 @app.command("qualify")
 def qualify_cmd(
-    inputs: Annotated[list[str], typer.Argument(help="Recordings: files, folders (searched for .csv, .csv.gz, .h5, .hdf5) or globs.")],
+    inputs: Annotated[list[str], typer.Argument(help="Recordings: files, folders (searched for readable recordings) or globs.")],
     spec: Annotated[Path, typer.Option("--spec", help="Qualification spec (TOML, docs/lot.md).")],
     junit: Annotated[Optional[Path], typer.Option("--junit", help="Write JUnit XML (one test case per sensor and check).")] = None,
     json_file: Annotated[Optional[str], typer.Option("--json", metavar="FILE", help="Write the full summary (inertia.qualify/1) to FILE; '-' for stdout.")] = None,

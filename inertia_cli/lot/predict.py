@@ -256,7 +256,7 @@ def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
 
 def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, runs: int = 100, seed: int,
                       propagate_uncertainty: bool = True, attribute: bool = False,
-                      draws: int = UNCERTAINTY_DRAWS, unseen: str = "bound") -> Prediction:
+                      draws: int = UNCERTAINTY_DRAWS, unseen: str = "bound", progress: Any = None) -> Prediction:
     """Monte Carlo prediction of both aligners driven by noise from a fitted ``model``.
 
     Parameters
@@ -280,6 +280,8 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     unseen : "bound" or "zero"
         Terms the record cannot see (``upper-bound``): kept at their 95 % upper bound
         (conservative, default) or ignored (optimistic). Either way a note says which.
+    progress : object with ``advance(k)``, optional
+        Advanced by the number of simulated runs (attribution re-runs included).
     """
     from ..ins.simulate import simulate_alignment
 
@@ -308,7 +310,8 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         n_draws, models = 1, [full]
     sizes = [runs // n_draws + (1 if i < runs % n_draws else 0) for i in range(n_draws)]
     seeds = [int(s.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for s in batch_ss.spawn(n_draws)]
-    parts = [simulate_alignment(_with_model(sc0, m, k), seed=sd) for m, k, sd in zip(models, sizes, seeds) if k > 0]
+    parts = [simulate_alignment(_with_model(sc0, m, k), seed=sd, progress=progress)
+             for m, k, sd in zip(models, sizes, seeds) if k > 0]
     sc = _with_model(sc0, full, runs)
     pooled = _pool(parts, sc, seed) if len(parts) > 1 else parts[0]
     alignment = pooled.to_dict()
@@ -319,11 +322,12 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     pred.transients = transients_summary(pooled)
     if attribute:
         attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
-        pred.contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed)
+        pred.contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed,
+                                                   progress=progress)
     return pred
 
 
-def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int) -> dict[str, Any]:
+def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, progress: Any = None) -> dict[str, Any]:
     """Final heading error std with the model reduced to each noise term in turn (module notes).
 
     Also a run with no sensor noise at all (the remaining randomness is the gimbal execution
@@ -343,10 +347,11 @@ def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int) ->
     i_head = CHANNELS.index("heading")
     std: dict[str, dict[str, float]] = {}
     for label, m in rows:
-        res = simulate_alignment(_with_model(scenario, m, runs), seed=seed)
+        res = simulate_alignment(_with_model(scenario, m, runs), seed=seed, progress=progress)
         std[label] = {a: float(np.std(r.final_error_rad[:, i_head], ddof=1)) * u.RAD_TO_DEG if runs > 1 else 0.0
                       for a, r in res.aligners.items()}
-    quiet = simulate_alignment(replace(scenario, noise=NoiseSpec(kind="none"), runs=int(runs)), seed=seed)
+    quiet = simulate_alignment(replace(scenario, noise=NoiseSpec(kind="none"), runs=int(runs)), seed=seed,
+                               progress=progress)
     std["no sensor noise"] = {a: float(np.std(r.final_error_rad[:, i_head], ddof=1)) * u.RAD_TO_DEG if runs > 1 else 0.0
                               for a, r in quiet.aligners.items()}
     out: dict[str, Any] = {
