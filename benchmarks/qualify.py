@@ -4,8 +4,10 @@ qualified with a 100-run Monte Carlo alignment prediction; wall time with 1 and 
     python benchmarks/qualify.py [--sensors 20] [--duration-s 3600] [--rate-hz 100] [--runs 100]
                                  [--workers 1,2] [--keep DIR]
 
-The recordings are synthesized once (not timed) from a tactical-grade model with sensor-to-sensor
-spread, written as HDF5, then `api.qualify` is timed for each worker count. It also checks that
+The recordings are synthesized once (not timed) from a navigation-grade model (the "physical"
+preset of the alignment design note: gyro N 5e-4 deg/sqrt(h), B 1e-3 deg/h, K 1e-4 deg/h/sqrt(h);
+accelerometer N 1e-5 m/s^1.5, B 1e-5 m/s^2) with a 10 % log-normal sensor-to-sensor spread,
+written as HDF5, then `api.qualify` is timed for each worker count. It also checks that
 the summaries are identical across worker counts. Prints a small table; timings on a shared
 machine are noisy (the load average is printed with them).
 """
@@ -28,24 +30,24 @@ from inertia_cli.io import write_hdf5  # noqa: E402
 from inertia_cli.noise.model import ChannelNoise, NoiseModel, Term  # noqa: E402
 from inertia_cli.noise.synth import synthesize_recording  # noqa: E402
 from inertia_cli.report.json import dumps_json  # noqa: E402
-from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS, UG_TO_M_S2  # noqa: E402
+from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS  # noqa: E402
 
 SPEC = """
 name = "benchmark lot"
 [gyro]
-N_max_deg_rt_h = 0.01
-B_max_deg_h = 0.1
+N_max_deg_rt_h = 0.001
+B_max_deg_h = 0.005
 [accel]
-N_max_ug_rt_hz = 100
-B_max_ug = 50
+N_max_ug_rt_hz = 5
+B_max_ug = 5
 [quality]
 min_duration_s = 1800
 [alignment]
 runs = {runs}
 [alignment.two-stage]
-heading_p95_s_max = 900
+heading_median_s_max = 800
 [alignment.optimization]
-heading_p95_s_max = 600
+heading_median_s_max = 400
 """
 
 
@@ -56,11 +58,10 @@ def make_lot(folder: Path, n: int, duration_s: float, rate_hz: float, seed: int 
         chans = {}
         for ax in "xyz":
             chans[f"gyro_{ax}"] = ChannelNoise("gyro", {
-                "N": Term(0.003 * DEG_TO_RAD / RTHOUR_TO_RTS * spread()),
-                "B": Term(0.02 * DPH_TO_RAD_S * spread()),
-                "K": Term(0.05 * DPH_TO_RAD_S / RTHOUR_TO_RTS * spread())})
-            chans[f"accel_{ax}"] = ChannelNoise("accel", {
-                "N": Term(30 * UG_TO_M_S2 * spread()), "B": Term(10 * UG_TO_M_S2 * spread())})
+                "N": Term(5e-4 * DEG_TO_RAD / RTHOUR_TO_RTS * spread()),
+                "B": Term(1e-3 * DPH_TO_RAD_S * spread()),
+                "K": Term(1e-4 * DPH_TO_RAD_S / RTHOUR_TO_RTS * spread())})
+            chans[f"accel_{ax}"] = ChannelNoise("accel", {"N": Term(1e-5 * spread()), "B": Term(1e-5 * spread())})
         rec = synthesize_recording(NoiseModel(chans), duration_s, rate_hz, rng=np.random.default_rng(ss),
                                    lat_rad=45 * DEG_TO_RAD)
         write_hdf5(rec, folder / f"sensor{i:02d}.h5")
