@@ -60,7 +60,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize, nnls
 
-from ..errors import FitError, InsufficientDataError
+from ..errors import FitError, InsufficientDataError, UsageError
 from .model import FLICKER_AVAR_FACTOR as _TWO_LN2_PI
 from .model import TERM_NAMES, ChannelNoise, GaussMarkov, NoiseModel, Term
 from .model import _avar_basis as _model_basis
@@ -123,7 +123,7 @@ def avar_basis(tau_s: NDArray[np.float64], terms: Sequence[str] = FIT_TERMS) -> 
     try:
         return np.column_stack([basis[name] for name in terms])
     except KeyError as exc:
-        raise ValueError(f"unknown noise term {exc.args[0]!r}: expected one of Q, N, B, K, R") from None
+        raise UsageError(f"terms: unknown noise term {exc.args[0]!r}; expected one of Q, N, B, K, R") from None
 
 
 def gauss_markov_avar(tau_s: NDArray[np.float64], sigma: float, tau_c_s: float) -> NDArray[np.float64]:
@@ -574,6 +574,20 @@ def _fit_state(prob: _Problem, kept: Sequence[str], n_gm: int, max_iter: int) ->
     return _State(x, tau_c, wh, alpha, edf, n_iter, ok, model, chi2, dof, red, cov, cov_bound, z)
 
 
+#: Allowed numbers of Gauss-Markov terms (``gauss_markov`` / ``--gauss-markov``).
+GAUSS_MARKOV_COUNTS: tuple[int, ...] = (0, 1, 2)
+
+
+def _check_gauss_markov(gauss_markov: Any) -> int:
+    """``gauss_markov`` as an int in :data:`GAUSS_MARKOV_COUNTS`, else UsageError (exit 2)."""
+    if isinstance(gauss_markov, bool) or gauss_markov not in GAUSS_MARKOV_COUNTS:
+        raise UsageError(
+            f"--gauss-markov / gauss_markov: {gauss_markov!r} is not allowed; expected one of "
+            f"{', '.join(str(k) for k in GAUSS_MARKOV_COUNTS)}"
+        )
+    return int(gauss_markov)
+
+
 def fit_avar(
     tau_s: NDArray[np.float64],
     avar: NDArray[np.float64],
@@ -639,12 +653,11 @@ def fit_avar(
     tau, y, m_arr = tau[good], y[good], np.asarray(m)[good]
     order = np.argsort(tau)
     tau, y, m_arr = tau[order], y[order], m_arr[order]
-    terms = tuple(t for t in FIT_TERMS if t in set(terms))
     unknown = set(terms) - set(FIT_TERMS)
     if unknown:
-        raise ValueError(f"terms: unknown {sorted(unknown)}; expected a subset of Q, N, B, K, R")
-    if gauss_markov not in (0, 1, 2):
-        raise ValueError(f"gauss_markov must be 0, 1 or 2, got {gauss_markov!r}")
+        raise UsageError(f"terms: unknown {', '.join(sorted(unknown))}; expected a subset of Q, N, B, K, R")
+    terms = tuple(t for t in FIT_TERMS if t in set(terms))
+    _check_gauss_markov(gauss_markov)
     n_par = len(terms) + 2 * gauss_markov
     if tau.size < max(n_par, 2) + 1:
         raise InsufficientDataError(
@@ -872,12 +885,8 @@ def bootstrap_intervals(
     from .synth import synthesize_channel
 
     if fit.gauss_markov:
-        from ..errors import UsageError
-
         raise UsageError("bootstrap intervals are not implemented with Gauss-Markov terms")
     if n_boot < 10:
-        from ..errors import UsageError
-
         raise UsageError(f"n_boot={n_boot}: at least 10 replicates are needed for a standard deviation")
     kept = list(fit.kept)
     truth = ChannelNoise(kind, {k: Term(math.sqrt(float(t)), None, "given") for k, t in zip(kept, fit.theta)})  # type: ignore[arg-type]
@@ -1010,23 +1019,18 @@ def fit_noise_model(
     from .taus import tau_grid
 
     if method not in METHODS:
-        from ..errors import UsageError
-
         raise UsageError(f"method={method!r}: expected one of {', '.join(METHODS)}")
+    gauss_markov = _check_gauss_markov(gauss_markov)
     terms = tuple(terms)
     bad = [t for t in terms if t not in FIT_TERMS]
     if bad:
-        from ..errors import UsageError
-
         raise UsageError(f"terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
     if ci not in ("covariance", "bootstrap"):
-        from ..errors import UsageError
-
         raise UsageError(f"ci={ci!r}: expected 'covariance' or 'bootstrap'")
     if ci == "bootstrap" and (method != "weighted" or gauss_markov or rng is None):
-        from ..errors import UsageError
-
         raise UsageError("ci='bootstrap' needs method='weighted', gauss_markov=0 and an rng (seed)")
+    if ci == "bootstrap" and (isinstance(n_boot, bool) or int(n_boot) != n_boot or n_boot < 10):
+        raise UsageError(f"n_boot={n_boot!r}: expected an integer >= 10 (replicates for a standard deviation)")
 
     def finish(fit: AvarFit, kind: str, m_used: NDArray[np.int64], n_used: int, fs_used: float) -> tuple[AvarFit, dict[str, Any]]:
         if ci == "covariance":
@@ -1038,8 +1042,6 @@ def fit_noise_model(
         return dataclasses.replace(fit, ci68=new_ci), {"ci_method": "bootstrap", "n_boot": n_boot}
 
     if method == "ieee-points" and gauss_markov:
-        from ..errors import UsageError
-
         raise UsageError("gauss_markov: only the weighted method fits Gauss-Markov terms")
 
     out: dict[str, ChannelNoise] = {}
@@ -1047,8 +1049,6 @@ def fit_noise_model(
         rec = recording_or_allan
         names = [c for c in rec.channel_names if channels is None or c in channels]
         if channels is not None and set(channels) - set(names):
-            from ..errors import UsageError
-
             raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the recording")
         fs, n, dur = rec.sample_rate_hz, rec.n_samples, rec.duration_s
         if rec.gaps:
@@ -1084,12 +1084,12 @@ def fit_noise_model(
         fs, n = al.sample_rate_hz, al.n_samples
         dur = n / fs
         names = [c for c in al.channels if channels is None or c in channels]
+        if channels is not None and set(channels) - set(names):
+            raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the Allan result")
         for name in names:
             ch = al.channels[name]
             if method == "weighted":
                 if al.estimator != "oadev":
-                    from ..errors import UsageError
-
                     raise UsageError(f"the weighted fit needs the overlapping Allan deviation (oadev), got {al.estimator}")
                 m_all = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
                 sel = _one_per_octave(m_all)
@@ -1107,14 +1107,10 @@ def fit_noise_model(
                 pts = ieee_points(ch.tau_s, ch.dev, ch.dev_lo, ch.dev_hi, terms=terms)
                 out[name] = _channel_from_points(channel_kind(name), pts, ch.tau_s, {})
     else:
-        from ..errors import UsageError
-
         raise UsageError(
             f"fit_noise_model: expected a Recording or an AllanResult, got {type(recording_or_allan).__name__}"
         )
     if not out:
-        from ..errors import UsageError
-
         raise UsageError("fit_noise_model: no channel selected")
     return NoiseModel(out, fs, dur, source)
 

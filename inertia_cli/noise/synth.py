@@ -557,18 +557,26 @@ def _generate_channels(
     rngs = _channel_rngs(_check_rng(rng))
     if model is not None:
         names = tuple(channels) if channels is not None else model.channel_names
-        for c in names:
-            model[c]  # raises if absent
+        allowed = model.channel_names
     else:
         if color is None or level is None:
             raise UsageError("synthesis needs a noise model, or a colour and a level")
         names = tuple(channels) if channels is not None else ALL_CHANNELS
-        for c in names:
-            channel_kind(c)
+        allowed = ALL_CHANNELS
+    bad = [c for c in names if c not in allowed]
+    if bad:
+        where = "the noise model" if model is not None else "the canonical channels"
+        raise UsageError(f"channels: {', '.join(map(repr, bad))} not among {where}: expected some of {', '.join(allowed)}")
     if color is not None:
         _check_color(color)
         if level is None:
             raise UsageError(f"color {color!r} needs a level")
+        if isinstance(level, Mapping):
+            keys = ALL_CHANNELS + ("gyro", "accel")
+            bad = [k for k in level if k not in keys]
+            if bad:
+                raise UsageError(f"level: unknown key(s) {', '.join(map(repr, bad))}; expected "
+                                 f"'gyro', 'accel' or channel names ({', '.join(ALL_CHANNELS)})")
     lat = DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)
     out: dict[str, NDArray[np.float64]] = {}
     for c in ALL_CHANNELS:

@@ -456,3 +456,31 @@ def test_gaps_are_warned_about() -> None:
     with pytest.warns(InertiaWarning, match="gap"):
         m = fit_noise_model(rec, terms=("N",))
     assert m.channels["gyro_x"].value("N") == pytest.approx(1e-3, rel=0.05)
+
+
+def test_invalid_option_values_are_usage_errors(cli, fixtures_dir) -> None:  # type: ignore[no-untyped-def]
+    """Every bad option value is a UsageError (exit 2) that names the option and the allowed
+    values, before any computing; never a bare ValueError (exit 70)."""
+    from inertia_cli.errors import ExitCode, UsageError
+    from inertia_cli.noise.fit import fit_noise_model
+
+    src = fixtures_dir / "recordings" / "static_imu_bench.csv"
+    for gm in ("5", "-1", "3"):
+        r = cli("fit", src, "--gauss-markov", gm, "-q")
+        assert r.exit_code == ExitCode.USAGE, r.stderr
+        assert "--gauss-markov" in r.stderr and "0, 1, 2" in r.stderr
+    r = cli("fit", src, "--ci", "bootstrap", "--n-boot", "3", "-q")
+    assert r.exit_code == ExitCode.USAGE and "n_boot" in r.stderr
+    rec = _recording(dict(N=2e-3), 0.2, 50.0, seed=1)
+    with pytest.raises(UsageError, match="gauss_markov"):
+        fit_noise_model(rec, gauss_markov=True)
+    fs, n = 100.0, 100_000
+    m = octave_m(n)
+    tau = m / fs
+    # fit_avar used to drop unknown names silently
+    with pytest.raises(UsageError, match="terms: unknown X"):
+        fit_avar(tau, closed_form(tau, N=1e-3), m, n, terms=("N", "X"), edf_func=edf_allantools)
+    with pytest.raises(UsageError, match="0, 1, 2"):
+        fit_avar(tau, closed_form(tau, N=1e-3), m, n, gauss_markov=5, edf_func=edf_allantools)
+    with pytest.raises(UsageError, match="expected one of Q, N, B, K, R"):
+        avar_basis(tau, ["N", "W"])

@@ -310,3 +310,17 @@ def test_api_synth_in_memory_matches_library() -> None:
     for c in ref.channel_names:
         np.testing.assert_array_equal(res.recording.channels[c], ref.channels[c])
     assert res.to_dict()["schema"] == "inertia.synth/1"
+
+
+def test_cli_synth_bad_option_values_are_usage_errors(cli, tmp_path) -> None:
+    """Unknown channels or level keys are bad options (exit 2, naming the option), not data
+    errors or silently ignored keys; nothing is written."""
+    base = ("synth", "--duration", "9", "--rate", "10", "--color", "white")
+    r = cli(*base, "--level", "1", "--channels", "gyro_q", "-o", tmp_path / "a.h5")
+    assert r.exit_code == 2 and "channels" in r.stderr and "gyro_x" in r.stderr
+    r = cli(*base, "--level", "gyr=1", "-o", tmp_path / "b.h5")
+    assert r.exit_code == 2 and "level" in r.stderr and "'gyr'" in r.stderr
+    model = NoiseModel.from_coefficients("gyro", N=1e-5)
+    with pytest.raises(UsageError, match="channels: 'accel_x'"):
+        synthesize_recording(model, 1.0, 10.0, rng=np.random.default_rng(0), channels=["accel_x"])
+    assert not (tmp_path / "a.h5").exists() and not (tmp_path / "b.h5").exists()
