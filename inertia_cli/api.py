@@ -182,9 +182,12 @@ def synth(
     from .errors import UsageError
     from .model import ALL_CHANNELS
     from .noise.model import NoiseModel, load_noise_model
-    from .noise.synth import DEFAULT_LAT_RAD, _n_from_duration, synthesize_recording, write_synthesized
+    from .noise.synth import (DEFAULT_LAT_RAD, _n_from_duration, check_synth_output, synthesize_recording,
+                              write_synthesized)
     from .report.progress import Progress
 
+    if output is not None:  # pre-flight, before the model is read
+        check_synth_output(output, force=force)
     model_source = None
     if model is not None and not isinstance(model, NoiseModel):
         model_source = str(model)

@@ -227,16 +227,28 @@ def fit_cmd(
     """Fit the IEEE 952 noise model (Q N B K R, with 68 % CIs and statuses) of a static recording."""
     from .api import export as export_model, fit
     from .errors import UsageError
-    from .io.output import check_writable
+    from .io.output import check_plot_path, check_writable
+    from .noise.export import check_export_format
     from .noise.model import save_noise_model
     from .report.json import dumps_json
     from .report.text import render_fit
 
+    # pre-flight: every output must be writable before the data are read and fitted
     if (export is None) != (export_file is None):
         raise UsageError("--export and --export-file go together (e.g. --export kalibr --export-file imu.yaml)")
-    for p in (output, plot, export_file):
+    if export is not None:
+        check_export_format(export)
+    outs = {"-o/--output": output, "--plot": plot, "--export-file": export_file}
+    given = [(k, p.resolve()) for k, p in outs.items() if p is not None]
+    for i, (k, p) in enumerate(given):
+        for k2, p2 in given[i + 1:]:
+            if p == p2:
+                raise UsageError(f"{k} and {k2} name the same file {p}; give each output its own file")
+    for p in (output, export_file):
         if p is not None:
             check_writable(p, force=force)
+    if plot is not None:
+        check_plot_path(plot, force=force)
     run = fit(input, method=method, gauss_markov=gauss_markov, terms=[t.strip() for t in terms.split(",") if t.strip()],
               channels=[c.strip() for c in channels.split(",")] if channels else None, diagnostics=plot is not None,
               ci=ci, n_boot=n_boot, seed=seed, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,

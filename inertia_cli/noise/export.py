@@ -51,6 +51,7 @@ __all__ = [
     "matlab_script",
     "matlab_json",
     "model_csv",
+    "check_export_format",
     "render_export",
     "export_model",
 ]
@@ -234,12 +235,20 @@ def model_csv(model: NoiseModel) -> str:
     return buf.getvalue()
 
 
+def check_export_format(fmt: str) -> str:
+    """``fmt`` if it is one of :data:`EXPORT_FORMATS`, else UsageError (exit 2) naming them."""
+    if fmt not in EXPORT_FORMATS:
+        raise UsageError(f"--export / export format {fmt!r}: expected one of {', '.join(EXPORT_FORMATS)}")
+    return fmt
+
+
 def render_export(model: NoiseModel, fmt: str, *, path: str | os.PathLike[str] | None = None,
                   axis: str = "worst", update_rate_hz: float | None = None) -> str:
     """Text of ``model`` in format ``fmt`` (``kalibr``, ``openvins``, ``matlab``, ``csv``).
 
     For ``matlab`` the format follows ``path``'s suffix: ``.json`` gives JSON, else a script.
     """
+    check_export_format(fmt)
     if fmt == "kalibr":
         return kalibr_yaml(model, axis=axis, update_rate_hz=update_rate_hz)
     if fmt == "openvins":
@@ -250,7 +259,7 @@ def render_export(model: NoiseModel, fmt: str, *, path: str | os.PathLike[str] |
         return matlab_script(model)
     if fmt == "csv":
         return model_csv(model)
-    raise UsageError(f"export format {fmt!r}: expected one of {', '.join(EXPORT_FORMATS)}")
+    raise AssertionError(fmt)  # unreachable: check_export_format
 
 
 def export_model(model: NoiseModel, fmt: Literal["kalibr", "openvins", "matlab", "csv"] | str,

@@ -64,6 +64,7 @@ __all__ = [
     "synthesize_recording",
     "static_signal",
     "write_synthesized",
+    "check_synth_output",
     "expected_avar",
     "expected_color_avar",
     "SynthResult",
@@ -653,6 +654,19 @@ def _meta(model: NoiseModel | None, lat_rad: float | None, noise_only: bool,
     return RecordingMeta(source=src, attributes=attrs)
 
 
+def check_synth_output(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Pre-flight check of a synthesis output before anything is generated.
+
+    The suffix must be a recording format (.h5, .hdf5, .csv, .csv.gz; else UsageError, exit 2)
+    and the file writable (:func:`inertia_cli.io.output.check_writable`; else OutputError, exit 5).
+    """
+    from ..io.output import check_writable
+    from ..io.writer import output_format
+
+    output_format(path)
+    return check_writable(path, force=force)
+
+
 def write_synthesized(
     path: str | os.PathLike[str],
     model: NoiseModel | None,
@@ -680,9 +694,8 @@ def write_synthesized(
     about 1 GB peak).
     """
     from ..io import open_recording_writer
-    from ..io.output import check_writable
 
-    check_writable(path, force=force)
+    check_synth_output(path, force=force)
     fs = float(sample_rate_hz)
     n = _n_from_duration(duration_s, fs)
     chans = _generate_channels(

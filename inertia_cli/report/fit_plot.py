@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io.output import atomic_output
+from ..io.output import atomic_output, check_plot_path
 
 __all__ = ["plot_fit"]
 
@@ -26,8 +26,10 @@ _COLORS = {"Q": "tab:purple", "N": "tab:blue", "B": "tab:green", "K": "tab:orang
 def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Draw ``run`` (a :class:`~inertia_cli.noise.fit.FitRun` with diagnostics) to ``path``.
 
-    The image format follows the suffix (png, pdf, svg).
+    The image format follows the suffix (png, pdf, svg; checked before drawing by
+    :func:`~inertia_cli.io.output.check_plot_path`).
     """
+    check_plot_path(path, force=force)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -84,7 +86,7 @@ def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> 
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
-    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    fmt = Path(path).suffix.lstrip(".").lower()
     with atomic_output(path, force=force) as tmp:
         fig.savefig(tmp, dpi=100, format=fmt)
     plt.close(fig)

@@ -484,3 +484,34 @@ def test_invalid_option_values_are_usage_errors(cli, fixtures_dir) -> None:  # t
         fit_avar(tau, closed_form(tau, N=1e-3), m, n, gauss_markov=5, edf_func=edf_allantools)
     with pytest.raises(UsageError, match="expected one of Q, N, B, K, R"):
         avar_basis(tau, ["N", "W"])
+
+
+def test_cli_fit_checks_every_output_before_reading_or_computing(cli, fixtures_dir, tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """--plot with an unsupported suffix used to fail inside matplotlib after the fit (exit 70).
+    Now every output is checked first: the fit is never called (it would raise here)."""
+    import inertia_cli.api
+
+    def no_fit(*a, **k):  # type: ignore[no-untyped-def]
+        raise AssertionError("the fit ran although an output cannot be written")
+
+    monkeypatch.setattr(inertia_cli.api, "fit", no_fit)
+    src = fixtures_dir / "recordings" / "static_imu_bench.csv"
+    existing = tmp_path / "exists.json"
+    existing.write_text("{}")
+    cases = [
+        (("--plot", tmp_path / "x.xyz"), 2, ".png, .svg, .pdf"),
+        (("--plot", tmp_path / "noplot"), 2, "no suffix"),
+        (("--plot", tmp_path / "nodir" / "p.png"), 5, "does not exist"),
+        (("-o", existing), 5, "--force"),
+        (("-o", tmp_path / "nodir" / "m.json"), 5, "does not exist"),
+        (("--export", "kalibr", "--export-file", existing), 5, "--force"),
+        (("--export", "yaml", "--export-file", tmp_path / "i.yaml"), 2, "kalibr, openvins, matlab, csv"),
+        (("-o", tmp_path / "a.json", "--export", "csv", "--export-file", tmp_path / "a.json"), 2, "same file"),
+    ]
+    for args, code, text in cases:
+        for inp in (src, tmp_path / "missing.csv"):  # checked before the input is even read
+            r = cli("fit", inp, *args, "-q")
+            assert r.exit_code == code, (args, r.stderr)
+            assert text in r.stderr, (args, r.stderr)
+    assert existing.read_text() == "{}"
+    assert not list(tmp_path.glob("*.xyz")) and not (tmp_path / "i.yaml").exists()

@@ -324,3 +324,22 @@ def test_cli_synth_bad_option_values_are_usage_errors(cli, tmp_path) -> None:
     with pytest.raises(UsageError, match="channels: 'accel_x'"):
         synthesize_recording(model, 1.0, 10.0, rng=np.random.default_rng(0), channels=["accel_x"])
     assert not (tmp_path / "a.h5").exists() and not (tmp_path / "b.h5").exists()
+
+
+def test_cli_synth_checks_the_output_before_generating(cli, tmp_path, monkeypatch) -> None:
+    """An unsupported output suffix or an unwritable folder is refused before the model is read
+    and before any sample is generated."""
+    import inertia_cli.noise.synth as synth_mod
+
+    def no_generation(*a, **k):  # type: ignore[no-untyped-def]
+        raise AssertionError("samples were generated although the output cannot be written")
+
+    monkeypatch.setattr(synth_mod, "_generate_channels", no_generation)
+    missing_model = tmp_path / "none.json"  # would be exit 3 if it were read first
+    r = cli("synth", missing_model, "--duration", "9", "--rate", "10", "-o", tmp_path / "x.xyz")
+    assert r.exit_code == 2 and ".h5, .hdf5, .csv or .csv.gz" in r.stderr
+    r = cli("synth", missing_model, "--duration", "9", "--rate", "10", "-o", tmp_path / "nodir" / "x.h5")
+    assert r.exit_code == 5 and "does not exist" in r.stderr
+    with pytest.raises(UsageError):
+        synth_mod.write_synthesized(tmp_path / "y.dat", None, 1.0, 10.0, rng=np.random.default_rng(0),
+                                    color="white", level=1.0)
