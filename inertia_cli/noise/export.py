@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
 from pathlib import Path
@@ -207,7 +206,9 @@ def matlab_json(model: NoiseModel) -> str:
         kind = "gyro" if obj == "gyroparams" else "accel"
         doc[obj] = dict(fields)
         doc[obj]["units"] = {f: u[kind] for f, _, u in _MATLAB_FIELDS}
-    return json.dumps(doc, indent=2) + "\n"
+    from ..report.json import dumps_json
+
+    return dumps_json(doc)
 
 
 #: Columns of :func:`model_csv`.

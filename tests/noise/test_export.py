@@ -217,3 +217,26 @@ def test_round_trips_hold_for_any_coefficients() -> None:
             assert (got[(n, "N")], got[(n, "B")], got[(n, "K")]) == c
 
     check()
+
+
+def test_matlab_json_is_the_project_json() -> None:
+    """The MATLAB JSON is rendered by report.json.dumps_json (strict: no NaN/Infinity tokens,
+    stable layout), like every other JSON the tool writes; no module of the fit/synth area calls
+    json.dumps itself (that bypasses NaN -> null and the numpy conversions)."""
+    import ast
+
+    import inertia_cli
+    from inertia_cli.report.json import dumps_json
+
+    def strict(token: str) -> float:
+        raise AssertionError(f"non-standard JSON constant {token}")
+
+    text = render_export(_model(), "matlab", path="p.json")
+    doc = json.loads(text, parse_constant=strict)
+    assert text == dumps_json(doc)
+    pkg = Path(inertia_cli.__file__).parent
+    files = [*sorted((pkg / "noise").glob("*.py")), pkg / "report" / "fit_plot.py", pkg / "report" / "text.py"]
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "json":
+                raise AssertionError(f"{f.name}:{node.lineno}: json.{node.attr}; use inertia_cli.report.json")
