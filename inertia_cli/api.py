@@ -182,7 +182,7 @@ def synth(
     from .errors import UsageError
     from .model import ALL_CHANNELS
     from .noise.model import NoiseModel, load_noise_model
-    from .noise.synth import (DEFAULT_LAT_RAD, _n_from_duration, check_synth_output, synthesize_recording,
+    from .noise.synth import (DEFAULT_LAT_RAD, check_synth_output, n_samples_from_duration, synthesize_recording,
                               write_synthesized)
     from .report.progress import Progress
 
@@ -202,7 +202,7 @@ def synth(
         seed = int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
     rng = np.random.default_rng(seed)
     opts = dict(lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels)
-    n = _n_from_duration(duration_s, sample_rate_hz)
+    n = n_samples_from_duration(duration_s, sample_rate_hz)
     if output is None:
         rec = synthesize_recording(model, duration_s, sample_rate_hz, rng=rng, **opts)  # type: ignore[arg-type]
         path, names = None, rec.channel_names

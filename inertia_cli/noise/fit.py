@@ -61,9 +61,7 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize, nnls
 
 from ..errors import FitError, InsufficientDataError, UsageError
-from .model import FLICKER_AVAR_FACTOR as _TWO_LN2_PI
-from .model import TERM_NAMES, ChannelNoise, GaussMarkov, NoiseModel, Term
-from .model import _avar_basis as _model_basis
+from .model import TERM_NAMES, ChannelNoise, GaussMarkov, NoiseModel, Term, avar_basis
 
 __all__ = [
     "FIT_TERMS",
@@ -98,32 +96,6 @@ EdfFunc = Callable[[int, int, int], float]
 # -----------------------------------------------------------------------------------------
 # closed forms
 # -----------------------------------------------------------------------------------------
-
-
-def avar_basis(tau_s: NDArray[np.float64], terms: Sequence[str] = FIT_TERMS) -> NDArray[np.float64]:
-    """Design matrix of the IEEE 952 AVAR model.
-
-    Parameters
-    ----------
-    tau_s : (k,) array [s]
-        Averaging times.
-    terms : sequence of str
-        Subset of ``Q N B K R``, in the column order wanted.
-
-    Returns
-    -------
-    (k, len(terms)) array
-        Column j is d AVAR / d (c_j^2): ``3/tau^2, 1/tau, 2 ln2/pi, tau/3, tau^2/2``
-        (IEEE Std 952-1997 Annex C; the rows of :mod:`inertia_cli.noise.model`).
-    """
-    tau = np.asarray(tau_s, dtype=np.float64)
-    if not terms:
-        return np.zeros((tau.size, 0))
-    basis = _model_basis(tau)
-    try:
-        return np.column_stack([basis[name] for name in terms])
-    except KeyError as exc:
-        raise UsageError(f"terms: unknown noise term {exc.args[0]!r}; expected one of Q, N, B, K, R") from None
 
 
 def gauss_markov_avar(tau_s: NDArray[np.float64], sigma: float, tau_c_s: float) -> NDArray[np.float64]:
@@ -773,14 +745,13 @@ def _full_cov(prob, kept, x, tau_c, wh, red):  # type: ignore[no-untyped-def]
 # classic single-point read-offs
 # -----------------------------------------------------------------------------------------
 
-#: (target slope of log sigma vs log tau, coefficient from (tau, sigma))
-_IEEE_POINTS: dict[str, tuple[float, Callable[[float, float], float]]] = {
-    "Q": (-1.0, lambda t, s: s * t / math.sqrt(3.0)),
-    "N": (-0.5, lambda t, s: s * math.sqrt(t)),
-    "B": (0.0, lambda t, s: s / math.sqrt(_TWO_LN2_PI)),
-    "K": (0.5, lambda t, s: s * math.sqrt(3.0 / t)),
-    "R": (1.0, lambda t, s: s * math.sqrt(2.0) / t),
-}
+#: target slope of log sigma vs log tau of each term's line
+_IEEE_SLOPES: dict[str, float] = {"Q": -1.0, "N": -0.5, "B": 0.0, "K": 0.5, "R": 1.0}
+
+
+def _read_off(name: str, tau_s: float, dev: float) -> float:
+    """Coefficient of term ``name`` whose line passes through (tau, sigma): sigma / sqrt(basis)."""
+    return dev / math.sqrt(float(avar_basis([tau_s], [name])[0, 0]))
 
 
 def ieee_points(
@@ -820,7 +791,7 @@ def ieee_points(
         if name not in terms:
             out[name] = (0.0, None, "absent", "excluded by the user (--terms)")
             continue
-        target, read = _IEEE_POINTS[name]
+        target = _IEEE_SLOPES[name]
         i = int(np.argmin(np.abs(d - target)))
         if abs(d[i] - target) > slope_tol:
             hi = s if dev_hi is None else np.asarray(dev_hi, dtype=np.float64)
@@ -837,7 +808,7 @@ def ieee_points(
             # evaluate the line through the segment midpoint (geometric mean of the two points)
             t_i = math.sqrt(tau[i] * tau[i + 1])
             s_i = math.sqrt(s[i] * s[i + 1])
-        val = read(float(t_i), float(s_i))
+        val = _read_off(name, float(t_i), float(s_i))
         ci = None
         if dev_lo is not None and dev_hi is not None:
             lo = np.asarray(dev_lo, dtype=np.float64)
@@ -846,7 +817,7 @@ def ieee_points(
                 lo_i, hi_i = lo[i], hi[i]
             else:
                 lo_i, hi_i = math.sqrt(lo[i] * lo[i + 1]), math.sqrt(hi[i] * hi[i + 1])
-            ci = (read(float(t_i), float(lo_i)), read(float(t_i), float(hi_i)))
+            ci = (_read_off(name, float(t_i), float(lo_i)), _read_off(name, float(t_i), float(hi_i)))
         out[name] = (val, ci, "fitted", None)
     return out
 

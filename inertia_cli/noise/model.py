@@ -28,7 +28,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputDataError, UnitError
+from ..errors import InputDataError, UnitError, UsageError
 from ..model import ACCEL_CHANNELS, ALL_CHANNELS, GYRO_CHANNELS, SensorKind, channel_kind
 
 __all__ = [
@@ -36,6 +36,7 @@ __all__ = [
     "TERM_NAMES",
     "TERM_STATUSES",
     "FLICKER_AVAR_FACTOR",
+    "avar_basis",
     "Term",
     "GaussMarkov",
     "ChannelNoise",
@@ -304,15 +305,44 @@ class GaussMarkov:
 # =========================================================================================
 
 
-def _avar_basis(tau: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
-    """AVAR per unit squared coefficient: the rows [3/tau^2, 1/tau, 2ln2/pi, tau/3, tau^2/2]."""
-    return {
-        "Q": 3.0 / tau**2,
-        "N": 1.0 / tau,
-        "B": np.full_like(tau, FLICKER_AVAR_FACTOR),
-        "K": tau / 3.0,
-        "R": tau**2 / 2.0,
-    }
+#: AVAR per unit squared coefficient, d AVAR / d(c^2), of each IEEE Std 952 term (Annex C).
+_AVAR_PER_C2: Mapping[str, Any] = {
+    "Q": lambda tau: 3.0 / tau**2,
+    "N": lambda tau: 1.0 / tau,
+    "B": lambda tau: np.full_like(tau, FLICKER_AVAR_FACTOR),
+    "K": lambda tau: tau / 3.0,
+    "R": lambda tau: tau**2 / 2.0,
+}
+
+
+def avar_basis(tau_s: ArrayLike, terms: Sequence[str] = TERM_NAMES) -> NDArray[np.float64]:
+    """Design matrix of the IEEE Std 952 AVAR model: the one place the basis is written.
+
+    Parameters
+    ----------
+    tau_s : (k,) array_like [s]
+        Averaging times.
+    terms : sequence of str
+        Subset of ``Q N B K R``, in the column order wanted.
+
+    Returns
+    -------
+    (k, len(terms)) array
+        Column j is d AVAR / d (c_j^2): ``3/tau^2, 1/tau, 2 ln2/pi, tau/3, tau^2/2``
+        (IEEE Std 952-1997 Annex C), so ``avar_basis(tau) @ c**2`` is the model AVAR.
+
+    Raises
+    ------
+    UsageError
+        For a name that is not one of ``Q N B K R``.
+    """
+    tau = np.atleast_1d(np.asarray(tau_s, dtype=np.float64))
+    cols = []
+    for name in terms:
+        if name not in _AVAR_PER_C2:
+            raise UsageError(f"terms: unknown noise term {name!r}; expected one of {', '.join(TERM_NAMES)}")
+        cols.append(_AVAR_PER_C2[name](tau))
+    return np.column_stack(cols) if cols else np.zeros((tau.size, 0))
 
 
 @dataclass(frozen=True)
@@ -395,8 +425,8 @@ class ChannelNoise:
         tau = np.asarray(tau_s, dtype=np.float64)
         if np.any(~np.isfinite(tau)) or np.any(tau <= 0):
             raise InputDataError("tau_s: expected finite averaging times > 0")
-        basis = _avar_basis(tau)
-        out = {name: self.value(name) ** 2 * basis[name] for name in TERM_NAMES}
+        basis = avar_basis(tau.ravel()).reshape(*tau.shape, len(TERM_NAMES))
+        out = {name: self.value(name) ** 2 * basis[..., j] for j, name in enumerate(TERM_NAMES)}
         for i, g in enumerate(self.gauss_markov, start=1):
             out[f"GM{i}"] = g.avar(tau)
         return out

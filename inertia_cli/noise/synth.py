@@ -65,6 +65,7 @@ __all__ = [
     "static_signal",
     "write_synthesized",
     "check_synth_output",
+    "n_samples_from_duration",
     "expected_avar",
     "expected_color_avar",
     "SynthResult",
@@ -519,7 +520,8 @@ def _channel_rngs(rng: np.random.Generator) -> dict[str, np.random.Generator]:
     return dict(zip(ALL_CHANNELS, rng.spawn(len(ALL_CHANNELS))))
 
 
-def _n_from_duration(duration_s: float, sample_rate_hz: float) -> int:
+def n_samples_from_duration(duration_s: float, sample_rate_hz: float) -> int:
+    """Number of samples round(duration_s * sample_rate_hz) of a synthesis, >= 2 (else UsageError)."""
     d = float(duration_s)
     fs = float(sample_rate_hz)
     if not (math.isfinite(d) and d > 0):
@@ -631,7 +633,7 @@ def synthesize_recording(
         Channels to generate (default: the model's, or all six for colour-only noise).
     """
     fs = float(sample_rate_hz)
-    n = _n_from_duration(duration_s, fs)
+    n = n_samples_from_duration(duration_s, fs)
     chans = _generate_channels(
         model, n, fs, rng, lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels
     )
@@ -697,7 +699,7 @@ def write_synthesized(
 
     check_synth_output(path, force=force)
     fs = float(sample_rate_hz)
-    n = _n_from_duration(duration_s, fs)
+    n = n_samples_from_duration(duration_s, fs)
     chans = _generate_channels(
         model, n, fs, rng, lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels,
         progress=progress,

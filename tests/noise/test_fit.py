@@ -9,6 +9,7 @@ random walks drawn with numpy whose coefficients are known by construction.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import allantools
 import numpy as np
@@ -515,3 +516,31 @@ def test_cli_fit_checks_every_output_before_reading_or_computing(cli, fixtures_d
             assert text in r.stderr, (args, r.stderr)
     assert existing.read_text() == "{}"
     assert not list(tmp_path.glob("*.xyz")) and not (tmp_path / "i.yaml").exists()
+
+
+def test_one_avar_basis_and_no_private_imports() -> None:
+    """The IEEE 952 basis is written once (noise.model.avar_basis, public); fit uses that one
+    and, like the other fit/synth modules and their api functions, imports no private name
+    (``_x``) from another module."""
+    import ast
+
+    import inertia_cli
+    from inertia_cli.noise import fit as fit_mod
+    from inertia_cli.noise import model as model_mod
+
+    assert fit_mod.avar_basis is model_mod.avar_basis
+    tau = np.array([0.5, 2.0, 40.0])
+    ch = model_mod.ChannelNoise("gyro", {k: model_mod.Term(v) for k, v in dict(Q=1e-3, N=2e-3, B=3e-4, K=5e-5, R=1e-6).items()})
+    np.testing.assert_allclose(ch.avar(tau), closed_form(tau, 1e-3, 2e-3, 3e-4, 5e-5, 1e-6), rtol=1e-14)
+    np.testing.assert_allclose(ch.avar(tau.reshape(3, 1)).ravel(), ch.avar(tau), rtol=0)
+    pkg = Path(inertia_cli.__file__).parent
+    mine = ["noise/fit.py", "noise/synth.py", "noise/model.py", "noise/export.py", "report/fit_plot.py",
+            "report/text.py", "api.py"]
+    for rel in mine:
+        for node in ast.walk(ast.parse((pkg / rel).read_text())):
+            if not isinstance(node, ast.ImportFrom) or node.level == 0:
+                continue
+            if rel == "api.py" and node.module not in ("noise.fit", "noise.synth", "noise.model", "noise.export"):
+                continue  # other sections of api.py belong to other owners
+            private = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+            assert not private, f"{rel}:{node.lineno} imports private {private} from {node.module}"
