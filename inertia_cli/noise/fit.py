@@ -972,7 +972,8 @@ def fit_noise_model(
     correlated : bool
         Weighted method: use the correlation between AVAR points (default True).
     source : str, optional
-        Written to the model's ``source``.
+        Written to the model's ``source``; default: the recording's ``meta.source`` (None for an
+        AllanResult, which does not carry one).
     ci : {"covariance", "bootstrap"}
         68 % intervals of the fitted terms from the GLS covariance (default) or from a
         parametric bootstrap of ``n_boot`` records through the team synthesizer
@@ -1018,6 +1019,8 @@ def fit_noise_model(
     out: dict[str, ChannelNoise] = {}
     if isinstance(recording_or_allan, Recording):
         rec = recording_or_allan
+        if source is None and rec.meta is not None:
+            source = rec.meta.source
         names = [c for c in rec.channel_names if channels is None or c in channels]
         if channels is not None and set(channels) - set(names):
             raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the recording")

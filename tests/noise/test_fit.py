@@ -544,3 +544,17 @@ def test_one_avar_basis_and_no_private_imports() -> None:
                 continue  # other sections of api.py belong to other owners
             private = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
             assert not private, f"{rel}:{node.lineno} imports private {private} from {node.module}"
+
+
+def test_fit_noise_model_source_comes_from_the_recording() -> None:
+    """fit_noise_model(recording) used to leave the model's source null."""
+    import dataclasses
+
+    from inertia_cli.model import RecordingMeta
+    from inertia_cli.noise.fit import fit_noise_model
+
+    rec = _recording(dict(N=2e-3), 0.1, 50.0, seed=2)
+    rec = dataclasses.replace(rec, meta=RecordingMeta(source="bench/run7.h5"))
+    assert fit_noise_model(rec, terms=("N",)).source == "bench/run7.h5"
+    assert fit_noise_model(rec, terms=("N",), source="given").source == "given"
+    assert fit_noise_model(dataclasses.replace(rec, meta=RecordingMeta()), terms=("N",)).source is None
