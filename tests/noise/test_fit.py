@@ -558,3 +558,25 @@ def test_fit_noise_model_source_comes_from_the_recording() -> None:
     assert fit_noise_model(rec, terms=("N",)).source == "bench/run7.h5"
     assert fit_noise_model(rec, terms=("N",), source="given").source == "given"
     assert fit_noise_model(dataclasses.replace(rec, meta=RecordingMeta()), terms=("N",)).source is None
+
+
+def test_upper_bound_value_and_ci68_follow_the_documented_rule(rng: np.random.Generator) -> None:
+    """docs/noise-model.md: for an upper-bound term value = sqrt(theta + 1.645 s) (95 % bound) and
+    ci68 = [0, sqrt(theta + s)] (68 % interval of the raw estimate), theta >= 0; so
+    ci68[1] <= value and value^2 <= 1.645 ci68[1]^2. ieee-points bounds: ci68 = [0, value]."""
+    fs, n = 100.0, 2 * 60 * 100  # K unseen in 2 minutes (see test_short_record_gives_upper_bound_for_k)
+    m = octave_m(n)
+    tau, av = oavar(_white_plus_rw(rng, n, fs, 2e-3, 3e-5), fs, m)
+    fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
+    bounds = [k for k in "QNBKR" if fit.status[k] == "upper-bound"]
+    assert "K" in bounds
+    for k in bounds:
+        lo, hi = fit.ci68[k]
+        v = fit.value[k]
+        assert lo == 0.0 and 0 < hi < v
+        assert v**2 <= 1.6448536269514722 * hi**2 * (1 + 1e-12)
+    pts = ieee_points(tau, np.sqrt(av), 0.9 * np.sqrt(av), 1.1 * np.sqrt(av))
+    ub = [k for k, p in pts.items() if p[2] == "upper-bound"]
+    assert ub  # white + random walk only: no slope -1 part (Q) at least
+    for k in ub:
+        assert pts[k][1] == (0.0, pts[k][0])
