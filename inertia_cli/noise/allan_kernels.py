@@ -130,12 +130,27 @@ def _window(xc, m, j):  # pragma: no cover - compiled
     return s
 
 
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _slide(xc, m, j0, j1, w):  # pragma: no cover - compiled
+    """sum_{j=j0}^{j1-1} W_j^2 with W_{j0} = w, W_{j+1} = W_j + D_{j+m} - D_j (D the 2nd difference)."""
+    a = xc[j0 + m : j1 + m]
+    b = xc[j0 + 2 * m : j1 + 2 * m]
+    c = xc[j0 + 3 * m : j1 + 3 * m]
+    s = w * w
+    for t in range(j1 - j0 - 1):
+        # D_{j+m} - D_j = (x[j+3m] - 2x[j+2m] + x[j+m]) - (x[j+2m] - 2x[j+m] + x[j])
+        w += c[t] - 3.0 * b[t] + 3.0 * a[t] - xc[j0 + t]
+        s += w * w
+    return s
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def modified_sums(x, ms):  # pragma: no cover - compiled
     """Modified Allan: sum over j = 0..N-3m of (sum_{i=j}^{j+m-1} D_i)^2, D_i the 2nd difference.
 
-    ``x`` is (C, N). The window sum slides (add D_{j+m}, drop D_j) and is recomputed from
-    scratch every max(65536, 8 m) steps so rounding cannot accumulate.
+    ``x`` is (C, N). Within blocks of max(65536, 8 m) window starts the window sum slides
+    (W_{j+1} = W_j + D_{j+m} - D_j, a third difference of x); each block starts from a
+    freshly summed window, so rounding cannot accumulate over the record.
     """
     c_count, n = x.shape
     k_count = ms.shape[0]
@@ -145,22 +160,13 @@ def modified_sums(x, ms):  # pragma: no cover - compiled
         c = p % c_count
         xc = x[c]
         m = ms[k]
-        last = n - 3 * m  # last window start
-        if last < 0:
+        count = n - 3 * m + 1  # window starts j = 0 .. n - 3m
+        if count <= 0:
             continue
-        resync = max(65536, 8 * m)
-        w = _window(xc, m, 0)
-        s = w * w
-        since = 0
-        for j in range(1, last + 1):
-            since += 1
-            if since >= resync:
-                w = _window(xc, m, j)
-                since = 0
-            else:
-                a = j + m - 1
-                b = j - 1
-                w += (xc[a + 2 * m] - 2.0 * xc[a + m] + xc[a]) - (xc[b + 2 * m] - 2.0 * xc[b + m] + xc[b])
-            s += w * w
+        block = max(65536, 8 * m)
+        s = 0.0
+        for j0 in range(0, count, block):
+            j1 = min(j0 + block, count)
+            s += _slide(xc, m, j0, j1, _window(xc, m, j0))
         out[k, c] = s
     return out

@@ -1,0 +1,128 @@
+"""Benchmark of the deviation engine against allantools (run: ``python benchmarks/allan.py``).
+
+Prints a table: for 10^6 and 10^7 white rate samples and two tau sets (octave; 100
+log-spaced taus from tau0 to N tau0 / 2.5, de-duplicated - the set the issue quotes), our
+overlapping ADEV (numba kernels, phase integration included) and ``allantools.oadev`` on the
+same data side by side: wall time (best of ``--repeat``), ratio, largest relative difference,
+and the tracemalloc peak of each call (extra memory beyond the input). Then the six-channel
+case (3 h at 400 Hz = 4.32e6 samples per channel) through :func:`compute_allan` with noise
+identification and confidence intervals, and the start-up cost of a fresh process (imports +
+first call with numba's on-disk cache warm).
+
+Timings on a shared machine are noisy: the load average is printed with the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from inertia_cli.model import Recording  # noqa: E402
+from inertia_cli.noise.allan import allan_deviation, compute_allan  # noqa: E402
+
+
+def _best(fn, repeat: int) -> tuple[float, object]:
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def _peak_mb(fn) -> float:
+    tracemalloc.start()
+    tracemalloc.reset_peak()
+    fn()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return peak / 1e6
+
+
+def _log_m(n: int, k: int = 100) -> np.ndarray:
+    return np.unique(np.round(np.logspace(0, np.log10(n / 2.5), k)).astype(np.int64))
+
+
+def _octave_m(n: int) -> np.ndarray:
+    return 2 ** np.arange(int(np.log2(n // 2)) + 1, dtype=np.int64)
+
+
+def single_channel(repeat: int, sizes: list[int], skip_allantools_above: int) -> list[str]:
+    import allantools
+
+    fs = 100.0
+    rows = [
+        "| N | taus | #tau | ours [s] | allantools [s] | ratio | max rel diff | ours peak [MB] | allantools peak [MB] | input [MB] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for n in sizes:
+        y = np.random.default_rng(1).normal(size=n)
+        allan_deviation(y[:10_000], fs, [1, 2], backend="numba")  # compile / load the cache
+        for label, m in (("octave", _octave_m(n)), ("100 log", _log_m(n))):
+            t_ours, (dev, _) = _best(lambda: allan_deviation(y, fs, m, backend="numba"), repeat)  # type: ignore[misc]
+            mem_ours = _peak_mb(lambda: allan_deviation(y, fs, m, backend="numba"))
+            if n <= skip_allantools_above:
+                t_at, r = _best(lambda: allantools.oadev(y, rate=fs, data_type="freq", taus=m / fs), repeat)
+                mem_at = _peak_mb(lambda: allantools.oadev(y, rate=fs, data_type="freq", taus=m / fs))
+                k = len(r[1])  # type: ignore[index]
+                diff = float(np.max(np.abs(dev[:k] / r[1] - 1.0)))  # type: ignore[index]
+                rows.append(f"| {n:.0e} | {label} | {m.size} | {t_ours:.3f} | {t_at:.2f} | {t_at / t_ours:.1f}x "
+                            f"| {diff:.1e} | {mem_ours:.0f} | {mem_at:.0f} | {y.nbytes / 1e6:.0f} |")
+            else:
+                rows.append(f"| {n:.0e} | {label} | {m.size} | {t_ours:.3f} | - | - | - | {mem_ours:.0f} | - | {y.nbytes / 1e6:.0f} |")
+            print(rows[-1], flush=True)
+    return rows
+
+
+def six_channels(repeat: int) -> list[str]:
+    n, fs = 3 * 3600 * 400, 400.0
+    rng = np.random.default_rng(2)
+    names = ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
+    rec = Recording.from_uniform({nm: 1e-3 * rng.normal(size=n) for nm in names}, fs)
+    compute_allan(rec, taus=[1.0])  # warm caches
+    rows = ["| case | #tau | compute_allan, 6 channels, with CIs [s] | kernel only [s] |", "|---|---|---|---|"]
+    y6 = np.stack([rec.channels[nm] for nm in names], axis=1)
+    for label, taus in (("octave", "octave"), ("100 log to T/10", list(_log_m(n // 4) / fs))):
+        t_all, res = _best(lambda: compute_allan(rec, taus=taus), repeat)  # type: ignore[misc]
+        m = np.rint(res.channels["gyro_x"].tau_s * fs).astype(np.int64)  # type: ignore[union-attr]
+        t_k, _ = _best(lambda: allan_deviation(y6, fs, m, backend="numba"), repeat)
+        rows.append(f"| 6 x 4.32e6, {label} | {m.size} | {t_all:.2f} | {t_k:.2f} |")
+        print(rows[-1], flush=True)
+    return rows
+
+
+def startup() -> str:
+    code = ("import time; t=time.perf_counter(); import numpy as np; "
+            "from inertia_cli.noise.allan import allan_deviation; "
+            "y=np.random.default_rng(0).normal(size=2_000_000); "
+            "allan_deviation(y, 100.0, 2**np.arange(20)); print(time.perf_counter()-t)")
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True)  # fill cache
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True, text=True)
+    return f"fresh process, import + first oadev call on 2e6 samples (numba cache warm): {float(out.stdout):.2f} s"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--quick", action="store_true", help="10^6 only, no allantools at 10^7")
+    args = ap.parse_args()
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    sizes = [10**6] if args.quick else [10**6, 10**7]
+    single_channel(args.repeat, sizes, 10**7)
+    six_channels(args.repeat)
+    print(startup())
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
