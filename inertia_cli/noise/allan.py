@@ -28,6 +28,7 @@ each tau, chi-square bounds). See docs/allan.md.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -35,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InsufficientDataError, UsageError
+from ..errors import InertiaWarning, InsufficientDataError, UsageError
 from ..model import Recording
 from . import edf as _edf
 from .taus import ESTIMATORS, max_m, tau_grid
@@ -514,6 +515,13 @@ def compute_allan(
     fs = recording.sample_rate_hz
     tau0 = 1.0 / fs
     n = recording.n_samples
+    if recording.gaps:
+        warnings.warn(
+            f"the recording has {len(recording.gaps)} sampling gap(s); the deviations treat the "
+            "samples as contiguous, which biases taus spanning a gap",
+            InertiaWarning,
+            stacklevel=2,
+        )
     m = tau_grid(taus, n, fs, estimator)
     x = phase_from_rates([recording.channels[nm] for nm in names], tau0, backend=backend)
     dev, terms = deviations_from_phase(x, tau0, m, estimator, backend=backend)

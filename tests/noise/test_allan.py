@@ -223,3 +223,14 @@ def test_monte_carlo_coverage_of_68_percent_intervals(kind) -> None:
     cover = hits / reps
     assert np.all((cover >= 0.55) & (cover <= 0.80)), cover
     assert 0.63 <= cover.mean() <= 0.75, cover.mean()
+
+
+def test_gaps_warn(rng) -> None:
+    from inertia_cli.model import Gap
+
+    n = 2000
+    t = np.arange(n) / 10.0
+    t[1000:] += 5.0
+    rec = Recording(t, {"gyro_x": rng.normal(size=n)}, 10.0, gaps=(Gap(1000, t[999], 5.1),))
+    with pytest.warns(InertiaWarning, match="gap"):
+        compute_allan(rec)
