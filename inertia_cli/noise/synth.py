@@ -425,6 +425,13 @@ def color_coefficients(color: Color, level: float, sample_rate_hz: float) -> dic
 
     violet: Q = level/fs; white: N = level/sqrt(fs); pink: B = level; red: K = level sqrt(fs).
     Blue (flicker angle noise) has no IEEE Std 952 term: an empty dict is returned.
+
+    Violet and white are exact at every tau. Pink -> B and red -> K hold only for
+    tau >> 1/fs (averaging factor m = tau fs >> 1), because the colours are discrete (Kasdin)
+    processes: at m = 1 the exact ADEV (:func:`expected_color_avar`) is 1.20 x the B plateau
+    (pink) and sqrt(3/2) = 1.22 x K sqrt(tau/3) (red; the ratio is sqrt(1 + 1/(2 m^2))); both
+    are within 1 % for m >= 10 (pink 1.005, red 1.0025). Fit or compare such series with the
+    IEEE terms at m >= 10 only. See ``docs/noise-model.md`` section 5.
     """
     _check_color(color)
     fs = float(sample_rate_hz)

@@ -310,3 +310,23 @@ def test_api_synth_in_memory_matches_library() -> None:
     for c in ref.channel_names:
         np.testing.assert_array_equal(res.recording.channels[c], ref.channels[c])
     assert res.to_dict()["schema"] == "inertia.synth/1"
+
+
+def test_color_coefficients_hold_only_for_long_tau() -> None:
+    # documented limit of the pink -> B and red -> K equivalents (docstring, docs/noise-model.md §5):
+    # exact discrete-process ADEV / IEEE closed form = 1.20 (pink), sqrt(3/2) (red) at m = 1,
+    # within 1 % for m >= 10; violet and white are exact at every m.
+    from inertia_cli.noise.synth import expected_color_avar
+
+    fs, n = 10.0, 2**16
+    m = np.array([1, 10, 30, 100, 1000])
+    ratio = {}
+    for color in ("violet", "white", "pink", "red"):
+        ch = NoiseModel.from_coefficients("gyro", **color_coefficients(color, 1.0, fs), channels=("gyro_x",))["gyro_x"]
+        ratio[color] = np.sqrt(expected_color_avar(color, m, n, 1.0) / ch.avar(m / fs))
+    np.testing.assert_allclose(ratio["violet"], 1.0, rtol=1e-9)
+    np.testing.assert_allclose(ratio["white"], 1.0, rtol=1e-9)
+    assert ratio["pink"][0] == pytest.approx(1.20, abs=0.005)
+    np.testing.assert_allclose(ratio["red"], np.sqrt(1 + 1 / (2 * m**2)), rtol=1e-9)
+    assert ratio["red"][0] == pytest.approx(1.22, abs=0.005)
+    assert np.all(np.abs(ratio["pink"][1:] - 1) < 0.01) and np.all(np.abs(ratio["red"][1:] - 1) < 0.01)
