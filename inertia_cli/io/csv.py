@@ -37,6 +37,7 @@ _DEC_COMMA = re.compile(r"^\s*[+-]?\d*,\d+([eE][+-]?\d+)?\s*$")
 _DEC_POINT = re.compile(r"^\s*[+-]?\d*\.\d+([eE][+-]?\d+)?\s*$")
 _DELIM_NAMES = {";": "semicolons", "\t": "tabs", ",": "commas", None: "whitespace"}
 _NEWLINE = re.compile(r"\r\n|\r|\n")
+_EXCEL_SEP = re.compile(r"^\s*sep=(.)\s*$")
 _LONE_CR = re.compile(r"\r(?!\n)")
 _PARSER_LINE = re.compile(r"line (\d+)")
 #: Smallest block of bytes handed to the parser at once.
@@ -206,9 +207,18 @@ def open_csv_source(
         break
     if header_idx is None:
         raise InputDataError(f"{where}: no header row; expected a first line naming the columns (time_s, gyro_x, ...)")
+    forced = _EXCEL_SEP.match(lines[header_idx])
+    if forced:  # Excel's "sep=;" line names the delimiter; the header follows it
+        header_idx = next((i for i in range(header_idx + 1, len(lines)) if lines[i].strip()), None)
+        if header_idx is None:
+            raise InputDataError(f"{where}: no header row after the sep= line")
     header = lines[header_idx]
     data = [ln for ln in lines[header_idx + 1 :] if ln.strip()][:_SNIFF_LINES]
-    delim, n_fields = _sniff_delimiter(where, header, data)
+    if forced:
+        sep = forced.group(1)
+        delim, n_fields = (None if sep == " " else sep), len(_split(header, None if sep == " " else sep))
+    else:
+        delim, n_fields = _sniff_delimiter(where, header, data)
     decimal = _sniff_decimal(delim, data)
     cells = [c.strip() for c in _split(header, delim)]
     if all(_is_number(c, decimal) for c in cells if c):
@@ -233,10 +243,10 @@ def open_csv_source(
 
     meta_kw, rate, gap_count = meta_from_attrs(meta_attrs, where=where) if meta_attrs else ({}, None, 0)
 
+    per_line_bytes = (sum(len(d.encode("utf-8")) + 1 for d in data) / len(data)) if data else 64.0
     total_rows = None
     if not is_gzip_path(path) and data:
-        per_line = sum(len(d) + 1 for d in data) / len(data)
-        total_rows = max(1, int(os.path.getsize(path) / per_line))
+        total_rows = max(1, int(os.path.getsize(path) / per_line_bytes))
     if complete:
         total_rows = len([ln for ln in lines[header_idx + 1 :] if ln.strip()])
 
@@ -263,7 +273,6 @@ def open_csv_source(
         return f"line {skip + r + 1}"
 
     dtypes = {i: np.float64 for i in usecols}
-    per_line_bytes = (sum(len(d.encode("utf-8")) + 1 for d in data) / len(data)) if data else 64.0
     block_bytes = max(_MIN_BLOCK_BYTES, int(chunk_rows * per_line_bytes))
 
     def columns_of(df: pd.DataFrame) -> tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]:
@@ -493,3 +502,5 @@ class CsvRecordingWriter:
 
     def close(self) -> None:
         self._fh.close()
+
+    abort = close

@@ -15,7 +15,8 @@ Estimator (``method="weighted"``)
    AVAR points has
    - variances Var(AVAR_i) = 2 model_i^2 / EDF_i, EDF_i Greenhall's equivalent degrees of
      freedom (Greenhall & Riley, PTTI 2003) for the power-law exponent alpha of the term that
-     dominates the *current model* at tau_i;
+     dominates the *current model* at tau_i, scaled by V_dom/V_mix (large-record relative
+     variances of the dominant term alone and of the whole model) where terms mix;
    - correlations from the model spectrum: for Gaussian data the AVAR estimates are quadratic
      forms, Cov(AVAR_a, AVAR_b) ~ int |H_a|^2 |H_b|^2 S^2 df. Octave points are far from
      independent (adjacent-octave correlation 0.5 for white noise, 0.9 for a random walk;
@@ -88,9 +89,8 @@ FIT_TERMS: tuple[str, ...] = TERM_NAMES
 #: conservative choice.
 TERM_ALPHA: dict[str, int] = {"Q": 2, "N": 0, "B": -1, "K": -2, "R": -2}
 
-#: one-sided 95 % and two-sided 95 % normal quantiles
+#: one-sided 95 % normal quantile
 _Z95_ONE = 1.6448536269514722
-_Z95_TWO = 1.959963984540054
 
 EdfFunc = Callable[[int, int, int], float]
 
@@ -213,6 +213,8 @@ _SPECTRAL_CACHE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
 class _Problem:
     """One channel's data plus the EDF table and the spectral grid, shared by the fit steps."""
 
+    mixture = True
+
     def __init__(self, tau_s, avar, m, n_samples, edf_func, kind, correlated):  # type: ignore[no-untyped-def]
         self.tau = np.asarray(tau_s, dtype=np.float64)
         self.y = np.asarray(avar, dtype=np.float64)
@@ -256,6 +258,41 @@ class _Problem:
             M = (self.h2 * (sa * sb * self.df)) @ self.h2.T
             self._pairs[key] = M
         return M
+
+    def _gain(self, a: str) -> NDArray[np.float64]:
+        """int |H_i|^2 s_a df for the unit spectrum of term a (its AVAR shape, up to a constant)."""
+        key = (a, "")
+        g = self._pairs.get(key)
+        if g is None:
+            sa = _discrete_psd(self.f, self.fs, (a,), np.ones(1), ())
+            g = self.h2 @ (sa * self.df)
+            self._pairs[key] = g
+        return g
+
+    def mixture_edf_factor(self, terms: Sequence[str], x: NDArray[np.float64], dominant: Sequence[str]) -> NDArray[np.float64]:
+        """EDF(mixture) / EDF(dominant term alone) at each tau, from the large-record forms.
+
+        The relative variance of an AVAR estimate is V = int |H|^4 S^2 / (int |H|^2 S)^2 (up to
+        the record length, which cancels in the ratio). Greenhall's EDF is exact for one power
+        law; where several terms contribute, EDF_mix = EDF_dom * V_dom / V_mix.
+        """
+        act = [(name, float(x[j])) for j, name in enumerate(terms) if name in _PSD_TERMS and x[j] > 0]
+        k = self.tau.size
+        if not self.correlated or len(act) < 2:
+            return np.ones(k)
+        G = np.zeros(k)
+        a = np.zeros(k)
+        for i, (na, xa) in enumerate(act):
+            a += xa * self._gain(na)
+            for nb, xb in act[i:]:
+                G += (1.0 if na == nb else 2.0) * xa * xb * np.diag(self._pair(na, nb))
+        v_mix = G / a**2
+        out = np.ones(k)
+        for i, d in enumerate(dominant):
+            if d in _PSD_TERMS:
+                v_dom = self._pair(d, d)[i, i] / self._gain(d)[i] ** 2
+                out[i] = v_dom / v_mix[i]
+        return out
 
     def correlation(self, terms: Sequence[str], x: NDArray[np.float64], tau_c: Sequence[float]) -> NDArray[np.float64]:
         """Correlation matrix of the AVAR estimates at the fitted taus under the current model.
@@ -341,6 +378,8 @@ def _whitener(prob: _Problem, terms, x, tau_c, model):  # type: ignore[no-untype
     """Matrix W with chi^2 = |W r|^2 for Var(AVAR_i) = 2 model_i^2/EDF_i and the model correlation."""
     alpha = _dominant_alpha(prob, terms, x, tau_c)
     edf = prob.edf(alpha)
+    if prob.mixture and not tau_c:
+        edf = edf * prob.mixture_edf_factor(terms, x, _dominant_names(prob, terms, x))
     floor = 1e-12 * float(np.max(prob.y))
     sd = np.maximum(model, floor) * np.sqrt(2.0 / edf)
     if not prob.correlated:
@@ -349,6 +388,11 @@ def _whitener(prob: _Problem, terms, x, tau_c, model):  # type: ignore[no-untype
     cov = P * np.outer(sd, sd)
     L = np.linalg.cholesky(cov + 1e-10 * np.diag(np.diag(cov)))
     return np.linalg.solve(L, np.eye(L.shape[0])), alpha, edf
+
+
+def _dominant_names(prob: _Problem, terms: Sequence[str], x: NDArray[np.float64]) -> list[str]:
+    comp = avar_basis(prob.tau, terms) * x[None, : len(terms)]
+    return [terms[j] for j in np.argmax(comp, axis=1)] if len(terms) else []
 
 
 def _gm_alpha(tau: NDArray[np.float64], tau_c: float) -> NDArray[np.int64]:
@@ -872,6 +916,20 @@ def _default_edf() -> EdfFunc:
 # -----------------------------------------------------------------------------------------
 
 
+def _one_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
+    """Indices of the averaging factors nearest (in log) to 1, 2, 4, ... (each used once)."""
+    m = np.asarray(m)
+    if m.size == 0:
+        return np.arange(0)
+    logm = np.log2(m.astype(np.float64))
+    picks = []
+    for k in range(int(math.floor(logm.max())) + 1):
+        i = int(np.argmin(np.abs(logm - k)))
+        if abs(logm[i] - k) <= 0.5 and i not in picks:
+            picks.append(i)
+    return np.array(sorted(picks), dtype=np.intp)
+
+
 def _channel_from_fit(kind: str, fit: AvarFit, *, extra: dict[str, Any]) -> ChannelNoise:
     terms = {
         name: Term(fit.value[name], fit.ci68[name], fit.status[name], fit.message[name])  # type: ignore[arg-type]
@@ -993,6 +1051,17 @@ def fit_noise_model(
 
             raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the recording")
         fs, n, dur = rec.sample_rate_hz, rec.n_samples, rec.duration_s
+        if rec.gaps:
+            import warnings
+
+            from ..errors import InertiaWarning
+
+            lost = sum(g.duration_s for g in rec.gaps)
+            warnings.warn(
+                f"the recording has {len(rec.gaps)} sampling gap(s) ({lost:.3g} s in all); the Allan "
+                "variance treats the samples as contiguous, which biases the long-tau points",
+                InertiaWarning, stacklevel=2,
+            )
         if method == "weighted":
             m = tau_grid("octave", n, fs, "oadev")
             x = phase_from_rates([rec.channels[c] for c in names], 1.0 / fs)
@@ -1022,10 +1091,17 @@ def fit_noise_model(
                     from ..errors import UsageError
 
                     raise UsageError(f"the weighted fit needs the overlapping Allan deviation (oadev), got {al.estimator}")
-                m = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
-                fit = fit_avar(ch.tau_s, np.asarray(ch.dev) ** 2, m, n, terms=terms, gauss_markov=gauss_markov,
+                m_all = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
+                sel = _one_per_octave(m_all)
+                m = m_all[sel]
+                fit = fit_avar(m / fs, np.asarray(ch.dev)[sel] ** 2, m, n, terms=terms, gauss_markov=gauss_markov,
                                kind=channel_kind(name), correlated=correlated)
                 fit, extra = finish(fit, channel_kind(name), m, n, fs)
+                if m.size < m_all.size:
+                    extra["notes"] = list(fit.notes) + [
+                        f"used {m.size} of the {m_all.size} taus of the Allan result, one per octave "
+                        "(denser points are nearly collinear and add no information to the fit)"
+                    ]
                 out[name] = _channel_from_fit(channel_kind(name), fit, extra=extra)
             else:
                 pts = ieee_points(ch.tau_s, ch.dev, ch.dev_lo, ch.dev_hi, terms=terms)
