@@ -99,29 +99,79 @@ def ingest(
 # =========================================================================================
 
 
+def _read_for_allan(recording, reading):  # type: ignore[no-untyped-def]
+    from .model import Recording as _Rec
+
+    if isinstance(recording, _Rec):
+        return recording
+    from .io import read_recording
+
+    return read_recording(recording, **reading)
+
+
+def _noise_model_arg(noise_model: Any) -> Any:
+    """A path to an ``inertia.noise-model/1`` JSON is loaded; anything else passes through."""
+    if isinstance(noise_model, (str, os.PathLike)):
+        from .noise.model import load_noise_model
+
+        return load_noise_model(noise_model)
+    return noise_model
+
+
 def allan(
-    recording: Recording,
+    recording: Recording | str | os.PathLike[str],
     *,
     taus: str | Sequence[float] = "octave",
     estimator: str = "oadev",
     ci_level: float = 0.683,
     channels: Sequence[str] | None = None,
     noise_model: Any = None,
+    columns: Any = None,
+    gyro_unit: str | None = None,
+    accel_unit: str | None = None,
+    rate_hz: float | None = None,
+    datasets: Any = None,
+    allow_gaps: bool = False,
+    quiet: bool = True,
 ) -> AllanResult:
     """Allan-family deviation with confidence intervals of a recording (``inertia allan``).
 
-    A thin wrapper of :func:`inertia_cli.noise.allan.compute_allan`; see it for the
-    parameters. Returns an :class:`~inertia_cli.noise.allan.AllanResult` (SI units).
+    ``recording`` is a :class:`~inertia_cli.model.Recording` or a path read with
+    :func:`inertia_cli.io.read_recording` and the reading options (``columns`` ...
+    ``quiet``). ``noise_model`` may also be the path of a noise-model JSON. See
+    :func:`inertia_cli.noise.allan.compute_allan` for the other parameters. Returns an
+    :class:`~inertia_cli.noise.allan.AllanResult` (SI units).
     """
     from .noise.allan import compute_allan
 
-    return compute_allan(
-        recording, taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
-        noise_model=noise_model,
-    )
+    rec = _read_for_allan(recording, dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
+                                          rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet))
+    return compute_allan(rec, taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
+                         noise_model=_noise_model_arg(noise_model))
 
 
-__all__ += ["allan"]
+def psd(
+    recording: Recording | str | os.PathLike[str],
+    *,
+    channels: Sequence[str] | None = None,
+    segment_samples: int | None = None,
+    columns: Any = None,
+    gyro_unit: str | None = None,
+    accel_unit: str | None = None,
+    rate_hz: float | None = None,
+    datasets: Any = None,
+    allow_gaps: bool = False,
+    quiet: bool = True,
+) -> Any:
+    """Two-sided Welch PSD with per-decade log-log slopes (:func:`inertia_cli.noise.psd.compute_psd`)."""
+    from .noise.psd import compute_psd
+
+    rec = _read_for_allan(recording, dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
+                                          rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet))
+    return compute_psd(rec, channels=channels, segment_samples=segment_samples)
+
+
+__all__ += ["allan", "psd"]
 
 
 # =========================================================================================
@@ -131,9 +181,10 @@ __all__ += ["allan"]
 
 # ---- synth (issue 4, part A) --------------------------------------------------------------
 
-from .noise.synth import SynthResult  # noqa: E402
+if TYPE_CHECKING:  # pragma: no cover - imported lazily: scipy.signal is heavy at CLI start-up
+    from .noise.synth import SynthResult
 
-__all__ += ["synth", "SynthResult"]
+__all__ += ["synth"]
 
 
 def synth(
@@ -182,7 +233,13 @@ def synth(
     from .errors import UsageError
     from .model import ALL_CHANNELS
     from .noise.model import NoiseModel, load_noise_model
-    from .noise.synth import DEFAULT_LAT_RAD, _n_from_duration, synthesize_recording, write_synthesized
+    from .noise.synth import (
+        DEFAULT_LAT_RAD,
+        SynthResult,
+        _n_from_duration,
+        synthesize_recording,
+        write_synthesized,
+    )
     from .report.progress import Progress
 
     model_source = None
@@ -369,6 +426,7 @@ def qualify(
     keep_curves: bool = True,
     command: str | None = None,
     progress: Any = None,
+    read_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Qualify a lot of recordings against a spec; return the ``inertia.qualify/1`` summary.
 
@@ -384,7 +442,7 @@ def qualify(
     spec_obj = spec if isinstance(spec, QualificationSpec) else load_spec(spec)
     lot_seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
     return qualify_lot(inputs, spec_obj, seed=lot_seed, workers=workers, scheduler=scheduler,
-                       keep_curves=keep_curves, command=command, progress=progress)
+                       keep_curves=keep_curves, command=command, progress=progress, read_options=read_options)
 
 
 def load_results(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
@@ -434,6 +492,7 @@ def predict(
     attribute: bool = True,
     unseen: str = "bound",
     draws: int | None = None,
+    read_options: dict[str, Any] | None = None,
     command: str | None = None,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
@@ -443,7 +502,8 @@ def predict(
     the heading error to the noise terms, and writes ``model.json``, ``alignment.json``,
     ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
     ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
-    :func:`~inertia_cli.lot.predict.predict_alignment`. Returns the ``inertia.predict/1`` document.
+    :func:`~inertia_cli.lot.predict.predict_alignment`; ``read_options`` are passed to
+    :func:`~inertia_cli.io.read_recording`. Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
@@ -456,7 +516,7 @@ def predict(
 
     check_output_dir(outdir, force=force)
     seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
-    rec = read_recording(recording, quiet=True)
+    rec = read_recording(recording, quiet=True, **(read_options or {}))
     fit_rng, align_seed = job_streams(seed)
     allan, model = analyse_recording(rec, rng=fit_rng)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,

@@ -146,6 +146,57 @@ def info_cmd(
 # =========================================================================================
 
 
+@app.command("allan")
+def allan_cmd(
+    input: Annotated[Path, typer.Argument(help="Recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
+    taus: Annotated[str, typer.Option("--taus", help="octave, decade, log:N (N per decade), all (O(N^2)), or taus in s: 0.1,1,10.")] = "octave",
+    estimator: Annotated[str, typer.Option("--estimator", help="oadev (overlapping Allan), ohdev (overlapping Hadamard), mdev (modified), adev, hdev.")] = "oadev",
+    ci: Annotated[float, typer.Option("--ci", help="Confidence level of the intervals (0.683 = 1 sigma).")] = 0.683,
+    output: Annotated[Optional[Path], typer.Option("--output", "-o", help="CSV file: one row per channel and tau (SI).")] = None,
+    plot: Annotated[Optional[Path], typer.Option("--plot", help="Plot file: .png, .svg or .pdf.")] = None,
+    psd_out: Annotated[Optional[Path], typer.Option("--psd", help="Also write the two-sided Welch PSD as CSV.")] = None,
+    channels: Annotated[Optional[str], typer.Option("--channels", help="Channels, e.g. gyro_x,gyro_y (default all).")] = None,
+    noise_model: Annotated[Optional[Path], typer.Option("--noise-model", help="Noise-model JSON giving the noise type per tau for the CIs.")] = None,
+    display_units: Annotated[bool, typer.Option("--display-units", help="Table and plot in deg/h, ug or mg (never JSON/CSV).")] = False,
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
+    allow_gaps: AllowGapsOpt = False,
+    force: ForceOpt = False,
+    json_: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> int:
+    """Allan / Hadamard / modified deviation of every channel with confidence intervals."""
+    from .api import allan, psd
+    from .io.output import atomic_write_text, check_writable
+    from .noise.taus import parse_tau_spec
+    from .report.allan_text import allan_csv, psd_csv, render_allan
+    from .report.json import dumps_json
+
+    for p in (output, plot, psd_out):
+        if p is not None:
+            check_writable(p, force=force)
+    chans = [c.strip() for c in channels.split(",") if c.strip()] if channels else None
+    reading = dict(columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
+                   datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
+    from .io import read_recording
+
+    rec = read_recording(input, **reading)  # type: ignore[arg-type]
+    res = allan(rec, taus=parse_tau_spec(taus), estimator=estimator, ci_level=ci, channels=chans, noise_model=noise_model)
+    if output is not None:
+        atomic_write_text(output, allan_csv(res), force=force)
+    if psd_out is not None:
+        atomic_write_text(psd_out, psd_csv(psd(rec, channels=chans)), force=force)
+    if plot is not None:
+        from .report.allan_plot import plot_allan
+
+        plot_allan(res, plot, display_units=display_units, force=force, title=str(input.name))
+    _echo(dumps_json(res) if json_ else render_allan(res, display_units=display_units))
+    return 0
+
+
 # =========================================================================================
 # fit / synth (issue 4)
 # =========================================================================================
@@ -300,24 +351,33 @@ def align_cmd(
 ) -> int:
     """Simulate platform-INS initial alignment (two-stage and optimization aligners) on a static pad."""
     from .api import align
-    from .io.output import atomic_write_text, check_writable
+    from .ins.scenario import check_cli_values
+    from .io.output import atomic_write_text, check_plot_path, check_writable
     from .report.align_report import alignment_text
     from .report.json import dumps_json
     from .report.progress import Progress
     from .units import DEG_TO_RAD, DPH_TO_RAD_S
 
-    for p in (output, plot):
-        if p is not None:
-            check_writable(p, force=force)
+    if output is not None:
+        check_writable(output, force=force)
+    if plot is not None:
+        check_plot_path(plot, force=force)
     ini = _triple(initial_deg, "--initial-deg")
     gb, ab = _triple(gyro_bias_deg_h, "--gyro-bias-deg-h"), _triple(accel_bias_m_s2, "--accel-bias-m-s2")
+    si = dict(lat_rad=None if lat_deg is None else lat_deg * DEG_TO_RAD,
+              initial_rad=None if ini is None else (ini[1] * DEG_TO_RAD, ini[0] * DEG_TO_RAD, ini[2] * DEG_TO_RAD),
+              tolerance_rad=None if tolerance_deg is None else tolerance_deg * DEG_TO_RAD)
+    check_cli_values({  # bad option values are usage errors (exit 2), before any work
+        "--aligner": ("aligner", aligner), "--optimizer": ("optimizer", optimizer), "--priority": ("priority", priority),
+        "--noise-color": ("noise_color", noise_color), "--noise-level": ("noise_level", noise_level),
+        "--lat-deg": ("lat_rad", si["lat_rad"]), "--initial-deg": ("initial_rad", si["initial_rad"]),
+        "--tolerance-deg": ("tolerance_rad", si["tolerance_rad"]), "--t-max-s": ("t_max_s", t_max_s),
+        "--sample-rate-hz": ("sample_rate_hz", sample_rate_hz), "--runs": ("runs", runs), "--seed": ("seed", seed),
+    })
     with Progress(runs, "align", quiet=quiet) as prog:
         res = align(
             scenario, noise_model_path=noise_model, progress=prog, aligner=aligner, optimizer=optimizer,
-            priority=priority, noise_color=noise_color, noise_level=noise_level,
-            lat_rad=None if lat_deg is None else lat_deg * DEG_TO_RAD,
-            initial_rad=None if ini is None else (ini[1] * DEG_TO_RAD, ini[0] * DEG_TO_RAD, ini[2] * DEG_TO_RAD),
-            tolerance_rad=None if tolerance_deg is None else tolerance_deg * DEG_TO_RAD, t_max_s=t_max_s,
+            priority=priority, noise_color=noise_color, noise_level=noise_level, **si, t_max_s=t_max_s,
             sample_rate_hz=sample_rate_hz, runs=runs, seed=seed,
             gyro_bias_rad_s=None if gb is None else [v * DPH_TO_RAD_S for v in gb], accel_bias_m_s2=ab,
         )
@@ -339,7 +399,7 @@ app.add_typer(reproduce_app, name="reproduce")
 
 @reproduce_app.command("paper")
 def reproduce_paper_cmd(
-    output: Annotated[Path, typer.Option("--output", "-o", help="Output folder.")] = Path("paper-reproduction"),
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output folder (a non-empty one is replaced only with --force).")] = Path("paper-reproduction"),
     runs: Annotated[int, typer.Option("--runs", help="Monte Carlo runs per noise case.")] = 30,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Root seed (default 20261212).")] = None,
     force: ForceOpt = False,
@@ -348,18 +408,15 @@ def reproduce_paper_cmd(
 ) -> int:
     """The paper's set-up (no noise and five colours) through both aligners: Tables 2 and 3 beside the paper's."""
     from .api import reproduce_paper
-    from .io.output import check_writable
-    from .ins.reproduce import reproduction_files, write_reproduction
+    from .io.output import check_output_dir
+    from .ins.reproduce import write_reproduction
     from .report.json import dumps_json
     from .report.progress import Progress
 
-    if runs < 1:
-        from .errors import UsageError
+    from .ins.scenario import check_cli_values
 
-        raise UsageError(f"--runs: expected >= 1, got {runs}")
-    if output.is_dir():  # refuse before hours of simulation, not after
-        for p in reproduction_files(output):
-            check_writable(p, force=force)
+    check_cli_values({"--runs": ("runs", runs), "--seed": ("seed", seed)})
+    check_output_dir(output, force=force)  # refuse before hours of simulation, not after
     with Progress(6 * runs, "reproduce", quiet=quiet) as prog:
         rep = reproduce_paper(runs=runs, seed=seed, progress=prog)
     files = write_reproduction(rep, output, force=force)
@@ -385,6 +442,14 @@ def _command_line() -> str:
     return " ".join(["inertia"] + [shlex.quote(a) for a in sys.argv[1:]])
 
 
+def _read_options(columns: Optional[list[str]], gyro_unit: Optional[str], accel_unit: Optional[str],
+                  rate: Optional[float], dataset: Optional[list[str]]) -> dict[str, object]:
+    """Reader options given on the command line (the ingest section's options), for read_recording."""
+    given = {"columns": _joined(columns), "gyro_unit": gyro_unit, "accel_unit": accel_unit, "rate_hz": rate,
+             "datasets": _joined(dataset)}
+    return {k: v for k, v in given.items() if v is not None}
+
+
 @app.command("predict")
 def predict_cmd(
     recording: Annotated[Path, typer.Argument(help="A static recording (CSV, CSV.gz or HDF5).")],
@@ -393,6 +458,12 @@ def predict_cmd(
     runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
     unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
+    allow_gaps: AllowGapsOpt = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
@@ -402,8 +473,9 @@ def predict_cmd(
     from .report.json import dumps_json
     from .report.lot_text import budget_text
 
+    read = _read_options(columns, gyro_unit, accel_unit, rate, dataset)
     doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force,
-                      unseen=unseen, command=_command_line())
+                      unseen=unseen, read_options={**read, "allow_gaps": allow_gaps}, command=_command_line())
     _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
     return 0
@@ -419,6 +491,11 @@ def qualify_cmd(
     workers: Annotated[Optional[int], typer.Option("--workers", min=1, help="Local worker processes (default: all cores).")] = None,
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Lot seed (default: fresh, printed).")] = None,
+    columns: ColumnsOpt = None,
+    gyro_unit: GyroUnitOpt = None,
+    accel_unit: AccelUnitOpt = None,
+    rate: RateOpt = None,
+    dataset: DatasetOpt = None,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
 ) -> int:
@@ -434,8 +511,8 @@ def qualify_cmd(
     for p in outs:
         check_writable(p, force=force)
     with Progress(None, "qualify", quiet=quiet) as bar:
-        summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler,
-                              command=_command_line(), progress=bar)
+        summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler, command=_command_line(),
+                              progress=bar, read_options=_read_options(columns, gyro_unit, accel_unit, rate, dataset))
     if junit is not None:
         atomic_write_text(junit, junit_xml(summary), force=force)
     if json_file is not None and json_file != "-":

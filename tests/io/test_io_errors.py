@@ -9,7 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import BENCH_HEADER, csv_text, static_table
+from io_helpers import BENCH_HEADER, csv_text, static_table
 
 from inertia_cli.errors import InputDataError
 from inertia_cli.io import read_recording
@@ -154,6 +154,8 @@ def test_quantized_but_unclipped_channel_passes(cli, write_csv) -> None:  # type
     cols = static_table(2000)
     cols["gyro_x"] = np.round(cols["gyro_x"])  # a handful of levels, rarest at the extremes
     assert cli("info", _edit(write_csv, cols)).exit_code == 0
+    cols["gyro_x"] = (np.arange(2000) % 10 == 0) * 1.0 + 10.0  # two levels (noise below 1 LSB)
+    assert cli("info", _edit(write_csv, cols, name="two.csv")).exit_code == 0
 
 
 @pytest.mark.parametrize(
@@ -259,6 +261,17 @@ def test_hdf5_other_layouts(cli, tmp_path) -> None:  # type: ignore[no-untyped-d
     d = json.loads(r.stdout)
     assert d["sample_rate_hz"] == 50.0 and d["channels"]["gyro_z"]["input_unit"] == "deg/h"
     assert d["channels"]["gyro_z"]["mean"] == pytest.approx(11.2 * 4.84813681109536e-06, rel=0.02)
+    # a triad stored as one (n, 3) dataset: pick columns with [k]
+    with h5py.File(p, "a") as f:
+        f["sensors/acc"] = np.column_stack([1e-4 * rng.standard_normal(500), 1e-4 * rng.standard_normal(500), 1.0 + 1e-4 * rng.standard_normal(500)])
+    args = [f"--dataset=accel_{a}=/sensors/acc[{i}]" for i, a in enumerate("xyz")]
+    r = cli("info", p, *args, "--dataset", "time_s=/sensors/fog/t", "--accel-unit", "g", "--json")
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["channels"]["accel_z"]["mean"] == pytest.approx(9.80665, rel=1e-4)
+    r = cli("info", p, "--dataset", "accel_x=/sensors/acc", "--rate", "50")
+    assert r.exit_code == 3 and "has shape (500, 3); expected a 1-D dataset (or pick a column: /sensors/acc[0])" in r.stderr
+    r = cli("info", p, "--dataset", "accel_x=/sensors/acc[3]", "--rate", "50")
+    assert r.exit_code == 3 and "expected (n, m) with m > 3" in r.stderr
     r = cli("info", p, "--dataset", "gyro_z=/nope")
     assert r.exit_code == 3 and "no dataset '/nope' for gyro_z" in r.stderr
     r = cli("info", p, "--columns", "gyro_z=x")
@@ -286,3 +299,27 @@ def test_output_exists_force_and_atomicity(cli, bench_csv, tmp_path, write_csv) 
     assert r.exit_code == 5 and "does not exist" in r.stderr
     r = cli("ingest", bench_csv, "-o", tmp_path / "x.parquet")
     assert r.exit_code == 2 and "unsupported output file type" in r.stderr
+
+
+@pytest.mark.parametrize("suffix", [".h5", ".csv"])
+def test_noise_only_synthesized_files_read_back(tmp_path, cli, suffix):  # type: ignore[no-untyped-def]
+    """Files marked noise_only = 1 (inertia synth --noise-only) skip the 1 g accelerometer check;
+    an unmarked file with the same content is still refused with the units hint."""
+    from inertia_cli.noise.model import NoiseModel, save_noise_model
+
+    model = NoiseModel.merge(
+        NoiseModel.from_coefficients("gyro", N=1e-6), NoiseModel.from_coefficients("accel", N=1e-4)
+    )
+    save_noise_model(model, tmp_path / "m.json")
+    out = tmp_path / f"noise{suffix}"
+    r = cli("synth", tmp_path / "m.json", "--duration", "20", "--rate", "100", "--seed", "3",
+            "-o", out, "--noise-only", "-q")
+    assert r.exit_code == 0, r.stderr
+    r = cli("info", out)
+    assert r.exit_code == 0, r.stderr
+    if suffix == ".csv":  # drop the metadata lines: now it claims to be at rest and is refused
+        text = "\n".join(ln for ln in out.read_text().splitlines() if not ln.startswith("#"))
+        bare = tmp_path / "bare.csv"
+        bare.write_text(text + "\n")
+        r = cli("info", bare)
+        assert r.exit_code == 3 and "accel" in r.stderr
