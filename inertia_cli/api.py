@@ -237,11 +237,14 @@ def synth(
         DEFAULT_LAT_RAD,
         SynthResult,
         _n_from_duration,
+        check_synth_output,
         synthesize_recording,
         write_synthesized,
     )
     from .report.progress import Progress
 
+    if output is not None:  # pre-flight, before the model is read
+        check_synth_output(output, force=force)
     model_source = None
     if model is not None and not isinstance(model, NoiseModel):
         model_source = str(model)

@@ -64,6 +64,7 @@ __all__ = [
     "synthesize_recording",
     "static_signal",
     "write_synthesized",
+    "check_synth_output",
     "expected_avar",
     "expected_color_avar",
     "SynthResult",
@@ -564,18 +565,26 @@ def _generate_channels(
     rngs = _channel_rngs(_check_rng(rng))
     if model is not None:
         names = tuple(channels) if channels is not None else model.channel_names
-        for c in names:
-            model[c]  # raises if absent
+        allowed = model.channel_names
     else:
         if color is None or level is None:
             raise UsageError("synthesis needs a noise model, or a colour and a level")
         names = tuple(channels) if channels is not None else ALL_CHANNELS
-        for c in names:
-            channel_kind(c)
+        allowed = ALL_CHANNELS
+    bad = [c for c in names if c not in allowed]
+    if bad:
+        where = "the noise model" if model is not None else "the canonical channels"
+        raise UsageError(f"channels: {', '.join(map(repr, bad))} not among {where}: expected some of {', '.join(allowed)}")
     if color is not None:
         _check_color(color)
         if level is None:
             raise UsageError(f"color {color!r} needs a level")
+        if isinstance(level, Mapping):
+            keys = ALL_CHANNELS + ("gyro", "accel")
+            bad = [k for k in level if k not in keys]
+            if bad:
+                raise UsageError(f"level: unknown key(s) {', '.join(map(repr, bad))}; expected "
+                                 f"'gyro', 'accel' or channel names ({', '.join(ALL_CHANNELS)})")
     lat = DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)
     out: dict[str, NDArray[np.float64]] = {}
     for c in ALL_CHANNELS:
@@ -652,6 +661,19 @@ def _meta(model: NoiseModel | None, lat_rad: float | None, noise_only: bool,
     return RecordingMeta(source=src, attributes=attrs)
 
 
+def check_synth_output(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Pre-flight check of a synthesis output before anything is generated.
+
+    The suffix must be a recording format (.h5, .hdf5, .csv, .csv.gz; else UsageError, exit 2)
+    and the file writable (:func:`inertia_cli.io.output.check_writable`; else OutputError, exit 5).
+    """
+    from ..io.output import check_writable
+    from ..io.writer import output_format
+
+    output_format(path)
+    return check_writable(path, force=force)
+
+
 def write_synthesized(
     path: str | os.PathLike[str],
     model: NoiseModel | None,
@@ -679,9 +701,8 @@ def write_synthesized(
     about 1 GB peak).
     """
     from ..io import open_recording_writer
-    from ..io.output import check_writable
 
-    check_writable(path, force=force)
+    check_synth_output(path, force=force)
     fs = float(sample_rate_hz)
     n = _n_from_duration(duration_s, fs)
     chans = _generate_channels(
