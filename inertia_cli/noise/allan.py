@@ -28,6 +28,7 @@ each tau, chi-square bounds). See docs/allan.md.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -35,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InsufficientDataError, UsageError
+from ..errors import InertiaWarning, InsufficientDataError, UsageError
 from ..model import Recording
 from . import edf as _edf
 from .taus import ESTIMATORS, max_m, tau_grid
@@ -100,7 +101,7 @@ class ChannelAllan:
         Greenhall equivalent degrees of freedom.
     alpha_source : tuple of str
         Where each alpha came from: ``"lag1"`` (lag-1 ACF of the data), ``"b1"`` (B1 ratio,
-        4-29 averages), ``"neighbour"`` (too few averages: alpha of the next shorter tau),
+        8-29 averages), ``"neighbour"`` (too few averages: alpha of the next shorter tau),
         ``"model"`` (the given noise model's AVAR slope) or ``"given"`` (explicit alphas).
     """
 
@@ -495,7 +496,7 @@ def compute_allan(
     Notes
     -----
     Without a model, alpha at each tau comes from the lag-1 autocorrelation of the m-averaged
-    rate (>= 30 averages, Riley & Greenhall 2004), else from Barnes' B1 ratio (4-29 averages,
+    rate (>= 30 averages, Riley & Greenhall 2004), else from Barnes' B1 ratio (8-29 averages,
     capped at the shorter tau's alpha: the dominant exponent of a sum of power-law noises
     never increases with tau), else from the next shorter tau; it is then clipped into the
     estimator's valid EDF range.
@@ -514,6 +515,13 @@ def compute_allan(
     fs = recording.sample_rate_hz
     tau0 = 1.0 / fs
     n = recording.n_samples
+    if recording.gaps:
+        warnings.warn(
+            f"the recording has {len(recording.gaps)} sampling gap(s); the deviations treat the "
+            "samples as contiguous, which biases taus spanning a gap",
+            InertiaWarning,
+            stacklevel=2,
+        )
     m = tau_grid(taus, n, fs, estimator)
     x = phase_from_rates([recording.channels[nm] for nm in names], tau0, backend=backend)
     dev, terms = deviations_from_phase(x, tau0, m, estimator, backend=backend)
