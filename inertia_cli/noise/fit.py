@@ -1100,7 +1100,8 @@ class FitRun:
 
     ``allan`` is the overlapping ADEV at the fit's octave taus with CIs whose EDF uses the
     fitted model's dominant noise; ``psd`` maps channel -> (f_hz, two-sided PSD) of the data
-    (Welch, Hann window, segments of 2^k samples, 50 % overlap, f = 0 left out).
+    (:func:`inertia_cli.noise.psd.welch_psd`: Hann window, segments of 2^k ~ n/64 samples, 50 %
+    overlap; the f = 0 and Nyquist bins left out).
     :meth:`to_dict` is the model's JSON (``inertia.noise-model/1``).
     """
 
@@ -1110,21 +1111,6 @@ class FitRun:
 
     def to_dict(self) -> dict[str, Any]:
         return self.model.to_dict()
-
-
-def welch_psd_two_sided(rate: NDArray[np.float64], sample_rate_hz: float, *, segments: int = 64) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Two-sided PSD [unit^2/Hz] of a rate series on f > 0 (Welch; docs/conventions.md).
-
-    scipy's one-sided density is halved: for real data S_two(f) = S_one(f)/2 on 0 < f < fs/2,
-    so white noise of IEEE coefficient N gives N^2. The f = 0 and Nyquist bins (which scipy
-    does not double) are left out.
-    """
-    from scipy.signal import welch
-
-    y = np.asarray(rate, dtype=np.float64)
-    nper = int(2 ** max(4, math.floor(math.log2(max(y.size // max(segments, 1), 16)))))
-    f, s = welch(y - y.mean(), fs=sample_rate_hz, window="hann", nperseg=nper, detrend="constant")
-    return f[1:-1], s[1:-1] / 2.0
 
 
 def fit_recording(
@@ -1147,7 +1133,15 @@ def fit_recording(
         return FitRun(model)
     from .allan import compute_allan
 
+    from .psd import welch_psd
+
     names = list(model.channels)
     allan = compute_allan(recording, taus="octave", channels=names, noise_model=model)
-    psd = {n: welch_psd_two_sided(recording.channels[n], recording.sample_rate_hz) for n in names}
+    # ~64 half-overlapping segments (a smoother curve than the psd command's default); the DC
+    # and Nyquist bins are left out of the plot
+    seg = int(2 ** max(4, math.floor(math.log2(max(recording.n_samples // 64, 16)))))
+    psd = {}
+    for n in names:
+        f, s = welch_psd(recording.channels[n], recording.sample_rate_hz, segment_samples=seg)
+        psd[n] = (f[1:-1], s[1:-1])
     return FitRun(model, allan, psd)

@@ -2,7 +2,8 @@
 
 Per channel, left: measured overlapping Allan deviation with its 68 % CI bars (EDF from the
 fitted model's dominant noise), the fitted total (detected terms only) and each term's curve
-(upper-bound terms dotted, at their bound). Right: the measured two-sided PSD (Welch) against the PSD the fitted
+(upper-bound terms dotted, at their bound). Right: the measured two-sided PSD (Welch, :func:`inertia_cli.noise.psd.welch_psd`, computed by
+``fit_recording``) against the PSD the fitted
 model (detected terms) implies (docs/conventions.md). Values in SI, as in the JSON.
 Written with matplotlib's Agg backend through :func:`inertia_cli.io.output.atomic_output`.
 """

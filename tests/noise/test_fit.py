@@ -580,3 +580,24 @@ def test_upper_bound_value_and_ci68_follow_the_documented_rule(rng: np.random.Ge
     assert ub  # white + random walk only: no slope -1 part (Q) at least
     for k in ub:
         assert pts[k][1] == (0.0, pts[k][0])
+
+
+def test_fit_diagnostics_psd_is_the_team_welch_psd() -> None:
+    """The plot's measured PSD comes from noise.psd.welch_psd (one Welch implementation), two-
+    sided: white rate noise of IEEE N has S = N^2 (docs/conventions.md). 139 half-overlapping
+    Hann segments give each bin ~260 degrees of freedom (relative sd 9 %); the mean over 255
+    bins (neighbours correlated by the window, ~170 independent) has sd ~0.7 %: 3 % is 4 sd."""
+    from inertia_cli.noise.fit import fit_recording
+    from inertia_cli.noise.psd import welch_psd
+
+    N = 2e-3
+    rec = _recording(dict(N=N), 0.2, 50.0, seed=5)  # 36 000 samples
+    run = fit_recording(rec, terms=("N",), diagnostics=True)
+    f, s = run.psd["gyro_x"]
+    f2, s2 = welch_psd(rec.channels["gyro_x"], 50.0, segment_samples=512)
+    np.testing.assert_array_equal(f, f2[1:-1])
+    np.testing.assert_allclose(s, s2[1:-1], rtol=1e-12)
+    assert s.size == 255 and np.mean(s) / N**2 == pytest.approx(1.0, abs=0.03)
+    import inertia_cli.noise.fit as fit_mod
+
+    assert not hasattr(fit_mod, "welch_psd_two_sided")
