@@ -62,6 +62,7 @@ from scipy.optimize import minimize, nnls
 
 from ..errors import FitError, InsufficientDataError, UsageError
 from .model import TERM_NAMES, ChannelNoise, GaussMarkov, NoiseModel, Term, avar_basis
+from .spectra import allan_difference_gain, discrete_psd_two_sided
 
 __all__ = [
     "FIT_TERMS",
@@ -203,7 +204,7 @@ class _Problem:
             cached = _SPECTRAL_CACHE.get(key)
             if cached is None:
                 f, df = _freq_grid(self.n)
-                h2 = np.array([_avar_filter_gain(f, int(mi)) for mi in self.m])
+                h2 = allan_difference_gain(self.m[:, None], f[None, :])
                 cached = (f, df, h2, {})
                 if len(_SPECTRAL_CACHE) > 32:
                     _SPECTRAL_CACHE.clear()
@@ -315,35 +316,19 @@ def _freq_grid(n_samples: int, per_octave: int = 256) -> tuple[NDArray[np.float6
     return f, np.gradient(f)
 
 
-def _avar_filter_gain(f: NDArray[np.float64], m: int) -> NDArray[np.float64]:
-    """|H_m(f)|^2 = 4 sin^4(pi f m) / (m^2 sin^2(pi f)) of d_k = mean_m(y)_{k+m} - mean_m(y)_k."""
-    return 4.0 * np.sin(np.pi * f * m) ** 4 / (m**2 * np.sin(np.pi * f) ** 2)
-
-
 #: terms with a stationary spectrum (R, a deterministic ramp, adds no estimation variance)
 _PSD_TERMS = ("Q", "N", "B", "K")
 
 
 def _discrete_psd(f, fs, terms, x, tau_c):  # type: ignore[no-untyped-def]
-    """Two-sided PSD [unit^2 per cycle/sample] of the sampled rate under the model (no R)."""
-    S = np.zeros_like(f)
-    for j, name in enumerate(terms):
-        c2 = x[j]
-        if c2 <= 0:
-            continue
-        if name == "Q":  # white angle noise of sd Q, differenced: 4 Q^2 fs^2 sin^2(pi f)
-            S += 4.0 * c2 * fs**2 * np.sin(np.pi * f) ** 2
-        elif name == "N":
-            S += c2 * fs
-        elif name == "B":
-            S += c2 / (2.0 * np.pi * f)
-        elif name == "K":
-            S += c2 / (4.0 * np.pi**2 * f**2 * fs)
-    for k, tc in enumerate(tau_c):
-        s2 = x[len(terms) + k]
-        if s2 > 0:
-            S += fs * 2.0 * s2 * tc / (1.0 + (2.0 * np.pi * f * fs * tc) ** 2)
-    return S
+    """Two-sided PSD [unit^2 per cycle/sample] of the sampled rate under the model (no R).
+
+    ``x`` holds the squared coefficients theta of ``terms`` then the GM sigma^2 (correlation
+    times ``tau_c``); :func:`inertia_cli.noise.spectra.discrete_psd_two_sided`.
+    """
+    coef = {name: math.sqrt(float(x[j])) for j, name in enumerate(terms) if name in _PSD_TERMS and x[j] > 0}
+    gm = [(math.sqrt(float(x[len(terms) + k])), float(tc)) for k, tc in enumerate(tau_c) if x[len(terms) + k] > 0]
+    return discrete_psd_two_sided(f, fs, gauss_markov=gm, **coef)
 
 
 def _whitener(prob: _Problem, terms, x, tau_c, model):  # type: ignore[no-untyped-def]

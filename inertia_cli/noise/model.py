@@ -265,9 +265,9 @@ class GaussMarkov:
 
     def psd_two_sided(self, f_hz: ArrayLike) -> NDArray[np.float64]:
         """Two-sided PSD [unit^2/Hz]: 2 sigma^2 tau_c / (1 + (2 pi f tau_c)^2)."""
-        f = np.asarray(f_hz, dtype=np.float64)
-        T = self.tau_c_s
-        return 2.0 * self.effective_sigma**2 * T / (1.0 + (2.0 * np.pi * f * T) ** 2)
+        from .spectra import psd_two_sided
+
+        return psd_two_sided(f_hz, gauss_markov=[(self.effective_sigma, self.tau_c_s)])
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -473,32 +473,22 @@ class ChannelNoise:
     def psd_two_sided(self, f_hz: ArrayLike, *, sample_rate_hz: float | None = None) -> NDArray[np.float64]:
         """Model-implied two-sided PSD of the rate [unit^2/Hz] (``docs/conventions.md``).
 
-        S(f) = (2 pi f)^2 Q^2 / fs + N^2 + B^2/(2 pi |f|) + K^2/(2 pi f)^2 + R^2/(2 pi |f|)^3
-        + sum 2 sigma^2 T/(1 + (2 pi f T)^2) (IEEE Std 952 Annex C, two-sided). White N gives
-        S = N^2. The quantization term depends on the sample interval 1/fs, so
-        ``sample_rate_hz`` is required when Q > 0. At f = 0 the B, K, R terms are infinite.
+        :func:`inertia_cli.noise.spectra.psd_two_sided` of this channel's effective terms:
+        (2 pi f)^2 Q^2/fs + N^2 + B^2/(2 pi |f|) + K^2/(2 pi f)^2 + R^2/(2 pi |f|)^3 + the
+        Gauss-Markov Lorentzians. White N gives S = N^2. The quantization term depends on the
+        sample interval 1/fs, so ``sample_rate_hz`` is required when Q > 0. At f = 0 the B, K,
+        R terms are infinite.
         """
-        f = np.abs(np.asarray(f_hz, dtype=np.float64))
-        w = 2.0 * np.pi * f
+        from .spectra import psd_two_sided
+
         Q, N, B, K, R = (self.value(n) for n in TERM_NAMES)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = np.full_like(f, N**2)
-            if Q > 0:
-                if sample_rate_hz is None or not sample_rate_hz > 0:
-                    raise InputDataError(
-                        "psd_two_sided: the quantization term Q needs sample_rate_hz (its PSD is "
-                        "(2 pi f)^2 Q^2 / fs)"
-                    )
-                s = s + w**2 * Q**2 / float(sample_rate_hz)
-            if B > 0:
-                s = s + B**2 / w
-            if K > 0:
-                s = s + K**2 / w**2
-            if R > 0:
-                s = s + R**2 / w**3
-        for g in self.gauss_markov:
-            s = s + g.psd_two_sided(f)
-        return s
+        if Q > 0 and (sample_rate_hz is None or not sample_rate_hz > 0):
+            raise InputDataError(
+                "psd_two_sided: the quantization term Q needs sample_rate_hz (its PSD is "
+                "(2 pi f)^2 Q^2 / fs)"
+            )
+        gm = [(g.effective_sigma, g.tau_c_s) for g in self.gauss_markov]
+        return psd_two_sided(f_hz, Q=Q, N=N, B=B, K=K, R=R, gauss_markov=gm, sample_rate_hz=sample_rate_hz)
 
     # --- JSON ----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

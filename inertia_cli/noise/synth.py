@@ -53,6 +53,7 @@ from ..errors import UsageError
 from ..model import ALL_CHANNELS, Recording, RecordingMeta, channel_kind
 from ..units import DEG_TO_RAD
 from .model import ChannelNoise, NoiseModel
+from .spectra import allan_difference_gain, averaged_flicker_discrete_psd, quantization_discrete_psd
 
 __all__ = [
     "COLORS",
@@ -138,37 +139,17 @@ def _u_grid(m_len: int) -> NDArray[np.float64]:
     return np.arange(m_len // 2 + 1, dtype=np.float64) / m_len
 
 
-@lru_cache(maxsize=1)
-def _alias_table() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    from scipy.special import zeta
-
-    u = np.linspace(0.0, 0.5, 8193)
-    return u, zeta(3.0, 1.0 + u) + zeta(3.0, 1.0 - u)
-
-
-def _aliased_inverse_cube(u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """sum over integers k of 1/|u + k|^3 for 0 < u <= 1/2.
-
-    1/u^3 plus the smooth rest zeta(3, 1+u) + zeta(3, 1-u) (Hurwitz zeta), linearly
-    interpolated from an 8193-point table: relative error < 2e-7.
-    """
-    grid, rest = _alias_table()
-    r = 1.0 / u
-    return r * r * r + np.interp(u, grid, rest)
-
-
 def _flicker_gain2_block(j0: int, j1: int, m_len: int) -> NDArray[np.float64]:
     """|H|^2 per unit B^2 at bins j0 <= j < j1 (j0 >= 1): see :func:`_flicker_gain2`."""
-    u = np.arange(j0, j1, dtype=np.float64) / m_len
-    return np.sin(np.pi * u) ** 2 / np.pi**2 * _aliased_inverse_cube(u) / (2.0 * np.pi)
+    return averaged_flicker_discrete_psd(np.arange(j0, j1, dtype=np.float64) / m_len)
 
 
 @_size_cached
 def _flicker_gain2(m_len: int) -> NDArray[np.float64]:
     """|H|^2 per unit B^2 on the grid: per-sample spectrum of the sample-averaged flicker.
 
-    Continuous two-sided PSD B^2/(2 pi |f|), averaged over dt and sampled (aliased):
-    S_d(u) dt^-1 = (1/(2 pi)) sin^2(pi u)/pi^2 * sum_k 1/|u+k|^3, u = f dt. DC is set to 0.
+    :func:`inertia_cli.noise.spectra.averaged_flicker_discrete_psd` (the continuous two-sided
+    B^2/(2 pi |f|) averaged over dt and sampled) on the rfft bins u = j / m_len. DC is set to 0.
     """
     g = np.zeros(m_len // 2 + 1)
     g[1:] = _flicker_gain2_block(1, m_len // 2 + 1, m_len)
@@ -325,7 +306,7 @@ def synthesize_channel(
         m_len = _grid_len(n)
         gain2 = _F32(B**2) * _flicker_gain2_f32(m_len) + _F32(white_var)
         if Q > 0:
-            gain2 = gain2 + (4.0 * Q**2 * fs**2 * np.sin(np.pi * _u_grid(m_len)) ** 2).astype(_F32)
+            gain2 = gain2 + quantization_discrete_psd(_u_grid(m_len), fs, Q).astype(_F32)
         out = _spectral(_amplitude(gain2), n, ns, rng).astype(np.float64)
     else:
         out = np.zeros((ns, n), dtype=np.float64)
@@ -451,20 +432,12 @@ def color_coefficients(color: Color, level: float, sample_rate_hz: float) -> dic
 # =========================================================================================
 
 
-def _allan_kernel(m: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """2 sin^4(pi m u) / (m^2 sin^2(pi u)): transfer of the overlapping AVAR for rate data."""
-    su = np.sin(np.pi * u)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = 2.0 * np.sin(np.pi * m[:, None] * u[None, :]) ** 4 / (m[:, None] ** 2 * su[None, :] ** 2)
-    return np.where(su[None, :] > 0, k, 0.0)
-
-
 def _grid_avar(gain2: NDArray[np.float64], m: NDArray[np.float64]) -> NDArray[np.float64]:
     """Expected AVAR at factors m of the circulant process with per-sample spectrum gain2."""
     m_len = 2 * (gain2.size - 1)
     w = np.full(gain2.size, 2.0)
     w[0] = w[-1] = 1.0  # rfft half-grid weights of the full circle
-    ker = _allan_kernel(m, _u_grid(m_len))
+    ker = 0.5 * allan_difference_gain(m[:, None], _u_grid(m_len)[None, :])  # AVAR = E[d^2]/2
     return (ker * (w * gain2)[None, :]).sum(axis=1) / m_len
 
 
