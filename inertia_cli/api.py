@@ -316,8 +316,9 @@ def fit(
     :func:`inertia_cli.noise.fit.fit_noise_model` for the method.
     """
     from .model import Recording as _Recording
-    from .noise.fit import fit_recording
+    from .noise.fit import check_fit_options, fit_recording
 
+    check_fit_options(method=method, gauss_markov=gauss_markov, terms=terms, ci=ci, n_boot=n_boot)  # before reading
     if isinstance(recording, _Recording):
         rec, source = recording, recording.meta.source if recording.meta is not None else None
     else:

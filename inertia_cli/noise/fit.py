@@ -74,6 +74,8 @@ __all__ = [
     "ieee_points",
     "fit_noise_model",
     "METHODS",
+    "CI_METHODS",
+    "check_fit_options",
 ]
 
 #: Fit methods of :func:`fit_noise_model`.
@@ -922,6 +924,42 @@ def _channel_from_points(kind: str, pts: dict[str, Any], tau_s: NDArray[np.float
     return ChannelNoise(kind, terms, (), 0.0, info)  # type: ignore[arg-type]
 
 
+#: Interval methods of :func:`fit_noise_model` (``ci=`` / ``--ci``).
+CI_METHODS: tuple[str, ...] = ("covariance", "bootstrap")
+
+
+def check_fit_options(
+    *,
+    method: str = "weighted",
+    gauss_markov: Any = 0,
+    terms: Sequence[str] = TERM_NAMES,
+    ci: str = "covariance",
+    n_boot: Any = 100,
+    have_rng: bool = True,
+) -> int:
+    """Validate the options of :func:`fit_noise_model` before any data are read or fitted.
+
+    Returns ``gauss_markov`` as an int. Raises :class:`~inertia_cli.errors.UsageError` (exit 2)
+    naming the option and its allowed values. ``have_rng=False`` refuses ``ci="bootstrap"``
+    (the library call needs an ``rng``; ``api.fit`` makes one from the seed).
+    """
+    if method not in METHODS:
+        raise UsageError(f"--method / method: {method!r} is not one of {', '.join(METHODS)}")
+    gm = _check_gauss_markov(gauss_markov)
+    bad = [t for t in terms if t not in FIT_TERMS]
+    if bad:
+        raise UsageError(f"--terms / terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
+    if ci not in CI_METHODS:
+        raise UsageError(f"--ci / ci: {ci!r} is not one of {', '.join(CI_METHODS)}")
+    if ci == "bootstrap" and (method != "weighted" or gm or not have_rng):
+        raise UsageError("--ci bootstrap needs --method weighted, --gauss-markov 0 and an rng (seed)")
+    if ci == "bootstrap" and (isinstance(n_boot, bool) or int(n_boot) != n_boot or n_boot < 10):
+        raise UsageError(f"--n-boot / n_boot: {n_boot!r}; expected an integer >= 10 (replicates for a standard deviation)")
+    if method == "ieee-points" and gm:
+        raise UsageError("--gauss-markov: only --method weighted fits Gauss-Markov terms")
+    return gm
+
+
 def fit_noise_model(
     recording_or_allan: Any,
     *,
@@ -975,19 +1013,9 @@ def fit_noise_model(
     from .allan import AllanResult, compute_allan, deviations_from_phase, phase_from_rates
     from .taus import tau_grid
 
-    if method not in METHODS:
-        raise UsageError(f"method={method!r}: expected one of {', '.join(METHODS)}")
-    gauss_markov = _check_gauss_markov(gauss_markov)
+    gauss_markov = check_fit_options(method=method, gauss_markov=gauss_markov, terms=terms, ci=ci,
+                                     n_boot=n_boot, have_rng=rng is not None)
     terms = tuple(terms)
-    bad = [t for t in terms if t not in FIT_TERMS]
-    if bad:
-        raise UsageError(f"terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
-    if ci not in ("covariance", "bootstrap"):
-        raise UsageError(f"ci={ci!r}: expected 'covariance' or 'bootstrap'")
-    if ci == "bootstrap" and (method != "weighted" or gauss_markov or rng is None):
-        raise UsageError("ci='bootstrap' needs method='weighted', gauss_markov=0 and an rng (seed)")
-    if ci == "bootstrap" and (isinstance(n_boot, bool) or int(n_boot) != n_boot or n_boot < 10):
-        raise UsageError(f"n_boot={n_boot!r}: expected an integer >= 10 (replicates for a standard deviation)")
 
     def finish(fit: AvarFit, kind: str, m_used: NDArray[np.int64], n_used: int, fs_used: float) -> tuple[AvarFit, dict[str, Any]]:
         if ci == "covariance":
@@ -997,9 +1025,6 @@ def fit_noise_model(
         new_ci = dict(fit.ci68)
         new_ci.update(intervals)
         return dataclasses.replace(fit, ci68=new_ci), {"ci_method": "bootstrap", "n_boot": n_boot}
-
-    if method == "ieee-points" and gauss_markov:
-        raise UsageError("gauss_markov: only the weighted method fits Gauss-Markov terms")
 
     out: dict[str, ChannelNoise] = {}
     if isinstance(recording_or_allan, Recording):

@@ -472,6 +472,12 @@ def test_invalid_option_values_are_usage_errors(cli, fixtures_dir) -> None:  # t
         assert "--gauss-markov" in r.stderr and "0, 1, 2" in r.stderr
     r = cli("fit", src, "--ci", "bootstrap", "--n-boot", "3", "-q")
     assert r.exit_code == ExitCode.USAGE and "n_boot" in r.stderr
+    # option values are checked before the input is read (a missing file would be exit 3)
+    for args, text in ((("--gauss-markov", "5"), "--gauss-markov"), (("--method", "slopes"), "weighted, ieee-points"),
+                       (("--terms", "N,X"), "--terms"), (("--ci", "jackknife"), "covariance, bootstrap"),
+                       (("--method", "ieee-points", "--gauss-markov", "1"), "--gauss-markov")):
+        r = cli("fit", "no-such-file.csv", *args, "-q")
+        assert r.exit_code == ExitCode.USAGE and text in r.stderr, (args, r.stderr)
     rec = _recording(dict(N=2e-3), 0.2, 50.0, seed=1)
     with pytest.raises(UsageError, match="gauss_markov"):
         fit_noise_model(rec, gauss_markov=True)
