@@ -210,8 +210,9 @@ def phase_from_rates(
     c_count = len(rates)
     x = np.empty((c_count, n + 1), dtype=np.float64)
     use_nb = _use_numba(backend, n * c_count * 8)
-    for c, r in enumerate(rates):
-        y = np.asarray(r, dtype=np.float64)
+
+    def one(c: int) -> None:
+        y = np.asarray(rates[c], dtype=np.float64)
         if y.shape != (n,):
             raise UsageError(f"rate channel {c} has shape {y.shape}, expected ({n},)")
         mean = float(np.mean(y))
@@ -225,6 +226,16 @@ def phase_from_rates(
             x[c, 0] = 0.0
             np.cumsum(y - mean, out=x[c, 1:])
             x[c, 1:] *= float(tau0_s)
+
+    if use_nb and c_count > 1:
+        # the compiled integrator releases the GIL: channels integrate on two threads
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            list(pool.map(one, range(c_count)))
+    else:
+        for c in range(c_count):
+            one(c)
     return x
 
 
