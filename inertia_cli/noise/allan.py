@@ -36,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InertiaWarning, InsufficientDataError, UsageError
+from ..errors import InertiaWarning, InputDataError, InsufficientDataError, UsageError
 from ..model import Recording
 from . import edf as _edf
 from .taus import ESTIMATORS, max_m, tau_grid
@@ -203,8 +203,10 @@ def phase_from_rates(
 
     Raises
     ------
-    InputDataError-like UsageError
-        If a channel has non-finite values or the lengths differ.
+    InputDataError
+        If a channel has NaN or Inf values.
+    UsageError
+        If the channel lengths differ.
     """
     n = int(np.asarray(rates[0]).shape[0])
     c_count = len(rates)
@@ -217,7 +219,7 @@ def phase_from_rates(
             raise UsageError(f"rate channel {c} has shape {y.shape}, expected ({n},)")
         mean = float(np.mean(y))
         if not math.isfinite(mean):
-            raise UsageError(f"rate channel {c} contains NaN or Inf values")
+            raise InputDataError(f"rate channel {c} contains NaN or Inf values")
         if use_nb:
             from .allan_kernels import phase_from_rate
 

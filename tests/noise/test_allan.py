@@ -234,3 +234,28 @@ def test_gaps_warn(rng) -> None:
     rec = Recording(t, {"gyro_x": rng.normal(size=n)}, 10.0, gaps=(Gap(1000, t[999], 5.1),))
     with pytest.warns(InertiaWarning, match="gap"):
         compute_allan(rec)
+
+
+def test_non_finite_rate_is_an_input_error() -> None:
+    from inertia_cli.errors import InputDataError
+
+    y = np.ones(100)
+    y[50] = np.nan
+    for backend in ("numpy", "numba"):
+        with pytest.raises(InputDataError, match="NaN"):
+            allan_deviation(y, 1.0, [1, 2], backend=backend)
+
+
+def test_real_noise_model_gives_alpha_per_tau(rng) -> None:
+    from inertia_cli.noise.model import NoiseModel
+
+    # white noise N and rate random walk K cross at tau = sqrt(3) N / K = 173 s
+    model = NoiseModel.from_coefficients("gyro", N=1e-3, K=1e-5, channels=["gyro_x"])
+    rec = Recording.from_uniform({"gyro_x": rng.normal(size=100_000)}, 100.0)
+    r = compute_allan(rec, taus=[0.1, 10.0, 173.0, 400.0], noise_model=model).channels["gyro_x"]
+    assert r.alpha.tolist() == [0, 0, -1, -2]  # at the crossover the slope is that of flicker
+    assert set(r.alpha_source) == {"model"}
+    # channels the model does not cover fall back to the data
+    rec2 = Recording.from_uniform({"gyro_x": rec.channels["gyro_x"], "gyro_y": rec.channels["gyro_x"]}, 100.0)
+    r2 = compute_allan(rec2, taus=[0.1], noise_model=model)
+    assert r2.channels["gyro_y"].alpha_source == ("lag1",)
