@@ -259,3 +259,15 @@ def test_real_noise_model_gives_alpha_per_tau(rng) -> None:
     rec2 = Recording.from_uniform({"gyro_x": rec.channels["gyro_x"], "gyro_y": rec.channels["gyro_x"]}, 100.0)
     r2 = compute_allan(rec2, taus=[0.1], noise_model=model)
     assert r2.channels["gyro_y"].alpha_source == ("lag1",)
+
+
+@pytest.mark.parametrize("estimator", ["oadev", "ohdev", "mdev"])
+def test_allantools_oracle_across_many_tiles(estimator, rng) -> None:
+    """Several kernel tiles (16384 points) and taus longer than a tile, odd length."""
+    y = np.cumsum(rng.normal(size=100_003)) * 1e-3 + rng.normal(size=100_003)
+    m = tau_grid("log:8", y.size, 10.0, estimator)
+    dev, n = allan_deviation(y, 10.0, m, estimator, backend="numba")
+    _, ref, _, ns = _AT[estimator](y, rate=10.0, data_type="freq", taus=m / 10.0)
+    np.testing.assert_allclose(dev[: ref.size], ref, rtol=1e-9)
+    np.testing.assert_array_equal(n[: ref.size], ns)
+    assert ref.size >= m.size - 1
