@@ -271,3 +271,18 @@ def test_allantools_oracle_across_many_tiles(estimator, rng) -> None:
     np.testing.assert_allclose(dev[: ref.size], ref, rtol=1e-9)
     np.testing.assert_array_equal(n[: ref.size], ns)
     assert ref.size >= m.size - 1
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_extra_memory_at_most_twice_the_input(backend, rng) -> None:
+    """The issue's memory budget: the phase array (1x) plus bounded temporaries."""
+    import tracemalloc
+
+    y = rng.normal(size=(1_000_000, 2))
+    m = tau_grid("log:10", y.shape[0], 100.0)
+    allan_deviation(y[:1000], 100.0, [1], backend=backend)  # imports / compilation outside
+    tracemalloc.start()
+    allan_deviation(y, 100.0, m, backend=backend)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak <= 2.0 * y.nbytes, peak / y.nbytes
