@@ -75,3 +75,17 @@ def test_usage_errors(cli, rec_csv: Path) -> None:
     assert r.exit_code == 4 and "tau" in r.stderr
     r = cli("allan", rec_csv, "--taus", "0.1,1,1e6")
     assert r.exit_code == 0 and "warning: dropped 1 tau" in r.stderr
+
+
+def test_noise_model_option(cli, rec_csv: Path, tmp_path: Path) -> None:
+    from inertia_cli.noise.model import NoiseModel, save_noise_model
+
+    model = NoiseModel.from_coefficients("gyro", N=1e-5, K=1e-4, channels=["gyro_x"])
+    path = tmp_path / "model.json"
+    save_noise_model(model, path)
+    r = cli("allan", rec_csv, "--json", "--channels", "gyro_x", "--noise-model", path)
+    assert r.exit_code == 0, r.stderr
+    alpha = json.loads(r.stdout)["channels"]["gyro_x"]["alpha"]
+    res = api.allan(rec_csv, channels=["gyro_x"], noise_model=model)
+    assert alpha == res.channels["gyro_x"].alpha.tolist() and set(res.channels["gyro_x"].alpha_source) == {"model"}
+    assert alpha[0] == 0 and alpha[-1] == -2  # crossover sqrt(3) N / K = 0.17 s
