@@ -236,12 +236,15 @@ def synth(
     from .noise.synth import (
         DEFAULT_LAT_RAD,
         SynthResult,
-        _n_from_duration,
+        check_synth_output,
+        n_samples_from_duration,
         synthesize_recording,
         write_synthesized,
     )
     from .report.progress import Progress
 
+    if output is not None:  # pre-flight, before the model is read
+        check_synth_output(output, force=force)
     model_source = None
     if model is not None and not isinstance(model, NoiseModel):
         model_source = str(model)
@@ -256,7 +259,7 @@ def synth(
         seed = int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
     rng = np.random.default_rng(seed)
     opts = dict(lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels)
-    n = _n_from_duration(duration_s, sample_rate_hz)
+    n = n_samples_from_duration(duration_s, sample_rate_hz)
     if output is None:
         rec = synthesize_recording(model, duration_s, sample_rate_hz, rng=rng, **opts)  # type: ignore[arg-type]
         path, names = None, rec.channel_names

@@ -64,6 +64,8 @@ __all__ = [
     "synthesize_recording",
     "static_signal",
     "write_synthesized",
+    "check_synth_output",
+    "n_samples_from_duration",
     "expected_avar",
     "expected_color_avar",
     "SynthResult",
@@ -425,6 +427,13 @@ def color_coefficients(color: Color, level: float, sample_rate_hz: float) -> dic
 
     violet: Q = level/fs; white: N = level/sqrt(fs); pink: B = level; red: K = level sqrt(fs).
     Blue (flicker angle noise) has no IEEE Std 952 term: an empty dict is returned.
+
+    Violet and white are exact at every tau. Pink -> B and red -> K hold only for
+    tau >> 1/fs (averaging factor m = tau fs >> 1), because the colours are discrete (Kasdin)
+    processes: at m = 1 the exact ADEV (:func:`expected_color_avar`) is 1.20 x the B plateau
+    (pink) and sqrt(3/2) = 1.22 x K sqrt(tau/3) (red; the ratio is sqrt(1 + 1/(2 m^2))); both
+    are within 1 % for m >= 10 (pink 1.005, red 1.0025). Fit or compare such series with the
+    IEEE terms at m >= 10 only. See ``docs/noise-model.md`` section 5.
     """
     _check_color(color)
     fs = float(sample_rate_hz)
@@ -518,7 +527,8 @@ def _channel_rngs(rng: np.random.Generator) -> dict[str, np.random.Generator]:
     return dict(zip(ALL_CHANNELS, rng.spawn(len(ALL_CHANNELS))))
 
 
-def _n_from_duration(duration_s: float, sample_rate_hz: float) -> int:
+def n_samples_from_duration(duration_s: float, sample_rate_hz: float) -> int:
+    """Number of samples round(duration_s * sample_rate_hz) of a synthesis, >= 2 (else UsageError)."""
     d = float(duration_s)
     fs = float(sample_rate_hz)
     if not (math.isfinite(d) and d > 0):
@@ -557,18 +567,26 @@ def _generate_channels(
     rngs = _channel_rngs(_check_rng(rng))
     if model is not None:
         names = tuple(channels) if channels is not None else model.channel_names
-        for c in names:
-            model[c]  # raises if absent
+        allowed = model.channel_names
     else:
         if color is None or level is None:
             raise UsageError("synthesis needs a noise model, or a colour and a level")
         names = tuple(channels) if channels is not None else ALL_CHANNELS
-        for c in names:
-            channel_kind(c)
+        allowed = ALL_CHANNELS
+    bad = [c for c in names if c not in allowed]
+    if bad:
+        where = "the noise model" if model is not None else "the canonical channels"
+        raise UsageError(f"channels: {', '.join(map(repr, bad))} not among {where}: expected some of {', '.join(allowed)}")
     if color is not None:
         _check_color(color)
         if level is None:
             raise UsageError(f"color {color!r} needs a level")
+        if isinstance(level, Mapping):
+            keys = ALL_CHANNELS + ("gyro", "accel")
+            bad = [k for k in level if k not in keys]
+            if bad:
+                raise UsageError(f"level: unknown key(s) {', '.join(map(repr, bad))}; expected "
+                                 f"'gyro', 'accel' or channel names ({', '.join(ALL_CHANNELS)})")
     lat = DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)
     out: dict[str, NDArray[np.float64]] = {}
     for c in ALL_CHANNELS:
@@ -622,7 +640,7 @@ def synthesize_recording(
         Channels to generate (default: the model's, or all six for colour-only noise).
     """
     fs = float(sample_rate_hz)
-    n = _n_from_duration(duration_s, fs)
+    n = n_samples_from_duration(duration_s, fs)
     chans = _generate_channels(
         model, n, fs, rng, lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels
     )
@@ -643,6 +661,19 @@ def _meta(model: NoiseModel | None, lat_rad: float | None, noise_only: bool,
             attrs["color_level"] = float(level)
     src = "synthesized" + (f" from {model.source}" if model is not None and model.source else "")
     return RecordingMeta(source=src, attributes=attrs)
+
+
+def check_synth_output(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Pre-flight check of a synthesis output before anything is generated.
+
+    The suffix must be a recording format (.h5, .hdf5, .csv, .csv.gz; else UsageError, exit 2)
+    and the file writable (:func:`inertia_cli.io.output.check_writable`; else OutputError, exit 5).
+    """
+    from ..io.output import check_writable
+    from ..io.writer import output_format
+
+    output_format(path)
+    return check_writable(path, force=force)
 
 
 def write_synthesized(
@@ -672,11 +703,10 @@ def write_synthesized(
     about 1 GB peak).
     """
     from ..io import open_recording_writer
-    from ..io.output import check_writable
 
-    check_writable(path, force=force)
+    check_synth_output(path, force=force)
     fs = float(sample_rate_hz)
-    n = _n_from_duration(duration_s, fs)
+    n = n_samples_from_duration(duration_s, fs)
     chans = _generate_channels(
         model, n, fs, rng, lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels,
         progress=progress,

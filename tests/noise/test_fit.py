@@ -9,6 +9,7 @@ random walks drawn with numpy whose coefficients are known by construction.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import allantools
 import numpy as np
@@ -456,3 +457,90 @@ def test_gaps_are_warned_about() -> None:
     with pytest.warns(InertiaWarning, match="gap"):
         m = fit_noise_model(rec, terms=("N",))
     assert m.channels["gyro_x"].value("N") == pytest.approx(1e-3, rel=0.05)
+
+
+def test_invalid_option_values_are_usage_errors(cli, fixtures_dir) -> None:  # type: ignore[no-untyped-def]
+    """Every bad option value is a UsageError (exit 2) that names the option and the allowed
+    values, before any computing; never a bare ValueError (exit 70)."""
+    from inertia_cli.errors import ExitCode, UsageError
+    from inertia_cli.noise.fit import fit_noise_model
+
+    src = fixtures_dir / "recordings" / "static_imu_bench.csv"
+    for gm in ("5", "-1", "3"):
+        r = cli("fit", src, "--gauss-markov", gm, "-q")
+        assert r.exit_code == ExitCode.USAGE, r.stderr
+        assert "--gauss-markov" in r.stderr and "0, 1, 2" in r.stderr
+    r = cli("fit", src, "--ci", "bootstrap", "--n-boot", "3", "-q")
+    assert r.exit_code == ExitCode.USAGE and "n_boot" in r.stderr
+    rec = _recording(dict(N=2e-3), 0.2, 50.0, seed=1)
+    with pytest.raises(UsageError, match="gauss_markov"):
+        fit_noise_model(rec, gauss_markov=True)
+    fs, n = 100.0, 100_000
+    m = octave_m(n)
+    tau = m / fs
+    # fit_avar used to drop unknown names silently
+    with pytest.raises(UsageError, match="terms: unknown X"):
+        fit_avar(tau, closed_form(tau, N=1e-3), m, n, terms=("N", "X"), edf_func=edf_allantools)
+    with pytest.raises(UsageError, match="0, 1, 2"):
+        fit_avar(tau, closed_form(tau, N=1e-3), m, n, gauss_markov=5, edf_func=edf_allantools)
+    with pytest.raises(UsageError, match="expected one of Q, N, B, K, R"):
+        avar_basis(tau, ["N", "W"])
+
+
+def test_cli_fit_checks_every_output_before_reading_or_computing(cli, fixtures_dir, tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """--plot with an unsupported suffix used to fail inside matplotlib after the fit (exit 70).
+    Now every output is checked first: the fit is never called (it would raise here)."""
+    import inertia_cli.api
+
+    def no_fit(*a, **k):  # type: ignore[no-untyped-def]
+        raise AssertionError("the fit ran although an output cannot be written")
+
+    monkeypatch.setattr(inertia_cli.api, "fit", no_fit)
+    src = fixtures_dir / "recordings" / "static_imu_bench.csv"
+    existing = tmp_path / "exists.json"
+    existing.write_text("{}")
+    cases = [
+        (("--plot", tmp_path / "x.xyz"), 2, ".png, .svg, .pdf"),
+        (("--plot", tmp_path / "noplot"), 2, "no suffix"),
+        (("--plot", tmp_path / "nodir" / "p.png"), 5, "does not exist"),
+        (("-o", existing), 5, "--force"),
+        (("-o", tmp_path / "nodir" / "m.json"), 5, "does not exist"),
+        (("--export", "kalibr", "--export-file", existing), 5, "--force"),
+        (("--export", "yaml", "--export-file", tmp_path / "i.yaml"), 2, "kalibr, openvins, matlab, csv"),
+        (("-o", tmp_path / "a.json", "--export", "csv", "--export-file", tmp_path / "a.json"), 2, "same file"),
+    ]
+    for args, code, text in cases:
+        for inp in (src, tmp_path / "missing.csv"):  # checked before the input is even read
+            r = cli("fit", inp, *args, "-q")
+            assert r.exit_code == code, (args, r.stderr)
+            assert text in r.stderr, (args, r.stderr)
+    assert existing.read_text() == "{}"
+    assert not list(tmp_path.glob("*.xyz")) and not (tmp_path / "i.yaml").exists()
+
+
+def test_one_avar_basis_and_no_private_imports() -> None:
+    """The IEEE 952 basis is written once (noise.model.avar_basis, public); fit uses that one
+    and, like the other fit/synth modules and their api functions, imports no private name
+    (``_x``) from another module."""
+    import ast
+
+    import inertia_cli
+    from inertia_cli.noise import fit as fit_mod
+    from inertia_cli.noise import model as model_mod
+
+    assert fit_mod.avar_basis is model_mod.avar_basis
+    tau = np.array([0.5, 2.0, 40.0])
+    ch = model_mod.ChannelNoise("gyro", {k: model_mod.Term(v) for k, v in dict(Q=1e-3, N=2e-3, B=3e-4, K=5e-5, R=1e-6).items()})
+    np.testing.assert_allclose(ch.avar(tau), closed_form(tau, 1e-3, 2e-3, 3e-4, 5e-5, 1e-6), rtol=1e-14)
+    np.testing.assert_allclose(ch.avar(tau.reshape(3, 1)).ravel(), ch.avar(tau), rtol=0)
+    pkg = Path(inertia_cli.__file__).parent
+    mine = ["noise/fit.py", "noise/synth.py", "noise/model.py", "noise/export.py", "report/fit_plot.py",
+            "report/text.py", "api.py"]
+    for rel in mine:
+        for node in ast.walk(ast.parse((pkg / rel).read_text())):
+            if not isinstance(node, ast.ImportFrom) or node.level == 0:
+                continue
+            if rel == "api.py" and node.module not in ("noise.fit", "noise.synth", "noise.model", "noise.export"):
+                continue  # other sections of api.py belong to other owners
+            private = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+            assert not private, f"{rel}:{node.lineno} imports private {private} from {node.module}"

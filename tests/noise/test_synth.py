@@ -310,3 +310,56 @@ def test_api_synth_in_memory_matches_library() -> None:
     for c in ref.channel_names:
         np.testing.assert_array_equal(res.recording.channels[c], ref.channels[c])
     assert res.to_dict()["schema"] == "inertia.synth/1"
+
+
+def test_color_coefficients_hold_only_for_long_tau() -> None:
+    # documented limit of the pink -> B and red -> K equivalents (docstring, docs/noise-model.md §5):
+    # exact discrete-process ADEV / IEEE closed form = 1.20 (pink), sqrt(3/2) (red) at m = 1,
+    # within 1 % for m >= 10; violet and white are exact at every m.
+    from inertia_cli.noise.synth import expected_color_avar
+
+    fs, n = 10.0, 2**16
+    m = np.array([1, 10, 30, 100, 1000])
+    ratio = {}
+    for color in ("violet", "white", "pink", "red"):
+        ch = NoiseModel.from_coefficients("gyro", **color_coefficients(color, 1.0, fs), channels=("gyro_x",))["gyro_x"]
+        ratio[color] = np.sqrt(expected_color_avar(color, m, n, 1.0) / ch.avar(m / fs))
+    np.testing.assert_allclose(ratio["violet"], 1.0, rtol=1e-9)
+    np.testing.assert_allclose(ratio["white"], 1.0, rtol=1e-9)
+    assert ratio["pink"][0] == pytest.approx(1.20, abs=0.005)
+    np.testing.assert_allclose(ratio["red"], np.sqrt(1 + 1 / (2 * m**2)), rtol=1e-9)
+    assert ratio["red"][0] == pytest.approx(1.22, abs=0.005)
+    assert np.all(np.abs(ratio["pink"][1:] - 1) < 0.01) and np.all(np.abs(ratio["red"][1:] - 1) < 0.01)
+
+
+def test_cli_synth_bad_option_values_are_usage_errors(cli, tmp_path) -> None:
+    """Unknown channels or level keys are bad options (exit 2, naming the option), not data
+    errors or silently ignored keys; nothing is written."""
+    base = ("synth", "--duration", "9", "--rate", "10", "--color", "white")
+    r = cli(*base, "--level", "1", "--channels", "gyro_q", "-o", tmp_path / "a.h5")
+    assert r.exit_code == 2 and "channels" in r.stderr and "gyro_x" in r.stderr
+    r = cli(*base, "--level", "gyr=1", "-o", tmp_path / "b.h5")
+    assert r.exit_code == 2 and "level" in r.stderr and "'gyr'" in r.stderr
+    model = NoiseModel.from_coefficients("gyro", N=1e-5)
+    with pytest.raises(UsageError, match="channels: 'accel_x'"):
+        synthesize_recording(model, 1.0, 10.0, rng=np.random.default_rng(0), channels=["accel_x"])
+    assert not (tmp_path / "a.h5").exists() and not (tmp_path / "b.h5").exists()
+
+
+def test_cli_synth_checks_the_output_before_generating(cli, tmp_path, monkeypatch) -> None:
+    """An unsupported output suffix or an unwritable folder is refused before the model is read
+    and before any sample is generated."""
+    import inertia_cli.noise.synth as synth_mod
+
+    def no_generation(*a, **k):  # type: ignore[no-untyped-def]
+        raise AssertionError("samples were generated although the output cannot be written")
+
+    monkeypatch.setattr(synth_mod, "_generate_channels", no_generation)
+    missing_model = tmp_path / "none.json"  # would be exit 3 if it were read first
+    r = cli("synth", missing_model, "--duration", "9", "--rate", "10", "-o", tmp_path / "x.xyz")
+    assert r.exit_code == 2 and ".h5, .hdf5, .csv or .csv.gz" in r.stderr
+    r = cli("synth", missing_model, "--duration", "9", "--rate", "10", "-o", tmp_path / "nodir" / "x.h5")
+    assert r.exit_code == 5 and "does not exist" in r.stderr
+    with pytest.raises(UsageError):
+        synth_mod.write_synthesized(tmp_path / "y.dat", None, 1.0, 10.0, rng=np.random.default_rng(0),
+                                    color="white", level=1.0)
