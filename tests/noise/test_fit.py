@@ -544,3 +544,60 @@ def test_one_avar_basis_and_no_private_imports() -> None:
                 continue  # other sections of api.py belong to other owners
             private = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
             assert not private, f"{rel}:{node.lineno} imports private {private} from {node.module}"
+
+
+def test_fit_noise_model_source_comes_from_the_recording() -> None:
+    """fit_noise_model(recording) used to leave the model's source null."""
+    import dataclasses
+
+    from inertia_cli.model import RecordingMeta
+    from inertia_cli.noise.fit import fit_noise_model
+
+    rec = _recording(dict(N=2e-3), 0.1, 50.0, seed=2)
+    rec = dataclasses.replace(rec, meta=RecordingMeta(source="bench/run7.h5"))
+    assert fit_noise_model(rec, terms=("N",)).source == "bench/run7.h5"
+    assert fit_noise_model(rec, terms=("N",), source="given").source == "given"
+    assert fit_noise_model(dataclasses.replace(rec, meta=RecordingMeta()), terms=("N",)).source is None
+
+
+def test_upper_bound_value_and_ci68_follow_the_documented_rule(rng: np.random.Generator) -> None:
+    """docs/noise-model.md: for an upper-bound term value = sqrt(theta + 1.645 s) (95 % bound) and
+    ci68 = [0, sqrt(theta + s)] (68 % interval of the raw estimate), theta >= 0; so
+    ci68[1] <= value and value^2 <= 1.645 ci68[1]^2. ieee-points bounds: ci68 = [0, value]."""
+    fs, n = 100.0, 2 * 60 * 100  # K unseen in 2 minutes (see test_short_record_gives_upper_bound_for_k)
+    m = octave_m(n)
+    tau, av = oavar(_white_plus_rw(rng, n, fs, 2e-3, 3e-5), fs, m)
+    fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
+    bounds = [k for k in "QNBKR" if fit.status[k] == "upper-bound"]
+    assert "K" in bounds
+    for k in bounds:
+        lo, hi = fit.ci68[k]
+        v = fit.value[k]
+        assert lo == 0.0 and 0 < hi < v
+        assert v**2 <= 1.6448536269514722 * hi**2 * (1 + 1e-12)
+    pts = ieee_points(tau, np.sqrt(av), 0.9 * np.sqrt(av), 1.1 * np.sqrt(av))
+    ub = [k for k, p in pts.items() if p[2] == "upper-bound"]
+    assert ub  # white + random walk only: no slope -1 part (Q) at least
+    for k in ub:
+        assert pts[k][1] == (0.0, pts[k][0])
+
+
+def test_fit_diagnostics_psd_is_the_team_welch_psd() -> None:
+    """The plot's measured PSD comes from noise.psd.welch_psd (one Welch implementation), two-
+    sided: white rate noise of IEEE N has S = N^2 (docs/conventions.md). 139 half-overlapping
+    Hann segments give each bin ~260 degrees of freedom (relative sd 9 %); the mean over 255
+    bins (neighbours correlated by the window, ~170 independent) has sd ~0.7 %: 3 % is 4 sd."""
+    from inertia_cli.noise.fit import fit_recording
+    from inertia_cli.noise.psd import welch_psd
+
+    N = 2e-3
+    rec = _recording(dict(N=N), 0.2, 50.0, seed=5)  # 36 000 samples
+    run = fit_recording(rec, terms=("N",), diagnostics=True)
+    f, s = run.psd["gyro_x"]
+    f2, s2 = welch_psd(rec.channels["gyro_x"], 50.0, segment_samples=512)
+    np.testing.assert_array_equal(f, f2[1:-1])
+    np.testing.assert_allclose(s, s2[1:-1], rtol=1e-12)
+    assert s.size == 255 and np.mean(s) / N**2 == pytest.approx(1.0, abs=0.03)
+    import inertia_cli.noise.fit as fit_mod
+
+    assert not hasattr(fit_mod, "welch_psd_two_sided")
