@@ -94,3 +94,15 @@ def test_cli_version_and_help(cli) -> None:  # type: ignore[no-untyped-def]
     assert r.exit_code == 0 and "Usage" in r.stdout
     r = cli("no-such-command")
     assert r.exit_code == 2
+
+
+def test_atomic_output_has_the_usual_file_mode(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    mask = os.umask(0o022)
+    try:
+        p = atomic_write_text(tmp_path / "mode.txt", "x")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o644

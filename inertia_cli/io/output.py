@@ -24,6 +24,12 @@ __all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes", "check_wr
 PLOT_SUFFIXES: tuple[str, ...] = (".png", ".svg", ".pdf")
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def check_writable(path: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Check, before any work is done, that ``path`` may be written.
 
@@ -60,6 +66,8 @@ def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Itera
         yield tmp
         if p.exists() and not force:  # appeared while we worked
             raise OutputError(f"{p}: output file appeared during the run; use --force to overwrite it")
+        if tmp.exists():  # mkstemp creates 0600: give the file the mode a plain open() would
+            os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, p)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
