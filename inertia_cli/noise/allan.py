@@ -36,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InertiaWarning, InsufficientDataError, UsageError
+from ..errors import InertiaWarning, InputDataError, InsufficientDataError, UsageError
 from ..model import Recording
 from . import edf as _edf
 from .taus import ESTIMATORS, max_m, tau_grid
@@ -203,20 +203,23 @@ def phase_from_rates(
 
     Raises
     ------
-    InputDataError-like UsageError
-        If a channel has non-finite values or the lengths differ.
+    InputDataError
+        If a channel has NaN or Inf values.
+    UsageError
+        If the channel lengths differ.
     """
     n = int(np.asarray(rates[0]).shape[0])
     c_count = len(rates)
     x = np.empty((c_count, n + 1), dtype=np.float64)
     use_nb = _use_numba(backend, n * c_count * 8)
-    for c, r in enumerate(rates):
-        y = np.asarray(r, dtype=np.float64)
+
+    def one(c: int) -> None:
+        y = np.asarray(rates[c], dtype=np.float64)
         if y.shape != (n,):
             raise UsageError(f"rate channel {c} has shape {y.shape}, expected ({n},)")
         mean = float(np.mean(y))
         if not math.isfinite(mean):
-            raise UsageError(f"rate channel {c} contains NaN or Inf values")
+            raise InputDataError(f"rate channel {c} contains NaN or Inf values")
         if use_nb:
             from .allan_kernels import phase_from_rate
 
@@ -225,6 +228,16 @@ def phase_from_rates(
             x[c, 0] = 0.0
             np.cumsum(y - mean, out=x[c, 1:])
             x[c, 1:] *= float(tau0_s)
+
+    if use_nb and c_count > 1:
+        # the compiled integrator releases the GIL: channels integrate on two threads
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            list(pool.map(one, range(c_count)))
+    else:
+        for c in range(c_count):
+            one(c)
     return x
 
 
