@@ -170,14 +170,16 @@ def allan_cmd(
 ) -> int:
     """Allan / Hadamard / modified deviation of every channel with confidence intervals."""
     from .api import allan, psd
-    from .io.output import atomic_write_text, check_writable
+    from .io.output import atomic_write_text, check_plot_path, check_writable
     from .noise.taus import parse_tau_spec
     from .report.allan_text import allan_csv, psd_csv, render_allan
     from .report.json import dumps_json
 
-    for p in (output, plot, psd_out):
+    for p in (output, psd_out):
         if p is not None:
             check_writable(p, force=force)
+    if plot is not None:  # before any work: a bad suffix is a usage error (exit 2)
+        check_plot_path(plot, force=force)
     chans = [c.strip() for c in channels.split(",") if c.strip()] if channels else None
     reading = dict(columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
                    datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)

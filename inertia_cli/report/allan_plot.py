@@ -16,8 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UsageError
-from ..io.output import atomic_output
+from ..io.output import atomic_output, check_plot_path
 from ..model import channel_kind
 from .allan_text import deviation_display_unit
 
@@ -39,7 +38,6 @@ _NAME = {
     "ohdev": "overlapping Hadamard deviation",
     "hdev": "Hadamard deviation",
 }
-_FORMATS = (".png", ".svg", ".pdf")
 
 
 def _guides(ax: Any, tau: np.ndarray, dev: np.ndarray) -> None:
@@ -65,9 +63,7 @@ def plot_allan(
     Returns the written path. Raises :class:`~inertia_cli.errors.UsageError` for another
     suffix, :class:`~inertia_cli.errors.OutputError` if ``path`` exists without ``force``.
     """
-    p = Path(path)
-    if p.suffix.lower() not in _FORMATS:
-        raise UsageError(f"--plot {p}: expected a .png, .svg or .pdf file name")
+    p = check_plot_path(path, force=force)
     import matplotlib
 
     matplotlib.use("Agg")

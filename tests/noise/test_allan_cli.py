@@ -89,3 +89,16 @@ def test_noise_model_option(cli, rec_csv: Path, tmp_path: Path) -> None:
     res = api.allan(rec_csv, channels=["gyro_x"], noise_model=model)
     assert alpha == res.channels["gyro_x"].alpha.tolist() and set(res.channels["gyro_x"].alpha_source) == {"model"}
     assert alpha[0] == 0 and alpha[-1] == -2  # crossover sqrt(3) N / K = 0.17 s
+
+
+def test_allan_bad_plot_suffix_is_refused_before_any_work(cli, tmp_path, monkeypatch):  # type: ignore[no-untyped-def]
+    import inertia_cli.api as api
+
+    def boom(*a, **k):  # type: ignore[no-untyped-def]
+        raise AssertionError("computed although the plot path is bad")
+
+    monkeypatch.setattr(api, "allan", boom)
+    out = tmp_path / "a.csv"
+    r = cli("allan", tmp_path / "missing.h5", "--plot", tmp_path / "x.xyz", "-o", out)
+    assert r.exit_code == 2 and ".png" in r.stderr
+    assert not out.exists()
