@@ -60,10 +60,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize, nnls
 
-from ..errors import FitError, InsufficientDataError
-from .model import FLICKER_AVAR_FACTOR as _TWO_LN2_PI
-from .model import TERM_NAMES, ChannelNoise, GaussMarkov, NoiseModel, Term
-from .model import _avar_basis as _model_basis
+from ..errors import FitError, InsufficientDataError, UsageError
+from .model import TERM_NAMES, ChannelNoise, GaussMarkov, NoiseModel, Term, avar_basis
+from .spectra import allan_difference_gain, discrete_psd_two_sided
 
 __all__ = [
     "FIT_TERMS",
@@ -75,6 +74,8 @@ __all__ = [
     "ieee_points",
     "fit_noise_model",
     "METHODS",
+    "CI_METHODS",
+    "check_fit_options",
 ]
 
 #: Fit methods of :func:`fit_noise_model`.
@@ -98,32 +99,6 @@ EdfFunc = Callable[[int, int, int], float]
 # -----------------------------------------------------------------------------------------
 # closed forms
 # -----------------------------------------------------------------------------------------
-
-
-def avar_basis(tau_s: NDArray[np.float64], terms: Sequence[str] = FIT_TERMS) -> NDArray[np.float64]:
-    """Design matrix of the IEEE 952 AVAR model.
-
-    Parameters
-    ----------
-    tau_s : (k,) array [s]
-        Averaging times.
-    terms : sequence of str
-        Subset of ``Q N B K R``, in the column order wanted.
-
-    Returns
-    -------
-    (k, len(terms)) array
-        Column j is d AVAR / d (c_j^2): ``3/tau^2, 1/tau, 2 ln2/pi, tau/3, tau^2/2``
-        (IEEE Std 952-1997 Annex C; the rows of :mod:`inertia_cli.noise.model`).
-    """
-    tau = np.asarray(tau_s, dtype=np.float64)
-    if not terms:
-        return np.zeros((tau.size, 0))
-    basis = _model_basis(tau)
-    try:
-        return np.column_stack([basis[name] for name in terms])
-    except KeyError as exc:
-        raise ValueError(f"unknown noise term {exc.args[0]!r}: expected one of Q, N, B, K, R") from None
 
 
 def gauss_markov_avar(tau_s: NDArray[np.float64], sigma: float, tau_c_s: float) -> NDArray[np.float64]:
@@ -231,7 +206,7 @@ class _Problem:
             cached = _SPECTRAL_CACHE.get(key)
             if cached is None:
                 f, df = _freq_grid(self.n)
-                h2 = np.array([_avar_filter_gain(f, int(mi)) for mi in self.m])
+                h2 = allan_difference_gain(self.m[:, None], f[None, :])
                 cached = (f, df, h2, {})
                 if len(_SPECTRAL_CACHE) > 32:
                     _SPECTRAL_CACHE.clear()
@@ -343,35 +318,19 @@ def _freq_grid(n_samples: int, per_octave: int = 256) -> tuple[NDArray[np.float6
     return f, np.gradient(f)
 
 
-def _avar_filter_gain(f: NDArray[np.float64], m: int) -> NDArray[np.float64]:
-    """|H_m(f)|^2 = 4 sin^4(pi f m) / (m^2 sin^2(pi f)) of d_k = mean_m(y)_{k+m} - mean_m(y)_k."""
-    return 4.0 * np.sin(np.pi * f * m) ** 4 / (m**2 * np.sin(np.pi * f) ** 2)
-
-
 #: terms with a stationary spectrum (R, a deterministic ramp, adds no estimation variance)
 _PSD_TERMS = ("Q", "N", "B", "K")
 
 
 def _discrete_psd(f, fs, terms, x, tau_c):  # type: ignore[no-untyped-def]
-    """Two-sided PSD [unit^2 per cycle/sample] of the sampled rate under the model (no R)."""
-    S = np.zeros_like(f)
-    for j, name in enumerate(terms):
-        c2 = x[j]
-        if c2 <= 0:
-            continue
-        if name == "Q":  # white angle noise of sd Q, differenced: 4 Q^2 fs^2 sin^2(pi f)
-            S += 4.0 * c2 * fs**2 * np.sin(np.pi * f) ** 2
-        elif name == "N":
-            S += c2 * fs
-        elif name == "B":
-            S += c2 / (2.0 * np.pi * f)
-        elif name == "K":
-            S += c2 / (4.0 * np.pi**2 * f**2 * fs)
-    for k, tc in enumerate(tau_c):
-        s2 = x[len(terms) + k]
-        if s2 > 0:
-            S += fs * 2.0 * s2 * tc / (1.0 + (2.0 * np.pi * f * fs * tc) ** 2)
-    return S
+    """Two-sided PSD [unit^2 per cycle/sample] of the sampled rate under the model (no R).
+
+    ``x`` holds the squared coefficients theta of ``terms`` then the GM sigma^2 (correlation
+    times ``tau_c``); :func:`inertia_cli.noise.spectra.discrete_psd_two_sided`.
+    """
+    coef = {name: math.sqrt(float(x[j])) for j, name in enumerate(terms) if name in _PSD_TERMS and x[j] > 0}
+    gm = [(math.sqrt(float(x[len(terms) + k])), float(tc)) for k, tc in enumerate(tau_c) if x[len(terms) + k] > 0]
+    return discrete_psd_two_sided(f, fs, gauss_markov=gm, **coef)
 
 
 def _whitener(prob: _Problem, terms, x, tau_c, model):  # type: ignore[no-untyped-def]
@@ -574,6 +533,20 @@ def _fit_state(prob: _Problem, kept: Sequence[str], n_gm: int, max_iter: int) ->
     return _State(x, tau_c, wh, alpha, edf, n_iter, ok, model, chi2, dof, red, cov, cov_bound, z)
 
 
+#: Allowed numbers of Gauss-Markov terms (``gauss_markov`` / ``--gauss-markov``).
+GAUSS_MARKOV_COUNTS: tuple[int, ...] = (0, 1, 2)
+
+
+def _check_gauss_markov(gauss_markov: Any) -> int:
+    """``gauss_markov`` as an int in :data:`GAUSS_MARKOV_COUNTS`, else UsageError (exit 2)."""
+    if isinstance(gauss_markov, bool) or gauss_markov not in GAUSS_MARKOV_COUNTS:
+        raise UsageError(
+            f"--gauss-markov / gauss_markov: {gauss_markov!r} is not allowed; expected one of "
+            f"{', '.join(str(k) for k in GAUSS_MARKOV_COUNTS)}"
+        )
+    return int(gauss_markov)
+
+
 def fit_avar(
     tau_s: NDArray[np.float64],
     avar: NDArray[np.float64],
@@ -639,12 +612,11 @@ def fit_avar(
     tau, y, m_arr = tau[good], y[good], np.asarray(m)[good]
     order = np.argsort(tau)
     tau, y, m_arr = tau[order], y[order], m_arr[order]
-    terms = tuple(t for t in FIT_TERMS if t in set(terms))
     unknown = set(terms) - set(FIT_TERMS)
     if unknown:
-        raise ValueError(f"terms: unknown {sorted(unknown)}; expected a subset of Q, N, B, K, R")
-    if gauss_markov not in (0, 1, 2):
-        raise ValueError(f"gauss_markov must be 0, 1 or 2, got {gauss_markov!r}")
+        raise UsageError(f"terms: unknown {', '.join(sorted(unknown))}; expected a subset of Q, N, B, K, R")
+    terms = tuple(t for t in FIT_TERMS if t in set(terms))
+    _check_gauss_markov(gauss_markov)
     n_par = len(terms) + 2 * gauss_markov
     if tau.size < max(n_par, 2) + 1:
         raise InsufficientDataError(
@@ -760,14 +732,13 @@ def _full_cov(prob, kept, x, tau_c, wh, red):  # type: ignore[no-untyped-def]
 # classic single-point read-offs
 # -----------------------------------------------------------------------------------------
 
-#: (target slope of log sigma vs log tau, coefficient from (tau, sigma))
-_IEEE_POINTS: dict[str, tuple[float, Callable[[float, float], float]]] = {
-    "Q": (-1.0, lambda t, s: s * t / math.sqrt(3.0)),
-    "N": (-0.5, lambda t, s: s * math.sqrt(t)),
-    "B": (0.0, lambda t, s: s / math.sqrt(_TWO_LN2_PI)),
-    "K": (0.5, lambda t, s: s * math.sqrt(3.0 / t)),
-    "R": (1.0, lambda t, s: s * math.sqrt(2.0) / t),
-}
+#: target slope of log sigma vs log tau of each term's line
+_IEEE_SLOPES: dict[str, float] = {"Q": -1.0, "N": -0.5, "B": 0.0, "K": 0.5, "R": 1.0}
+
+
+def _read_off(name: str, tau_s: float, dev: float) -> float:
+    """Coefficient of term ``name`` whose line passes through (tau, sigma): sigma / sqrt(basis)."""
+    return dev / math.sqrt(float(avar_basis([tau_s], [name])[0, 0]))
 
 
 def ieee_points(
@@ -807,7 +778,7 @@ def ieee_points(
         if name not in terms:
             out[name] = (0.0, None, "absent", "excluded by the user (--terms)")
             continue
-        target, read = _IEEE_POINTS[name]
+        target = _IEEE_SLOPES[name]
         i = int(np.argmin(np.abs(d - target)))
         if abs(d[i] - target) > slope_tol:
             hi = s if dev_hi is None else np.asarray(dev_hi, dtype=np.float64)
@@ -824,7 +795,7 @@ def ieee_points(
             # evaluate the line through the segment midpoint (geometric mean of the two points)
             t_i = math.sqrt(tau[i] * tau[i + 1])
             s_i = math.sqrt(s[i] * s[i + 1])
-        val = read(float(t_i), float(s_i))
+        val = _read_off(name, float(t_i), float(s_i))
         ci = None
         if dev_lo is not None and dev_hi is not None:
             lo = np.asarray(dev_lo, dtype=np.float64)
@@ -833,7 +804,7 @@ def ieee_points(
                 lo_i, hi_i = lo[i], hi[i]
             else:
                 lo_i, hi_i = math.sqrt(lo[i] * lo[i + 1]), math.sqrt(hi[i] * hi[i + 1])
-            ci = (read(float(t_i), float(lo_i)), read(float(t_i), float(hi_i)))
+            ci = (_read_off(name, float(t_i), float(lo_i)), _read_off(name, float(t_i), float(hi_i)))
         out[name] = (val, ci, "fitted", None)
     return out
 
@@ -872,12 +843,8 @@ def bootstrap_intervals(
     from .synth import synthesize_channel
 
     if fit.gauss_markov:
-        from ..errors import UsageError
-
         raise UsageError("bootstrap intervals are not implemented with Gauss-Markov terms")
     if n_boot < 10:
-        from ..errors import UsageError
-
         raise UsageError(f"n_boot={n_boot}: at least 10 replicates are needed for a standard deviation")
     kept = list(fit.kept)
     truth = ChannelNoise(kind, {k: Term(math.sqrt(float(t)), None, "given") for k, t in zip(kept, fit.theta)})  # type: ignore[arg-type]
@@ -957,6 +924,42 @@ def _channel_from_points(kind: str, pts: dict[str, Any], tau_s: NDArray[np.float
     return ChannelNoise(kind, terms, (), 0.0, info)  # type: ignore[arg-type]
 
 
+#: Interval methods of :func:`fit_noise_model` (``ci=`` / ``--ci``).
+CI_METHODS: tuple[str, ...] = ("covariance", "bootstrap")
+
+
+def check_fit_options(
+    *,
+    method: str = "weighted",
+    gauss_markov: Any = 0,
+    terms: Sequence[str] = TERM_NAMES,
+    ci: str = "covariance",
+    n_boot: Any = 100,
+    have_rng: bool = True,
+) -> int:
+    """Validate the options of :func:`fit_noise_model` before any data are read or fitted.
+
+    Returns ``gauss_markov`` as an int. Raises :class:`~inertia_cli.errors.UsageError` (exit 2)
+    naming the option and its allowed values. ``have_rng=False`` refuses ``ci="bootstrap"``
+    (the library call needs an ``rng``; ``api.fit`` makes one from the seed).
+    """
+    if method not in METHODS:
+        raise UsageError(f"--method / method: {method!r} is not one of {', '.join(METHODS)}")
+    gm = _check_gauss_markov(gauss_markov)
+    bad = [t for t in terms if t not in FIT_TERMS]
+    if bad:
+        raise UsageError(f"--terms / terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
+    if ci not in CI_METHODS:
+        raise UsageError(f"--ci / ci: {ci!r} is not one of {', '.join(CI_METHODS)}")
+    if ci == "bootstrap" and (method != "weighted" or gm or not have_rng):
+        raise UsageError("--ci bootstrap needs --method weighted, --gauss-markov 0 and an rng (seed)")
+    if ci == "bootstrap" and (isinstance(n_boot, bool) or int(n_boot) != n_boot or n_boot < 10):
+        raise UsageError(f"--n-boot / n_boot: {n_boot!r}; expected an integer >= 10 (replicates for a standard deviation)")
+    if method == "ieee-points" and gm:
+        raise UsageError("--gauss-markov: only --method weighted fits Gauss-Markov terms")
+    return gm
+
+
 def fit_noise_model(
     recording_or_allan: Any,
     *,
@@ -992,7 +995,8 @@ def fit_noise_model(
     correlated : bool
         Weighted method: use the correlation between AVAR points (default True).
     source : str, optional
-        Written to the model's ``source``.
+        Written to the model's ``source``; default: the recording's ``meta.source`` (None for an
+        AllanResult, which does not carry one).
     ci : {"covariance", "bootstrap"}
         68 % intervals of the fitted terms from the GLS covariance (default) or from a
         parametric bootstrap of ``n_boot`` records through the team synthesizer
@@ -1009,24 +1013,9 @@ def fit_noise_model(
     from .allan import AllanResult, compute_allan, deviations_from_phase, phase_from_rates
     from .taus import tau_grid
 
-    if method not in METHODS:
-        from ..errors import UsageError
-
-        raise UsageError(f"method={method!r}: expected one of {', '.join(METHODS)}")
+    gauss_markov = check_fit_options(method=method, gauss_markov=gauss_markov, terms=terms, ci=ci,
+                                     n_boot=n_boot, have_rng=rng is not None)
     terms = tuple(terms)
-    bad = [t for t in terms if t not in FIT_TERMS]
-    if bad:
-        from ..errors import UsageError
-
-        raise UsageError(f"terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
-    if ci not in ("covariance", "bootstrap"):
-        from ..errors import UsageError
-
-        raise UsageError(f"ci={ci!r}: expected 'covariance' or 'bootstrap'")
-    if ci == "bootstrap" and (method != "weighted" or gauss_markov or rng is None):
-        from ..errors import UsageError
-
-        raise UsageError("ci='bootstrap' needs method='weighted', gauss_markov=0 and an rng (seed)")
 
     def finish(fit: AvarFit, kind: str, m_used: NDArray[np.int64], n_used: int, fs_used: float) -> tuple[AvarFit, dict[str, Any]]:
         if ci == "covariance":
@@ -1037,18 +1026,13 @@ def fit_noise_model(
         new_ci.update(intervals)
         return dataclasses.replace(fit, ci68=new_ci), {"ci_method": "bootstrap", "n_boot": n_boot}
 
-    if method == "ieee-points" and gauss_markov:
-        from ..errors import UsageError
-
-        raise UsageError("gauss_markov: only the weighted method fits Gauss-Markov terms")
-
     out: dict[str, ChannelNoise] = {}
     if isinstance(recording_or_allan, Recording):
         rec = recording_or_allan
+        if source is None and rec.meta is not None:
+            source = rec.meta.source
         names = [c for c in rec.channel_names if channels is None or c in channels]
         if channels is not None and set(channels) - set(names):
-            from ..errors import UsageError
-
             raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the recording")
         fs, n, dur = rec.sample_rate_hz, rec.n_samples, rec.duration_s
         if rec.gaps:
@@ -1084,12 +1068,12 @@ def fit_noise_model(
         fs, n = al.sample_rate_hz, al.n_samples
         dur = n / fs
         names = [c for c in al.channels if channels is None or c in channels]
+        if channels is not None and set(channels) - set(names):
+            raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the Allan result")
         for name in names:
             ch = al.channels[name]
             if method == "weighted":
                 if al.estimator != "oadev":
-                    from ..errors import UsageError
-
                     raise UsageError(f"the weighted fit needs the overlapping Allan deviation (oadev), got {al.estimator}")
                 m_all = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
                 sel = _one_per_octave(m_all)
@@ -1107,14 +1091,10 @@ def fit_noise_model(
                 pts = ieee_points(ch.tau_s, ch.dev, ch.dev_lo, ch.dev_hi, terms=terms)
                 out[name] = _channel_from_points(channel_kind(name), pts, ch.tau_s, {})
     else:
-        from ..errors import UsageError
-
         raise UsageError(
             f"fit_noise_model: expected a Recording or an AllanResult, got {type(recording_or_allan).__name__}"
         )
     if not out:
-        from ..errors import UsageError
-
         raise UsageError("fit_noise_model: no channel selected")
     return NoiseModel(out, fs, dur, source)
 
@@ -1130,7 +1110,8 @@ class FitRun:
 
     ``allan`` is the overlapping ADEV at the fit's octave taus with CIs whose EDF uses the
     fitted model's dominant noise; ``psd`` maps channel -> (f_hz, two-sided PSD) of the data
-    (Welch, Hann window, segments of 2^k samples, 50 % overlap, f = 0 left out).
+    (:func:`inertia_cli.noise.psd.welch_psd`: Hann window, segments of 2^k ~ n/64 samples, 50 %
+    overlap; the f = 0 and Nyquist bins left out).
     :meth:`to_dict` is the model's JSON (``inertia.noise-model/1``).
     """
 
@@ -1140,21 +1121,6 @@ class FitRun:
 
     def to_dict(self) -> dict[str, Any]:
         return self.model.to_dict()
-
-
-def welch_psd_two_sided(rate: NDArray[np.float64], sample_rate_hz: float, *, segments: int = 64) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Two-sided PSD [unit^2/Hz] of a rate series on f > 0 (Welch; docs/conventions.md).
-
-    scipy's one-sided density is halved: for real data S_two(f) = S_one(f)/2 on 0 < f < fs/2,
-    so white noise of IEEE coefficient N gives N^2. The f = 0 and Nyquist bins (which scipy
-    does not double) are left out.
-    """
-    from scipy.signal import welch
-
-    y = np.asarray(rate, dtype=np.float64)
-    nper = int(2 ** max(4, math.floor(math.log2(max(y.size // max(segments, 1), 16)))))
-    f, s = welch(y - y.mean(), fs=sample_rate_hz, window="hann", nperseg=nper, detrend="constant")
-    return f[1:-1], s[1:-1] / 2.0
 
 
 def fit_recording(
@@ -1177,7 +1143,15 @@ def fit_recording(
         return FitRun(model)
     from .allan import compute_allan
 
+    from .psd import welch_psd
+
     names = list(model.channels)
     allan = compute_allan(recording, taus="octave", channels=names, noise_model=model)
-    psd = {n: welch_psd_two_sided(recording.channels[n], recording.sample_rate_hz) for n in names}
+    # ~64 half-overlapping segments (a smoother curve than the psd command's default); the DC
+    # and Nyquist bins are left out of the plot
+    seg = int(2 ** max(4, math.floor(math.log2(max(recording.n_samples // 64, 16)))))
+    psd = {}
+    for n in names:
+        f, s = welch_psd(recording.channels[n], recording.sample_rate_hz, segment_samples=seg)
+        psd[n] = (f[1:-1], s[1:-1])
     return FitRun(model, allan, psd)

@@ -53,6 +53,7 @@ from ..errors import UsageError
 from ..model import ALL_CHANNELS, Recording, RecordingMeta, channel_kind
 from ..units import DEG_TO_RAD
 from .model import ChannelNoise, NoiseModel
+from .spectra import allan_difference_gain, averaged_flicker_discrete_psd, quantization_discrete_psd
 
 __all__ = [
     "COLORS",
@@ -64,6 +65,8 @@ __all__ = [
     "synthesize_recording",
     "static_signal",
     "write_synthesized",
+    "check_synth_output",
+    "n_samples_from_duration",
     "expected_avar",
     "expected_color_avar",
     "SynthResult",
@@ -136,37 +139,17 @@ def _u_grid(m_len: int) -> NDArray[np.float64]:
     return np.arange(m_len // 2 + 1, dtype=np.float64) / m_len
 
 
-@lru_cache(maxsize=1)
-def _alias_table() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    from scipy.special import zeta
-
-    u = np.linspace(0.0, 0.5, 8193)
-    return u, zeta(3.0, 1.0 + u) + zeta(3.0, 1.0 - u)
-
-
-def _aliased_inverse_cube(u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """sum over integers k of 1/|u + k|^3 for 0 < u <= 1/2.
-
-    1/u^3 plus the smooth rest zeta(3, 1+u) + zeta(3, 1-u) (Hurwitz zeta), linearly
-    interpolated from an 8193-point table: relative error < 2e-7.
-    """
-    grid, rest = _alias_table()
-    r = 1.0 / u
-    return r * r * r + np.interp(u, grid, rest)
-
-
 def _flicker_gain2_block(j0: int, j1: int, m_len: int) -> NDArray[np.float64]:
     """|H|^2 per unit B^2 at bins j0 <= j < j1 (j0 >= 1): see :func:`_flicker_gain2`."""
-    u = np.arange(j0, j1, dtype=np.float64) / m_len
-    return np.sin(np.pi * u) ** 2 / np.pi**2 * _aliased_inverse_cube(u) / (2.0 * np.pi)
+    return averaged_flicker_discrete_psd(np.arange(j0, j1, dtype=np.float64) / m_len)
 
 
 @_size_cached
 def _flicker_gain2(m_len: int) -> NDArray[np.float64]:
     """|H|^2 per unit B^2 on the grid: per-sample spectrum of the sample-averaged flicker.
 
-    Continuous two-sided PSD B^2/(2 pi |f|), averaged over dt and sampled (aliased):
-    S_d(u) dt^-1 = (1/(2 pi)) sin^2(pi u)/pi^2 * sum_k 1/|u+k|^3, u = f dt. DC is set to 0.
+    :func:`inertia_cli.noise.spectra.averaged_flicker_discrete_psd` (the continuous two-sided
+    B^2/(2 pi |f|) averaged over dt and sampled) on the rfft bins u = j / m_len. DC is set to 0.
     """
     g = np.zeros(m_len // 2 + 1)
     g[1:] = _flicker_gain2_block(1, m_len // 2 + 1, m_len)
@@ -323,7 +306,7 @@ def synthesize_channel(
         m_len = _grid_len(n)
         gain2 = _F32(B**2) * _flicker_gain2_f32(m_len) + _F32(white_var)
         if Q > 0:
-            gain2 = gain2 + (4.0 * Q**2 * fs**2 * np.sin(np.pi * _u_grid(m_len)) ** 2).astype(_F32)
+            gain2 = gain2 + quantization_discrete_psd(_u_grid(m_len), fs, Q).astype(_F32)
         out = _spectral(_amplitude(gain2), n, ns, rng).astype(np.float64)
     else:
         out = np.zeros((ns, n), dtype=np.float64)
@@ -425,6 +408,13 @@ def color_coefficients(color: Color, level: float, sample_rate_hz: float) -> dic
 
     violet: Q = level/fs; white: N = level/sqrt(fs); pink: B = level; red: K = level sqrt(fs).
     Blue (flicker angle noise) has no IEEE Std 952 term: an empty dict is returned.
+
+    Violet and white are exact at every tau. Pink -> B and red -> K hold only for
+    tau >> 1/fs (averaging factor m = tau fs >> 1), because the colours are discrete (Kasdin)
+    processes: at m = 1 the exact ADEV (:func:`expected_color_avar`) is 1.20 x the B plateau
+    (pink) and sqrt(3/2) = 1.22 x K sqrt(tau/3) (red; the ratio is sqrt(1 + 1/(2 m^2))); both
+    are within 1 % for m >= 10 (pink 1.005, red 1.0025). Fit or compare such series with the
+    IEEE terms at m >= 10 only. See ``docs/noise-model.md`` section 5.
     """
     _check_color(color)
     fs = float(sample_rate_hz)
@@ -442,20 +432,12 @@ def color_coefficients(color: Color, level: float, sample_rate_hz: float) -> dic
 # =========================================================================================
 
 
-def _allan_kernel(m: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """2 sin^4(pi m u) / (m^2 sin^2(pi u)): transfer of the overlapping AVAR for rate data."""
-    su = np.sin(np.pi * u)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = 2.0 * np.sin(np.pi * m[:, None] * u[None, :]) ** 4 / (m[:, None] ** 2 * su[None, :] ** 2)
-    return np.where(su[None, :] > 0, k, 0.0)
-
-
 def _grid_avar(gain2: NDArray[np.float64], m: NDArray[np.float64]) -> NDArray[np.float64]:
     """Expected AVAR at factors m of the circulant process with per-sample spectrum gain2."""
     m_len = 2 * (gain2.size - 1)
     w = np.full(gain2.size, 2.0)
     w[0] = w[-1] = 1.0  # rfft half-grid weights of the full circle
-    ker = _allan_kernel(m, _u_grid(m_len))
+    ker = 0.5 * allan_difference_gain(m[:, None], _u_grid(m_len)[None, :])  # AVAR = E[d^2]/2
     return (ker * (w * gain2)[None, :]).sum(axis=1) / m_len
 
 
@@ -518,7 +500,8 @@ def _channel_rngs(rng: np.random.Generator) -> dict[str, np.random.Generator]:
     return dict(zip(ALL_CHANNELS, rng.spawn(len(ALL_CHANNELS))))
 
 
-def _n_from_duration(duration_s: float, sample_rate_hz: float) -> int:
+def n_samples_from_duration(duration_s: float, sample_rate_hz: float) -> int:
+    """Number of samples round(duration_s * sample_rate_hz) of a synthesis, >= 2 (else UsageError)."""
     d = float(duration_s)
     fs = float(sample_rate_hz)
     if not (math.isfinite(d) and d > 0):
@@ -557,18 +540,26 @@ def _generate_channels(
     rngs = _channel_rngs(_check_rng(rng))
     if model is not None:
         names = tuple(channels) if channels is not None else model.channel_names
-        for c in names:
-            model[c]  # raises if absent
+        allowed = model.channel_names
     else:
         if color is None or level is None:
             raise UsageError("synthesis needs a noise model, or a colour and a level")
         names = tuple(channels) if channels is not None else ALL_CHANNELS
-        for c in names:
-            channel_kind(c)
+        allowed = ALL_CHANNELS
+    bad = [c for c in names if c not in allowed]
+    if bad:
+        where = "the noise model" if model is not None else "the canonical channels"
+        raise UsageError(f"channels: {', '.join(map(repr, bad))} not among {where}: expected some of {', '.join(allowed)}")
     if color is not None:
         _check_color(color)
         if level is None:
             raise UsageError(f"color {color!r} needs a level")
+        if isinstance(level, Mapping):
+            keys = ALL_CHANNELS + ("gyro", "accel")
+            bad = [k for k in level if k not in keys]
+            if bad:
+                raise UsageError(f"level: unknown key(s) {', '.join(map(repr, bad))}; expected "
+                                 f"'gyro', 'accel' or channel names ({', '.join(ALL_CHANNELS)})")
     lat = DEFAULT_LAT_RAD if lat_rad is None else float(lat_rad)
     out: dict[str, NDArray[np.float64]] = {}
     for c in ALL_CHANNELS:
@@ -622,7 +613,7 @@ def synthesize_recording(
         Channels to generate (default: the model's, or all six for colour-only noise).
     """
     fs = float(sample_rate_hz)
-    n = _n_from_duration(duration_s, fs)
+    n = n_samples_from_duration(duration_s, fs)
     chans = _generate_channels(
         model, n, fs, rng, lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels
     )
@@ -643,6 +634,19 @@ def _meta(model: NoiseModel | None, lat_rad: float | None, noise_only: bool,
             attrs["color_level"] = float(level)
     src = "synthesized" + (f" from {model.source}" if model is not None and model.source else "")
     return RecordingMeta(source=src, attributes=attrs)
+
+
+def check_synth_output(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Pre-flight check of a synthesis output before anything is generated.
+
+    The suffix must be a recording format (.h5, .hdf5, .csv, .csv.gz; else UsageError, exit 2)
+    and the file writable (:func:`inertia_cli.io.output.check_writable`; else OutputError, exit 5).
+    """
+    from ..io.output import check_writable
+    from ..io.writer import output_format
+
+    output_format(path)
+    return check_writable(path, force=force)
 
 
 def write_synthesized(
@@ -672,11 +676,10 @@ def write_synthesized(
     about 1 GB peak).
     """
     from ..io import open_recording_writer
-    from ..io.output import check_writable
 
-    check_writable(path, force=force)
+    check_synth_output(path, force=force)
     fs = float(sample_rate_hz)
-    n = _n_from_duration(duration_s, fs)
+    n = n_samples_from_duration(duration_s, fs)
     chans = _generate_channels(
         model, n, fs, rng, lat_rad=lat_rad, noise_only=noise_only, color=color, level=level, channels=channels,
         progress=progress,

@@ -223,3 +223,66 @@ def test_monte_carlo_coverage_of_68_percent_intervals(kind) -> None:
     cover = hits / reps
     assert np.all((cover >= 0.55) & (cover <= 0.80)), cover
     assert 0.63 <= cover.mean() <= 0.75, cover.mean()
+
+
+def test_gaps_warn(rng) -> None:
+    from inertia_cli.model import Gap
+
+    n = 2000
+    t = np.arange(n) / 10.0
+    t[1000:] += 5.0
+    rec = Recording(t, {"gyro_x": rng.normal(size=n)}, 10.0, gaps=(Gap(1000, t[999], 5.1),))
+    with pytest.warns(InertiaWarning, match="gap"):
+        compute_allan(rec)
+
+
+def test_non_finite_rate_is_an_input_error() -> None:
+    from inertia_cli.errors import InputDataError
+
+    y = np.ones(100)
+    y[50] = np.nan
+    for backend in ("numpy", "numba"):
+        with pytest.raises(InputDataError, match="NaN"):
+            allan_deviation(y, 1.0, [1, 2], backend=backend)
+
+
+def test_real_noise_model_gives_alpha_per_tau(rng) -> None:
+    from inertia_cli.noise.model import NoiseModel
+
+    # white noise N and rate random walk K cross at tau = sqrt(3) N / K = 173 s
+    model = NoiseModel.from_coefficients("gyro", N=1e-3, K=1e-5, channels=["gyro_x"])
+    rec = Recording.from_uniform({"gyro_x": rng.normal(size=100_000)}, 100.0)
+    r = compute_allan(rec, taus=[0.1, 10.0, 173.0, 400.0], noise_model=model).channels["gyro_x"]
+    assert r.alpha.tolist() == [0, 0, -1, -2]  # at the crossover the slope is that of flicker
+    assert set(r.alpha_source) == {"model"}
+    # channels the model does not cover fall back to the data
+    rec2 = Recording.from_uniform({"gyro_x": rec.channels["gyro_x"], "gyro_y": rec.channels["gyro_x"]}, 100.0)
+    r2 = compute_allan(rec2, taus=[0.1], noise_model=model)
+    assert r2.channels["gyro_y"].alpha_source == ("lag1",)
+
+
+@pytest.mark.parametrize("estimator", ["oadev", "ohdev", "mdev"])
+def test_allantools_oracle_across_many_tiles(estimator, rng) -> None:
+    """Several kernel tiles (16384 points) and taus longer than a tile, odd length."""
+    y = np.cumsum(rng.normal(size=100_003)) * 1e-3 + rng.normal(size=100_003)
+    m = tau_grid("log:8", y.size, 10.0, estimator)
+    dev, n = allan_deviation(y, 10.0, m, estimator, backend="numba")
+    _, ref, _, ns = _AT[estimator](y, rate=10.0, data_type="freq", taus=m / 10.0)
+    np.testing.assert_allclose(dev[: ref.size], ref, rtol=1e-9)
+    np.testing.assert_array_equal(n[: ref.size], ns)
+    assert ref.size >= m.size - 1
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_extra_memory_at_most_twice_the_input(backend, rng) -> None:
+    """The issue's memory budget: the phase array (1x) plus bounded temporaries."""
+    import tracemalloc
+
+    y = rng.normal(size=(1_000_000, 2))
+    m = tau_grid("log:10", y.shape[0], 100.0)
+    allan_deviation(y[:1000], 100.0, [1], backend=backend)  # imports / compilation outside
+    tracemalloc.start()
+    allan_deviation(y, 100.0, m, backend=backend)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak <= 2.0 * y.nbytes, peak / y.nbytes

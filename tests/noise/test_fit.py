@@ -9,6 +9,7 @@ random walks drawn with numpy whose coefficients are known by construction.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import allantools
 import numpy as np
@@ -456,3 +457,153 @@ def test_gaps_are_warned_about() -> None:
     with pytest.warns(InertiaWarning, match="gap"):
         m = fit_noise_model(rec, terms=("N",))
     assert m.channels["gyro_x"].value("N") == pytest.approx(1e-3, rel=0.05)
+
+
+def test_invalid_option_values_are_usage_errors(cli, fixtures_dir) -> None:  # type: ignore[no-untyped-def]
+    """Every bad option value is a UsageError (exit 2) that names the option and the allowed
+    values, before any computing; never a bare ValueError (exit 70)."""
+    from inertia_cli.errors import ExitCode, UsageError
+    from inertia_cli.noise.fit import fit_noise_model
+
+    src = fixtures_dir / "recordings" / "static_imu_bench.csv"
+    for gm in ("5", "-1", "3"):
+        r = cli("fit", src, "--gauss-markov", gm, "-q")
+        assert r.exit_code == ExitCode.USAGE, r.stderr
+        assert "--gauss-markov" in r.stderr and "0, 1, 2" in r.stderr
+    r = cli("fit", src, "--ci", "bootstrap", "--n-boot", "3", "-q")
+    assert r.exit_code == ExitCode.USAGE and "n_boot" in r.stderr
+    # option values are checked before the input is read (a missing file would be exit 3)
+    for args, text in ((("--gauss-markov", "5"), "--gauss-markov"), (("--method", "slopes"), "weighted, ieee-points"),
+                       (("--terms", "N,X"), "--terms"), (("--ci", "jackknife"), "covariance, bootstrap"),
+                       (("--method", "ieee-points", "--gauss-markov", "1"), "--gauss-markov")):
+        r = cli("fit", "no-such-file.csv", *args, "-q")
+        assert r.exit_code == ExitCode.USAGE and text in r.stderr, (args, r.stderr)
+    rec = _recording(dict(N=2e-3), 0.2, 50.0, seed=1)
+    with pytest.raises(UsageError, match="gauss_markov"):
+        fit_noise_model(rec, gauss_markov=True)
+    fs, n = 100.0, 100_000
+    m = octave_m(n)
+    tau = m / fs
+    # fit_avar used to drop unknown names silently
+    with pytest.raises(UsageError, match="terms: unknown X"):
+        fit_avar(tau, closed_form(tau, N=1e-3), m, n, terms=("N", "X"), edf_func=edf_allantools)
+    with pytest.raises(UsageError, match="0, 1, 2"):
+        fit_avar(tau, closed_form(tau, N=1e-3), m, n, gauss_markov=5, edf_func=edf_allantools)
+    with pytest.raises(UsageError, match="expected one of Q, N, B, K, R"):
+        avar_basis(tau, ["N", "W"])
+
+
+def test_cli_fit_checks_every_output_before_reading_or_computing(cli, fixtures_dir, tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """--plot with an unsupported suffix used to fail inside matplotlib after the fit (exit 70).
+    Now every output is checked first: the fit is never called (it would raise here)."""
+    import inertia_cli.api
+
+    def no_fit(*a, **k):  # type: ignore[no-untyped-def]
+        raise AssertionError("the fit ran although an output cannot be written")
+
+    monkeypatch.setattr(inertia_cli.api, "fit", no_fit)
+    src = fixtures_dir / "recordings" / "static_imu_bench.csv"
+    existing = tmp_path / "exists.json"
+    existing.write_text("{}")
+    cases = [
+        (("--plot", tmp_path / "x.xyz"), 2, ".png, .svg, .pdf"),
+        (("--plot", tmp_path / "noplot"), 2, "no suffix"),
+        (("--plot", tmp_path / "nodir" / "p.png"), 5, "does not exist"),
+        (("-o", existing), 5, "--force"),
+        (("-o", tmp_path / "nodir" / "m.json"), 5, "does not exist"),
+        (("--export", "kalibr", "--export-file", existing), 5, "--force"),
+        (("--export", "yaml", "--export-file", tmp_path / "i.yaml"), 2, "kalibr, openvins, matlab, csv"),
+        (("-o", tmp_path / "a.json", "--export", "csv", "--export-file", tmp_path / "a.json"), 2, "same file"),
+    ]
+    for args, code, text in cases:
+        for inp in (src, tmp_path / "missing.csv"):  # checked before the input is even read
+            r = cli("fit", inp, *args, "-q")
+            assert r.exit_code == code, (args, r.stderr)
+            assert text in r.stderr, (args, r.stderr)
+    assert existing.read_text() == "{}"
+    assert not list(tmp_path.glob("*.xyz")) and not (tmp_path / "i.yaml").exists()
+
+
+def test_one_avar_basis_and_no_private_imports() -> None:
+    """The IEEE 952 basis is written once (noise.model.avar_basis, public); fit uses that one
+    and, like the other fit/synth modules and their api functions, imports no private name
+    (``_x``) from another module."""
+    import ast
+
+    import inertia_cli
+    from inertia_cli.noise import fit as fit_mod
+    from inertia_cli.noise import model as model_mod
+
+    assert fit_mod.avar_basis is model_mod.avar_basis
+    tau = np.array([0.5, 2.0, 40.0])
+    ch = model_mod.ChannelNoise("gyro", {k: model_mod.Term(v) for k, v in dict(Q=1e-3, N=2e-3, B=3e-4, K=5e-5, R=1e-6).items()})
+    np.testing.assert_allclose(ch.avar(tau), closed_form(tau, 1e-3, 2e-3, 3e-4, 5e-5, 1e-6), rtol=1e-14)
+    np.testing.assert_allclose(ch.avar(tau.reshape(3, 1)).ravel(), ch.avar(tau), rtol=0)
+    pkg = Path(inertia_cli.__file__).parent
+    mine = ["noise/fit.py", "noise/synth.py", "noise/model.py", "noise/export.py", "report/fit_plot.py",
+            "report/text.py", "api.py"]
+    for rel in mine:
+        for node in ast.walk(ast.parse((pkg / rel).read_text())):
+            if not isinstance(node, ast.ImportFrom) or node.level == 0:
+                continue
+            if rel == "api.py" and node.module not in ("noise.fit", "noise.synth", "noise.model", "noise.export"):
+                continue  # other sections of api.py belong to other owners
+            private = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+            assert not private, f"{rel}:{node.lineno} imports private {private} from {node.module}"
+
+
+def test_fit_noise_model_source_comes_from_the_recording() -> None:
+    """fit_noise_model(recording) used to leave the model's source null."""
+    import dataclasses
+
+    from inertia_cli.model import RecordingMeta
+    from inertia_cli.noise.fit import fit_noise_model
+
+    rec = _recording(dict(N=2e-3), 0.1, 50.0, seed=2)
+    rec = dataclasses.replace(rec, meta=RecordingMeta(source="bench/run7.h5"))
+    assert fit_noise_model(rec, terms=("N",)).source == "bench/run7.h5"
+    assert fit_noise_model(rec, terms=("N",), source="given").source == "given"
+    assert fit_noise_model(dataclasses.replace(rec, meta=RecordingMeta()), terms=("N",)).source is None
+
+
+def test_upper_bound_value_and_ci68_follow_the_documented_rule(rng: np.random.Generator) -> None:
+    """docs/noise-model.md: for an upper-bound term value = sqrt(theta + 1.645 s) (95 % bound) and
+    ci68 = [0, sqrt(theta + s)] (68 % interval of the raw estimate), theta >= 0; so
+    ci68[1] <= value and value^2 <= 1.645 ci68[1]^2. ieee-points bounds: ci68 = [0, value]."""
+    fs, n = 100.0, 2 * 60 * 100  # K unseen in 2 minutes (see test_short_record_gives_upper_bound_for_k)
+    m = octave_m(n)
+    tau, av = oavar(_white_plus_rw(rng, n, fs, 2e-3, 3e-5), fs, m)
+    fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
+    bounds = [k for k in "QNBKR" if fit.status[k] == "upper-bound"]
+    assert "K" in bounds
+    for k in bounds:
+        lo, hi = fit.ci68[k]
+        v = fit.value[k]
+        assert lo == 0.0 and 0 < hi < v
+        assert v**2 <= 1.6448536269514722 * hi**2 * (1 + 1e-12)
+    pts = ieee_points(tau, np.sqrt(av), 0.9 * np.sqrt(av), 1.1 * np.sqrt(av))
+    ub = [k for k, p in pts.items() if p[2] == "upper-bound"]
+    assert ub  # white + random walk only: no slope -1 part (Q) at least
+    for k in ub:
+        assert pts[k][1] == (0.0, pts[k][0])
+
+
+def test_fit_diagnostics_psd_is_the_team_welch_psd() -> None:
+    """The plot's measured PSD comes from noise.psd.welch_psd (one Welch implementation), two-
+    sided: white rate noise of IEEE N has S = N^2 (docs/conventions.md). 139 half-overlapping
+    Hann segments give each bin ~260 degrees of freedom (relative sd 9 %); the mean over 255
+    bins (neighbours correlated by the window, ~170 independent) has sd ~0.7 %: 3 % is 4 sd."""
+    from inertia_cli.noise.fit import fit_recording
+    from inertia_cli.noise.psd import welch_psd
+
+    N = 2e-3
+    rec = _recording(dict(N=N), 0.2, 50.0, seed=5)  # 36 000 samples
+    run = fit_recording(rec, terms=("N",), diagnostics=True)
+    f, s = run.psd["gyro_x"]
+    f2, s2 = welch_psd(rec.channels["gyro_x"], 50.0, segment_samples=512)
+    np.testing.assert_array_equal(f, f2[1:-1])
+    np.testing.assert_allclose(s, s2[1:-1], rtol=1e-12)
+    assert s.size == 255 and np.mean(s) / N**2 == pytest.approx(1.0, abs=0.03)
+    import inertia_cli.noise.fit as fit_mod
+
+    assert not hasattr(fit_mod, "welch_psd_two_sided")
