@@ -254,6 +254,11 @@ def _table(value: Any, key: str, src: str) -> Mapping[str, Any]:
     return value
 
 
+def _align_stat_keys() -> list[str]:
+    return [f"{c}_{st}_max" for c in ALIGN_CHANNELS
+            for st in ("median_s", "p95_s", "std_deg", "mean_abs_deg", "censored_fraction")]
+
+
 def _coefficient_keys(kind: str) -> list[str]:
     return [f"{t}_max_{s}" for t in TERM_NAMES for s in COEFFICIENT_UNITS[kind][t]]
 
@@ -342,8 +347,8 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
     if "alignment" in data:
         a = _table(data["alignment"], "alignment", src)
         for key in a:
-            if key not in _ALIGNMENT_KEYS:
-                raise _unknown("alignment.", key, _ALIGNMENT_KEYS, src)
+            if key not in _ALIGNMENT_KEYS and not _ALIGN_KEY.match(key):
+                raise _unknown("alignment.", key, list(_ALIGNMENT_KEYS) + _align_stat_keys(), src)
         if "runs" in a:
             r = a["runs"]
             if isinstance(r, bool) or not isinstance(r, int) or r < 1:
@@ -358,21 +363,22 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         unseen = a.get("unseen", "bound")
         if unseen not in ("bound", "zero"):
             raise InputDataError(f"{src}: alignment.unseen must be \"bound\" or \"zero\", got {unseen!r}")
+        def limit(aligner: str, key: str, value: Any, full: str) -> AlignmentLimit:
+            m = _ALIGN_KEY.match(key)
+            if not m:
+                raise _unknown(f"alignment.{aligner}.", key, _align_stat_keys(), src)
+            v = _number(value, full, src, positive=m.group(2) != "censored_fraction")
+            if m.group(2) == "censored_fraction" and not 0.0 <= v <= 1.0:
+                raise InputDataError(f"{src}: {full} must be a fraction in [0, 1], got {value!r}")
+            return AlignmentLimit(aligner, m.group(1), m.group(2), v, full)
+
         for aligner in ALIGNERS:
-            if aligner not in a:
-                continue
-            t = _table(a[aligner], f"alignment.{aligner}", src)
-            for key, value in t.items():
-                m = _ALIGN_KEY.match(key)
-                if not m:
-                    allowed = [f"{c}_{s}_max" for c in ALIGN_CHANNELS
-                               for s in ("median_s", "p95_s", "std_deg", "mean_abs_deg", "censored_fraction")]
-                    raise _unknown(f"alignment.{aligner}.", key, allowed, src)
-                full = f"alignment.{aligner}.{key}"
-                v = _number(value, full, src, positive=m.group(2) != "censored_fraction")
-                if m.group(2) == "censored_fraction" and not 0.0 <= v <= 1.0:
-                    raise InputDataError(f"{src}: {full} must be a fraction in [0, 1], got {value!r}")
-                align_limits.append(AlignmentLimit(aligner, m.group(1), m.group(2), v, full))
+            # [alignment] statistics apply to both aligners; [alignment.<aligner>] overrides them
+            merged = {k: (v, f"alignment.{k}") for k, v in a.items() if _ALIGN_KEY.match(k)}
+            if aligner in a:
+                t = _table(a[aligner], f"alignment.{aligner}", src)
+                merged.update({k: (v, f"alignment.{aligner}.{k}") for k, v in t.items()})
+            align_limits += [limit(aligner, k, v, full) for k, (v, full) in merged.items()]
 
     outlier = 3.5
     if "lot" in data:

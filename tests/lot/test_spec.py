@@ -73,6 +73,20 @@ def test_bad_specs_name_the_key_and_the_allowed_ones(data, match) -> None:
         parse_spec(data)
 
 
+def test_alignment_limits_for_both_aligners_with_per_aligner_overrides() -> None:
+    spec = parse_spec({"alignment": {"heading_p95_s_max": 600, "heading_std_deg_max": 0.02,
+                                     "optimization": {"heading_p95_s_max": 200}}})
+    got = {(lim.aligner, lim.channel, lim.metric): (lim.maximum, lim.key) for lim in spec.alignment_limits}
+    assert got == {
+        ("two-stage", "heading", "p95_s"): (600.0, "alignment.heading_p95_s_max"),
+        ("two-stage", "heading", "std_deg"): (0.02, "alignment.heading_std_deg_max"),
+        ("optimization", "heading", "p95_s"): (200.0, "alignment.optimization.heading_p95_s_max"),
+        ("optimization", "heading", "std_deg"): (0.02, "alignment.heading_std_deg_max"),
+    }
+    with pytest.raises(InputDataError, match=r"'heading_p99_s_max'.*heading_p95_s_max"):
+        parse_spec({"alignment": {"heading_p99_s_max": 1}})
+
+
 def test_load_spec_resolves_scenario_relative_to_the_file(tmp_path) -> None:
     (tmp_path / "s.toml").write_text(
         'name = "lot A"\njudge = "ci"\n[quality]\nmin_duration_s = 600\nallow_gaps = false\n'
