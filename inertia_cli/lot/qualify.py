@@ -394,11 +394,20 @@ def lot_exit_code(sensors: Sequence[dict[str, Any]]) -> ExitCode:
 
 
 def _unique_ids(sensors: list[dict[str, Any]]) -> None:
-    counts: dict[str, int] = {}
+    """Make sensor ids unique: a shared id gets the file name (without suffix), then the path."""
+    def dupes() -> set[str]:
+        seen: dict[str, int] = {}
+        for s in sensors:
+            seen[s["id"]] = seen.get(s["id"], 0) + 1
+        return {k for k, n in seen.items() if n > 1}
+
+    shared = dupes()
     for s in sensors:
-        counts[s["id"]] = counts.get(s["id"], 0) + 1
+        if s["id"] in shared and s["id"] != _sensor_id_from_path(s["file"]):
+            s["id"] = f"{s['id']} [{_sensor_id_from_path(s['file'])}]"
+    shared = dupes()
     for s in sensors:
-        if counts[s["id"]] > 1:
+        if s["id"] in shared:
             s["id"] = f"{s['id']} ({s['file']})"
 
 

@@ -67,3 +67,12 @@ def test_atomic_output_dir_refuses_replaces_and_cleans_up(tmp_path) -> None:
     with atomic_output_dir(tmp_path / "empty") as tmp:  # an empty folder may be filled
         (tmp / "c.txt").write_text("3")
     assert (tmp_path / "empty" / "c.txt").exists()
+
+
+def test_shared_sensor_ids_are_made_unique_by_file_name_then_path() -> None:
+    from inertia_cli.lot.qualify import _unique_ids
+
+    sensors = [{"id": "IMU-1", "file": "a/x.h5"}, {"id": "IMU-1", "file": "a/y.csv.gz"},
+               {"id": "IMU-2", "file": "b/z.h5"}, {"id": "w", "file": "c/w.h5"}, {"id": "w", "file": "d/w.h5"}]
+    _unique_ids(sensors)
+    assert [s["id"] for s in sensors] == ["IMU-1 [x]", "IMU-1 [y]", "IMU-2", "w (c/w.h5)", "w (d/w.h5)"]
