@@ -472,6 +472,7 @@ def predict_cmd(
     runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
     unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
+    draws: Annotated[int, typer.Option("--draws", min=1, help="Coefficient draws from the fit's CIs (batches of runs).")] = 10,
     columns: ColumnsOpt = None,
     gyro_unit: GyroUnitOpt = None,
     accel_unit: AccelUnitOpt = None,
@@ -495,6 +496,7 @@ def predict_cmd(
     read = _read_options(columns, gyro_unit, accel_unit, rate, dataset)
     with Progress(None, "predict: Monte Carlo runs", quiet=quiet) as bar:
         doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force, unseen=unseen,
+                          draws=draws,
                           read_options={**read, "allow_gaps": allow_gaps}, command=_command_line(), progress=bar)
     _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")

@@ -318,7 +318,7 @@ def _alignment_checks(model: Any, spec: QualificationSpec, seed: int, entry: dic
         from .predict import predict_alignment
 
         prediction = predict_alignment(model, scenario=spec.alignment_scenario, runs=spec.alignment_runs, seed=seed,
-                                       unseen=spec.alignment_unseen)
+                                       unseen=spec.alignment_unseen, draws=spec.alignment_draws)
     except Exception as exc:  # noqa: BLE001
         msg = _error_text(exc)
         return [CheckResult(lim.check_id, "error", f"alignment prediction failed: {msg}", None, lim.maximum,

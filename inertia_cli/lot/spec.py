@@ -72,7 +72,7 @@ _ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(median_s|p95_s|std_deg|mean_abs
 
 _TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit")
 _QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required_channels", "max_reduced_chi2")
-_ALIGNMENT_KEYS = ("runs", "scenario", "unseen") + ALIGNERS
+_ALIGNMENT_KEYS = ("runs", "draws", "scenario", "unseen") + ALIGNERS
 _LOT_KEYS = ("outlier_threshold",)
 _FIT_KEYS = ("method",)
 _FIT_METHODS = ("weighted", "ieee-points")
@@ -147,6 +147,7 @@ class QualificationSpec:
     alignment_runs: int = 100
     alignment_scenario: Path | None = None
     alignment_unseen: str = "bound"
+    alignment_draws: int = 10
     outlier_threshold: float = 3.5
     fit_method: str = "weighted"
     source: str | None = None
@@ -189,6 +190,7 @@ class QualificationSpec:
                 "runs": self.alignment_runs,
                 "scenario": str(self.alignment_scenario) if self.alignment_scenario else None,
                 "unseen": self.alignment_unseen,
+                "draws": self.alignment_draws,
                 "limits": [
                     {"key": lim.key, "aligner": lim.aligner, "channel": lim.channel,
                      "metric": lim.metric, "max": lim.maximum}
@@ -344,16 +346,19 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
     runs = 100
     scenario: Path | None = None
     unseen = "bound"
+    draws = 10
     if "alignment" in data:
         a = _table(data["alignment"], "alignment", src)
         for key in a:
             if key not in _ALIGNMENT_KEYS and not _ALIGN_KEY.match(key):
                 raise _unknown("alignment.", key, list(_ALIGNMENT_KEYS) + _align_stat_keys(), src)
-        if "runs" in a:
-            r = a["runs"]
-            if isinstance(r, bool) or not isinstance(r, int) or r < 1:
-                raise InputDataError(f"{src}: alignment.runs must be a positive integer, got {r!r}")
-            runs = r
+        for key in ("runs", "draws"):
+            if key in a:
+                r = a[key]
+                if isinstance(r, bool) or not isinstance(r, int) or r < 1:
+                    raise InputDataError(f"{src}: alignment.{key} must be a positive integer, got {r!r}")
+        runs = a.get("runs", runs)
+        draws = a.get("draws", draws)
         if "scenario" in a:
             if not isinstance(a["scenario"], str):
                 raise InputDataError(f"{src}: alignment.scenario must be a file path, got {a['scenario']!r}")
@@ -409,6 +414,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         alignment_runs=runs,
         alignment_scenario=scenario,
         alignment_unseen=unseen,
+        alignment_draws=draws,
         outlier_threshold=outlier,
         fit_method=fit_method,
         source=source,

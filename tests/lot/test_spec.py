@@ -90,11 +90,12 @@ def test_alignment_limits_for_both_aligners_with_per_aligner_overrides() -> None
 def test_load_spec_resolves_scenario_relative_to_the_file(tmp_path) -> None:
     (tmp_path / "s.toml").write_text(
         'name = "lot A"\njudge = "ci"\n[quality]\nmin_duration_s = 600\nallow_gaps = false\n'
-        '[alignment]\nruns = 20\nscenario = "pad.toml"\n[alignment.two-stage]\nheading_p95_s_max = 600\n'
+        '[alignment]\nruns = 20\ndraws = 4\nscenario = "pad.toml"\n[alignment.two-stage]\nheading_p95_s_max = 600\n'
     )
     spec = load_spec(tmp_path / "s.toml")
     assert spec.judge == "ci" and spec.quality.min_duration_s == 600 and spec.quality.allow_gaps is False
     assert spec.alignment_scenario == tmp_path / "pad.toml" and spec.alignment_runs == 20
+    assert spec.alignment_draws == 4 and spec.alignment_unseen == "bound"
     assert spec.alignment_limits == (AlignmentLimit("two-stage", "heading", "p95_s", 600.0,
                                                     "alignment.two-stage.heading_p95_s_max"),)
     (tmp_path / "bad.toml").write_text("judge = \n")
