@@ -237,6 +237,8 @@ def test_alignment_limits_are_judged_on_the_predicted_alignment(lot_dir, tmp_pat
     assert got["alignment.two-stage.heading_median_s"] == "fail"
     assert s["alignment"]["schema"] == "inertia.alignment/1" and s["alignment"]["scenario"]["t_max_s"] == 300
     assert summary["exit_code"] == 1
+    page = api.render_report([summary])
+    assert "Predicted alignment budget" in page and 'alt="alignment error transients"' in page
 
 
 def test_scheduler_without_dask_is_a_usage_error(lot_dir, monkeypatch) -> None:
