@@ -452,22 +452,17 @@ def qualify(
 def load_results(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
     """Read the RESULTS of ``inertia report``: ``inertia.qualify/1`` or ``inertia.predict/1`` JSON
     files, or ``inertia predict`` output folders (their ``predict.json``)."""
-    import json
     from pathlib import Path
 
     from .errors import InputDataError
+    from .io.textfile import load_json
 
     docs = []
     for raw in paths:
         p = Path(raw)
         if p.is_dir():
             p = p / "predict.json"
-        try:
-            doc = json.loads(p.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise InputDataError(f"{p}: cannot read: {exc.strerror or exc}") from exc
-        except json.JSONDecodeError as exc:
-            raise InputDataError(f"{p}: not valid JSON: {exc}") from exc
+        doc = load_json(p, "results")
         schema = doc.get("schema") if isinstance(doc, dict) else None
         if schema not in ("inertia.qualify/1", "inertia.predict/1"):
             raise InputDataError(

@@ -12,7 +12,6 @@ Judging (``judge = "value"`` or ``"ci"``) is defined in :func:`judge_coefficient
 from __future__ import annotations
 
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -215,15 +214,10 @@ def load_spec(path: str | Path) -> QualificationSpec:
     InputDataError
         If the file cannot be read, is not valid TOML, or has unknown keys or bad values.
     """
+    from ..io.textfile import load_toml
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputDataError(f"{p}: cannot read the spec: {exc.strerror or exc}") from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputDataError(f"{p}: not valid TOML: {exc}") from exc
+    data = load_toml(p, "spec")
     return parse_spec(data, source=str(p), base_dir=p.parent)
 
 

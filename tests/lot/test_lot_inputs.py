@@ -76,3 +76,26 @@ def test_shared_sensor_ids_are_made_unique_by_file_name_then_path() -> None:
                {"id": "IMU-2", "file": "b/z.h5"}, {"id": "w", "file": "c/w.h5"}, {"id": "w", "file": "d/w.h5"}]
     _unique_ids(sensors)
     assert [s["id"] for s in sensors] == ["IMU-1 [x]", "IMU-1 [y]", "IMU-2", "w (c/w.h5)", "w (d/w.h5)"]
+
+
+@pytest.mark.parametrize("kind", ["binary", "directory"])
+def test_unreadable_spec_exits_3_naming_the_file(tmp_path, cli, fixtures_dir, kind) -> None:
+    spec = tmp_path / "spec.toml"
+    if kind == "binary":
+        spec.write_bytes(b"\xff\xfe\x00\x01judge")
+    else:
+        spec.mkdir()
+    rec = fixtures_dir / "recordings" / "single_axis_gyro.csv"
+    res = cli("qualify", rec, "--spec", spec, "--quiet")
+    assert res.exit_code == 3, res.stderr
+    assert str(spec) in res.stderr and "spec file" in res.stderr
+
+
+@pytest.mark.parametrize("kind", ["binary", "not json"])
+def test_unreadable_results_file_exits_3_naming_the_file(tmp_path, cli, kind) -> None:
+    results = tmp_path / "lot.json"
+    results.write_bytes(b"\xff\xfe\x00\x01{}" if kind == "binary" else b"{not json")
+    res = cli("report", results, "-o", tmp_path / "r.html")
+    assert res.exit_code == 3, res.stderr
+    assert str(results) in res.stderr and "results file" in res.stderr
+    assert not (tmp_path / "r.html").exists()
