@@ -508,7 +508,7 @@ def predict(
     import numpy as np
 
     from .io import read_recording
-    from .lot.outdir import atomic_output_dir, check_output_dir
+    from .io.output import atomic_output_dir, check_output_dir
     from .lot.predict import analyse_recording, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
     from .report.html import allan_figure, render_html, transients_figure

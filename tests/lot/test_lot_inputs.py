@@ -42,31 +42,17 @@ def test_sensor_seed_depends_on_content_and_lot_seed_only(tmp_path) -> None:
     assert 0 <= sensor_seed(7, ha) < 2**64
 
 
-def test_atomic_output_dir_refuses_replaces_and_cleans_up(tmp_path) -> None:
-    from inertia_cli.errors import OutputError
-    from inertia_cli.lot.outdir import atomic_output_dir
-
+def test_predict_output_folder_goes_through_the_shared_atomic_output_dir(tmp_path, cli) -> None:
+    # the folder logic itself is tested in tests/test_output_dir.py; here: predict uses it, so
+    # it refuses the file-system root and a non-empty folder before reading the recording
+    res = cli("predict", tmp_path / "missing.csv", "-o", "/", "--force", "--quiet")
+    assert res.exit_code == 5 and "root" in res.stderr, res.stderr
     out = tmp_path / "pred"
-    with atomic_output_dir(out) as tmp:
-        (tmp / "a.txt").write_text("1")
-        assert not out.exists()
-    assert (out / "a.txt").read_text() == "1"
-    with pytest.raises(OutputError, match="not empty"):
-        with atomic_output_dir(out):
-            pass
-    with pytest.raises(RuntimeError):
-        with atomic_output_dir(out, force=True) as tmp:
-            (tmp / "b.txt").write_text("2")
-            raise RuntimeError("boom")
-    assert sorted(p.name for p in out.iterdir()) == ["a.txt"]  # old folder untouched
-    with atomic_output_dir(out, force=True) as tmp:
-        (tmp / "b.txt").write_text("2")
-    assert sorted(p.name for p in out.iterdir()) == ["b.txt"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["pred"]  # no temporary folders left
-    (tmp_path / "empty").mkdir()
-    with atomic_output_dir(tmp_path / "empty") as tmp:  # an empty folder may be filled
-        (tmp / "c.txt").write_text("3")
-    assert (tmp_path / "empty" / "c.txt").exists()
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    res = cli("predict", tmp_path / "missing.csv", "-o", out, "--quiet")
+    assert res.exit_code == 5 and "not empty" in res.stderr, res.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["old.txt"]
 
 
 def test_shared_sensor_ids_are_made_unique_by_file_name_then_path() -> None:
