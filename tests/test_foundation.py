@@ -106,3 +106,20 @@ def test_atomic_output_has_the_usual_file_mode(tmp_path: Path) -> None:
     finally:
         os.umask(mask)
     assert stat.S_IMODE(p.stat().st_mode) == 0o644
+
+
+def test_no_test_skips_when_one_of_our_own_modules_fails_to_import() -> None:
+    """An ImportError in ``inertia_cli`` must fail the tests loudly, not skip them: no
+    ``pytest.importorskip("inertia_cli...")`` and no module-level ``pytest.skip`` in tests/."""
+    import re
+
+    tests_dir = Path(__file__).parent
+    offenders = []
+    for path in sorted(tests_dir.rglob("*.py")):
+        if path.name == Path(__file__).name:  # this test names the patterns it looks for
+            continue
+        text = path.read_text(encoding="utf-8")
+        for lineno, line in enumerate(text.splitlines(), 1):
+            if re.search(r"importorskip\(\s*['\"]inertia_cli", line) or "allow_module_level=True" in line:
+                offenders.append(f"{path.relative_to(tests_dir)}:{lineno}: {line.strip()}")
+    assert offenders == []

@@ -20,10 +20,6 @@ import pytest
 
 from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS
 
-pytest.importorskip("inertia_cli.noise.synth", reason="needs the synthesizer (issue 4)")
-if not hasattr(pytest.importorskip("inertia_cli.noise.fit", reason="needs the fit (issue 4)"), "fit_noise_model"):
-    pytest.skip("needs inertia_cli.noise.fit.fit_noise_model (issue 4)", allow_module_level=True)
-pytest.importorskip("inertia_cli.ins.simulate", reason="needs the aligners (issue 5)")
 
 RUNS = 30
 GYRO_N = 5e-4 * DEG_TO_RAD / RTHOUR_TO_RTS  # a navigation-grade FOG (alignment design note s. 7)

@@ -23,9 +23,6 @@ import pytest
 
 from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS, UG_TO_M_S2
 
-pytest.importorskip("inertia_cli.noise.synth", reason="needs the synthesizer (issue 4)")
-if not hasattr(pytest.importorskip("inertia_cli.noise.fit", reason="needs the fit (issue 4)"), "fit_noise_model"):
-    pytest.skip("needs inertia_cli.noise.fit.fit_noise_model (issue 4)", allow_module_level=True)
 
 SPEC = """
 name = "test lot"
@@ -222,7 +219,6 @@ def test_html_report_is_self_contained_and_lists_every_sensor(summary) -> None:
 def test_alignment_limits_are_judged_on_the_predicted_alignment(lot_dir, tmp_path) -> None:
     """A spec with alignment limits runs the prediction per sensor: a generous limit passes,
     an impossible one (heading aligned in 1 s) fails, and the result is in the summary."""
-    pytest.importorskip("inertia_cli.ins.simulate", reason="needs the aligners (issue 5)")
     from inertia_cli import api
 
     (tmp_path / "short.toml").write_text("[run]\nt_max_s = 300\n")
