@@ -511,7 +511,7 @@ def predict(
     from .io.output import atomic_output_dir, check_output_dir
     from .lot.predict import analyse_recording, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
-    from .report.html import allan_figure, render_html, transients_figure
+    from .report.html import allan_png, render_html, transients_figure
     from .report.json import dumps_json
 
     check_output_dir(outdir, force=force)
@@ -535,7 +535,7 @@ def predict(
         (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
         (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
         (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
-        png = allan_figure(sensor["allan"], sensor["model"])
+        png = allan_png(sensor["allan"], sensor["model"])
         if png is not None:
             (tmp / "allan.png").write_bytes(png)
         png = transients_figure(sensor["transients"])

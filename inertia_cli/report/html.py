@@ -20,7 +20,7 @@ from typing import Any
 
 from ..lot.spec import display_unit
 
-__all__ = ["allan_figure", "png_bytes", "render_html", "transients_figure"]
+__all__ = ["allan_png", "png_bytes", "render_html", "transients_figure"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:2em auto;max-width:1100px;
@@ -100,57 +100,26 @@ def _figure(width: float = 7.0, height: float = 4.0) -> tuple[Any, Any]:
 # =========================================================================================
 
 
-def allan_figure(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> bytes | None:
-    """PNG with one panel per sensor kind: measured Allan deviation with its CI band, the fitted
-    model (fitted and given terms, solid) and, where terms are only bounded, the model with them
-    at their 95 % upper bounds (dotted).
+def allan_png(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> bytes | None:
+    """PNG of :func:`inertia_cli.report.allan_plot.allan_figure`: the measured Allan deviation
+    with its CI per sensor kind, the fitted model (fitted and given terms, solid) and, where
+    terms are only bounded, the model with them at their 95 % upper bounds (dotted).
 
     ``allan`` is an ``inertia.allan/1`` dict, ``model`` an ``inertia.noise-model/1`` dict (the
     curves are the model's closed-form AVAR, :meth:`~inertia_cli.noise.model.ChannelNoise.avar`).
+    None when there are no curves.
     """
     if not allan or not allan.get("channels"):
         return None
-    import numpy as np
+    from .allan_plot import allan_figure
 
-    noise_model = seen = None
-    if model:
-        from ..lot.predict import drop_unseen
-        from ..noise.model import NoiseModel
-
-        noise_model = NoiseModel.from_dict(model)
-        seen = drop_unseen(noise_model)[0]
-    kinds = [k for k in ("gyro", "accel") if any(n.startswith(k) for n in allan["channels"])]
-    fig, _ = _figure(5.5 * len(kinds), 4.0)
-    fig.clf()
-    axs = fig.subplots(1, len(kinds), squeeze=False)[0]
-    for ax, kind in zip(axs, kinds):
-        chans = {n: c for n, c in allan["channels"].items() if n.startswith(kind)}
-        for i, (name, c) in enumerate(chans.items()):
-            color = f"C{i}"
-            tau = np.asarray(c["tau_s"], dtype=float)
-            dev = np.asarray(c["dev"], dtype=float)
-            if c.get("dev_lo") is not None and c.get("dev_hi") is not None:
-                lo = np.asarray([np.nan if v is None else v for v in c["dev_lo"]], dtype=float)
-                hi = np.asarray([np.nan if v is None else v for v in c["dev_hi"]], dtype=float)
-                ax.fill_between(tau, lo, hi, color=color, alpha=0.2, lw=0)
-            ax.loglog(tau, dev, "o", ms=3, color=color, label=f"{name}")
-            if noise_model is not None and seen is not None and name in noise_model.channels:
-                t = np.geomspace(tau.min(), tau.max(), 200)
-                ax.loglog(t, np.sqrt(seen.channels[name].avar(t)), "-", color=color, lw=1)
-                if any(x.status == "upper-bound" for x in noise_model.channels[name].terms.values()):
-                    ax.loglog(t, np.sqrt(noise_model.channels[name].avar(t)), ":", color=color, lw=0.8)
-        ax.set_xlabel("averaging time tau [s]")
-        ax.set_ylabel(f"Allan deviation [{next(iter(chans.values())).get('unit', '')}]")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-        ax.set_title(f"{kind}", fontsize=9)
-    fig.suptitle("measured (dots, CI band); fitted terms (solid); unseen terms at their 95 % upper bounds (dotted)",
-                 fontsize=8)
-    return png_bytes(fig)
+    title = ("measured (dots, CI bars); fitted terms (solid); unseen terms at their 95 % upper bounds (dotted)"
+             if model else None)
+    return png_bytes(allan_figure(allan, model or None, title=title))
 
 
 def _allan_plot(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> str:
-    png = allan_figure(allan, model)
+    png = allan_png(allan, model)
     if png is None:
         return '<p class="note">No Allan deviation curves in the results.</p>'
     return _img(png, "Allan deviation")
