@@ -508,7 +508,7 @@ def qualify_cmd(
     inputs: Annotated[list[str], typer.Argument(help="Recordings: files, folders (searched for readable recordings) or globs.")],
     spec: Annotated[Path, typer.Option("--spec", help="Qualification spec (TOML, docs/lot.md).")],
     junit: Annotated[Optional[Path], typer.Option("--junit", help="Write JUnit XML (one test case per sensor and check).")] = None,
-    json_file: Annotated[Optional[str], typer.Option("--json", metavar="FILE", help="Write the full summary (inertia.qualify/1) to FILE; '-' for stdout.")] = None,
+    json_file: Annotated[Optional[str], typer.Option("--json", metavar="FILE", help="Write the full summary (inertia.qualify/1) to FILE; '-' for stdout (as --json of the other commands, instead of the text table).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Write the self-contained HTML report.")] = None,
     workers: Annotated[Optional[int], typer.Option("--workers", min=1, help="Local worker processes (default: all cores).")] = None,
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,

@@ -246,3 +246,17 @@ def test_scheduler_without_dask_is_a_usage_error(lot_dir, monkeypatch) -> None:
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
     with pytest.raises(UsageError, match=r"dask"):
         api.qualify([lot_dir / "s00.h5"], lot_dir / "spec.toml", seed=1, scheduler="tcp://127.0.0.1:1")
+
+
+def test_json_dash_prints_only_the_summary_on_stdout(tmp_path, cli, monkeypatch) -> None:
+    """`--json FILE` writes a file; `--json -` prints the summary JSON on stdout like every other
+    command's `--json` (nothing else on stdout, no file called '-'), and --help says so."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a.csv").write_text("garbage\n")
+    (tmp_path / "spec.toml").write_text(SPEC)
+    r = cli("qualify", "a.csv", "--spec", "spec.toml", "--workers", "1", "--seed", "3", "--json", "-")
+    doc = json.loads(r.stdout)  # the whole of stdout is one JSON document
+    assert r.exit_code == 3 and doc["schema"] == "inertia.qualify/1" and doc["seed"] == 3
+    assert not (tmp_path / "-").exists()
+    h = cli("qualify", "--help")
+    assert h.exit_code == 0 and "'-' for stdout" in " ".join(h.stdout.split())
