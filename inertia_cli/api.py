@@ -6,12 +6,19 @@ explicit ``numpy.random.Generator`` (keyword ``rng``) or an integer ``seed``.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-if TYPE_CHECKING:  # pragma: no cover - typing only; the API imports numpy lazily
+from .io.summary import IngestResult, RecordingSummary
+
+if TYPE_CHECKING:  # pragma: no cover - typing only; the API imports numpy, scipy etc. lazily
+    from .ins.reproduce import PaperReproduction
+    from .ins.scenario import Scenario
+    from .ins.simulate import AlignmentResult
     from .model import Recording
     from .noise.allan import AllanResult
+    from .noise.synth import SynthResult
 
 __all__: list[str] = []
 
@@ -19,29 +26,23 @@ __all__: list[str] = []
 # ingest / info (issue 2)
 # =========================================================================================
 
-from collections.abc import Mapping as _Mapping  # noqa: E402
-from os import PathLike as _PathLike  # noqa: E402
-from pathlib import Path as _Path  # noqa: E402
-
-from .io.summary import IngestResult, RecordingSummary  # noqa: E402
-
 __all__ += ["ingest", "info", "IngestResult", "RecordingSummary"]
 
 
-def _stream(path: str | _PathLike[str], **read_options: object):  # type: ignore[no-untyped-def]
+def _stream(path: str | os.PathLike[str], **read_options: object):  # type: ignore[no-untyped-def]
     from .io.reader import RecordingStream
 
     return RecordingStream(path, **read_options)  # type: ignore[arg-type]
 
 
 def info(
-    path: str | _PathLike[str],
+    path: str | os.PathLike[str],
     *,
-    columns: _Mapping[str, str] | str | None = None,
+    columns: Mapping[str, str] | str | None = None,
     gyro_unit: str | None = None,
     accel_unit: str | None = None,
     rate_hz: float | None = None,
-    datasets: _Mapping[str, str] | str | None = None,
+    datasets: Mapping[str, str] | str | None = None,
     allow_gaps: bool = False,
     quiet: bool = True,
 ) -> RecordingSummary:
@@ -61,14 +62,14 @@ def info(
 
 
 def ingest(
-    path: str | _PathLike[str],
-    output: str | _PathLike[str],
+    path: str | os.PathLike[str],
+    output: str | os.PathLike[str],
     *,
-    columns: _Mapping[str, str] | str | None = None,
+    columns: Mapping[str, str] | str | None = None,
     gyro_unit: str | None = None,
     accel_unit: str | None = None,
     rate_hz: float | None = None,
-    datasets: _Mapping[str, str] | str | None = None,
+    datasets: Mapping[str, str] | str | None = None,
     allow_gaps: bool = False,
     force: bool = False,
     quiet: bool = True,
@@ -91,7 +92,7 @@ def ingest(
             for t, vals in st:
                 w.append(t, vals)
             res = st.finish()
-    return IngestResult(_Path(output), summarize(path, st.format, res, st.meta))
+    return IngestResult(Path(output), summarize(path, st.format, res, st.meta))
 
 
 # =========================================================================================
@@ -181,9 +182,6 @@ __all__ += ["allan", "psd"]
 
 # ---- synth (issue 4, part A) --------------------------------------------------------------
 
-if TYPE_CHECKING:  # pragma: no cover - imported lazily: scipy.signal is heavy at CLI start-up
-    from .noise.synth import SynthResult
-
 __all__ += ["synth"]
 
 
@@ -192,12 +190,12 @@ def synth(
     *,
     duration_s: float,
     sample_rate_hz: float | None = None,
-    output: str | _PathLike[str] | None = None,
+    output: str | os.PathLike[str] | None = None,
     seed: int | None = None,
     lat_rad: float | None = None,
     noise_only: bool = False,
     color: str | None = None,
-    level: float | _Mapping[str, float] | None = None,
+    level: float | Mapping[str, float] | None = None,
     channels: list[str] | tuple[str, ...] | None = None,
     force: bool = False,
     quiet: bool = True,
@@ -285,7 +283,7 @@ __all__ += ["fit", "export"]
 
 
 def fit(
-    recording: Recording | str | _PathLike[str],
+    recording: Recording | str | os.PathLike[str],
     *,
     method: str = "weighted",
     gauss_markov: int = 0,
@@ -295,11 +293,11 @@ def fit(
     ci: str = "covariance",
     n_boot: int = 100,
     seed: int | None = None,
-    columns: _Mapping[str, str] | str | None = None,
+    columns: Mapping[str, str] | str | None = None,
     gyro_unit: str | None = None,
     accel_unit: str | None = None,
     rate_hz: float | None = None,
-    datasets: _Mapping[str, str] | str | None = None,
+    datasets: Mapping[str, str] | str | None = None,
     allow_gaps: bool = False,
     quiet: bool = True,
 ) -> Any:
@@ -341,8 +339,8 @@ def fit(
     return run
 
 
-def export(model: Any, fmt: str, path: str | _PathLike[str], *, force: bool = False, axis: str = "worst",
-           update_rate_hz: float | None = None) -> _Path:
+def export(model: Any, fmt: str, path: str | os.PathLike[str], *, force: bool = False, axis: str = "worst",
+           update_rate_hz: float | None = None) -> Path:
     """Write a NoiseModel (or a noise-model JSON path) for Kalibr, OpenVINS, MATLAB or as CSV.
 
     See :mod:`inertia_cli.noise.export` for the conventions of each format.
@@ -357,21 +355,13 @@ def export(model: Any, fmt: str, path: str | _PathLike[str], *, force: bool = Fa
 # =========================================================================================
 # align / reproduce (issue 5)
 # =========================================================================================
-import os as _os_align  # noqa: E402 - kept inside this section to avoid merge conflicts
-from typing import TYPE_CHECKING as _TC_ALIGN, Any as _AnyA  # noqa: E402
-
-if _TC_ALIGN:  # pragma: no cover
-    from .ins.reproduce import PaperReproduction
-    from .ins.scenario import Scenario
-    from .ins.simulate import AlignmentResult
-
 
 def align(
-    scenario: "Scenario | str | _os_align.PathLike[str] | None" = None,
+    scenario: "Scenario | str | os.PathLike[str] | None" = None,
     *,
-    noise_model_path: "str | _os_align.PathLike[str] | None" = None,
-    progress: "_AnyA" = None,
-    **overrides: "_AnyA",
+    noise_model_path: "str | os.PathLike[str] | None" = None,
+    progress: "Any" = None,
+    **overrides: "Any",
 ) -> "AlignmentResult":
     """Simulate platform-INS alignment (``inertia align``); returns an :class:`AlignmentResult`.
 
@@ -405,7 +395,7 @@ def align(
     return simulate_alignment(sc, progress=progress)
 
 
-def reproduce_paper(*, runs: int = 30, seed: int | None = None, progress: "_AnyA" = None) -> "PaperReproduction":
+def reproduce_paper(*, runs: int = 30, seed: int | None = None, progress: "Any" = None) -> "PaperReproduction":
     """Run the paper's set-up (no noise and the five colours) through both aligners."""
     from .ins.reproduce import reproduce_paper as _run
 
@@ -452,8 +442,6 @@ def qualify(
 def load_results(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
     """Read the RESULTS of ``inertia report``: ``inertia.qualify/1`` or ``inertia.predict/1`` JSON
     files, or ``inertia predict`` output folders (their ``predict.json``)."""
-    from pathlib import Path
-
     from .errors import InputDataError
     from .io.textfile import load_json
 
@@ -521,7 +509,6 @@ def predict(
     allan, model = analyse_recording(rec, rng=fit_rng)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
                              unseen=unseen, progress=progress, **({} if draws is None else {"draws": draws}))
-    from pathlib import Path
 
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
               "sha256": file_sha256(recording), "seed": seed, "status": None, "checks": [],

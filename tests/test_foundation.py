@@ -123,3 +123,20 @@ def test_no_test_skips_when_one_of_our_own_modules_fails_to_import() -> None:
             if re.search(r"importorskip\(\s*['\"]inertia_cli", line) or "allow_module_level=True" in line:
                 offenders.append(f"{path.relative_to(tests_dir)}:{lineno}: {line.strip()}")
     assert offenders == []
+
+
+def test_api_imports_are_one_block_at_the_top() -> None:
+    """inertia_cli/api.py: every module-level import sits in the block at the top (heavy
+    imports stay lazy inside the functions); no section-local aliased re-imports."""
+    import ast
+
+    import inertia_cli.api as api_mod
+
+    tree = ast.parse(Path(api_mod.__file__).read_text(encoding="utf-8"))
+    body = tree.body[1:] if isinstance(tree.body[0], ast.Expr) else tree.body  # docstring
+    first_other = next(i for i, node in enumerate(body)
+                       if not isinstance(node, (ast.Import, ast.ImportFrom, ast.If)))
+    late = [node.lineno for node in body[first_other:]
+            if isinstance(node, (ast.Import, ast.ImportFrom))
+            or (isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test))]
+    assert late == [], f"module-level imports after the top block at lines {late}"
