@@ -472,7 +472,7 @@ def predict_cmd(
     runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
     unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
-    draws: Annotated[int, typer.Option("--draws", min=1, help="Coefficient draws from the fit's CIs (batches of runs).")] = 10,
+    draws: Annotated[Optional[int], typer.Option("--draws", min=1, help="Coefficient draws from the fit's CIs (default: one per run; K: K models, each shared by a group of runs).")] = None,
     columns: ColumnsOpt = None,
     gyro_unit: GyroUnitOpt = None,
     accel_unit: AccelUnitOpt = None,

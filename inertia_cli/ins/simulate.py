@@ -5,16 +5,24 @@ stream ``SeedSequence(seed).spawn(runs)[r]``, split into a sensor-noise stream a
 actuator stream; the same noise realisation drives both aligners of a run (common random
 numbers), so the paired comparison has low variance and results do not depend on the batch
 size.
+
+Per-run noise models (``noise_models=``, one NoiseModel per run) replace the scenario's noise:
+run r's sensor noise is :func:`~inertia_cli.noise.synth.synthesize_channel` of run r's model
+on run r's own noise stream, exactly as the single-model path synthesizes it (which already
+synthesizes run by run), so run r of a per-run call equals run r of a single-model call with
+model r and the same seed, bit for bit, and the aligners stay one vectorised walk over all runs.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from collections.abc import Sequence
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import UsageError
 from ..units import RAD_TO_DEG
 from .earth import Site
 from .metrics import TimeSummary, alignment_times, heading_information_limit_rad, summarize_times, total_std, window_stats
@@ -181,7 +189,11 @@ class AlignmentResult:
 
 
 # ----------------------------------------------------------------------------------------
-def _white_gyro_n(sc: Scenario) -> float:
+def _white_gyro_n(sc: Scenario, noise_models: Sequence[Any] | None = None) -> float:
+    if noise_models is not None:
+        # RMS over runs: the pooled white-noise heading variance is linear in N^2
+        n_r = [float(m.channels["gyro_x"].value("N")) if "gyro_x" in m.channels else 0.0 for m in noise_models]
+        return float(np.sqrt(np.mean(np.square(n_r))))
     nz = sc.noise
     if nz.kind == "color" and nz.color == "white":
         from ..noise.synth import color_coefficients  # the synthesizer's own level -> N relation
@@ -193,9 +205,15 @@ def _white_gyro_n(sc: Scenario) -> float:
     return 0.0
 
 
-def _run_noise(sc: Scenario, rng: np.random.Generator, n: int) -> tuple[Array, Array]:
-    """Noise of one run: gyro (n, 3) [rad/s], accel (n, 3) [m/s^2] (six independent series)."""
+def _run_noise(sc: Scenario, rng: np.random.Generator, n: int, model: Any = None) -> tuple[Array, Array]:
+    """Noise of one run: gyro (n, 3) [rad/s], accel (n, 3) [m/s^2] (six independent series).
+
+    ``model`` (a NoiseModel) replaces the scenario's noise for this run (per-run models)."""
     nz = sc.noise
+    if model is not None:
+        from dataclasses import replace
+
+        nz = replace(nz, kind="model", model=model)
     fs = sc.sample_rate_hz
     gyro = np.zeros((n, 3))
     accel = np.zeros((n, 3))
@@ -230,6 +248,7 @@ def simulate_alignment(
     seed: int | None = None,
     rng: np.random.Generator | None = None,
     progress: _Advance | None = None,
+    noise_models: Sequence[Any] | None = None,
 ) -> AlignmentResult:
     """Simulate the scenario's aligners over ``scenario.runs`` Monte Carlo runs.
 
@@ -243,6 +262,11 @@ def simulate_alignment(
         Used only to draw the root seed when no seed is given.
     progress : object with ``advance(k)``, optional
         Advanced by the number of runs finished.
+    noise_models : sequence of NoiseModel, optional
+        One model per run (length ``scenario.runs``): run r's sensor noise is synthesized from
+        ``noise_models[r]`` instead of the scenario's noise (``scenario.noise.include_model_bias``
+        still applies). Run r equals run r of a single-model call with ``noise_models[r]`` and
+        the same seed. The information limit then uses the RMS over runs of the east gyro N.
 
     Returns
     -------
@@ -259,7 +283,13 @@ def simulate_alignment(
     time_s = np.arange(n + 1) * dt
     stride = max(1, int(round(HISTORY_STEP_S / dt)))
     run_ss = np.random.SeedSequence(seed).spawn(sc.runs)
-    noisy = sc.noise.kind != "none"
+    if noise_models is not None:
+        noise_models = list(noise_models)
+        if len(noise_models) != sc.runs:
+            raise UsageError(f"noise_models: expected one model per run ({sc.runs}), got {len(noise_models)}")
+        if not all(hasattr(m, "channels") for m in noise_models):
+            raise UsageError("noise_models: expected a sequence of NoiseModel")
+    noisy = sc.noise.kind != "none" or noise_models is not None
     bytes_per_run = (n + 1) * (48 + 48 + (48 + 48 if noisy else 0))
     batch = max(1, min(sc.runs, int(_BATCH_BYTES // bytes_per_run)))
     n_cyc = max_cycles(sc.optimization, sc.t_max_s)
@@ -275,7 +305,8 @@ def simulate_alignment(
             gyro_n = np.empty((n, r, 3))
             accel_n = np.empty((n, r, 3))
             for i, (noise_ss, _) in enumerate(streams):
-                gyro_n[:, i], accel_n[:, i] = _run_noise(sc, np.random.default_rng(noise_ss), n)
+                model = noise_models[b0 + i] if noise_models is not None else None
+                gyro_n[:, i], accel_n[:, i] = _run_noise(sc, np.random.default_rng(noise_ss), n, model)
         c0 = np.broadcast_to(dcm_from_angles(np.asarray(sc.initial_rad)), (r, 3, 3)).copy()
         if "two-stage" in parts:
             tr = run_two_stage(c0, site, sc.sensors, sc.two_stage, dt_s=dt, n_steps=n,
@@ -302,4 +333,4 @@ def simulate_alignment(
             extra={k: np.concatenate(v) for k, v in extras[name].items()},
         )
     return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=time_s[::stride],
-                           white_gyro_n_rad_rt_s=_white_gyro_n(sc))
+                           white_gyro_n_rad_rt_s=_white_gyro_n(sc, noise_models))

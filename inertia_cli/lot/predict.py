@@ -25,7 +25,7 @@ into a Monte Carlo prediction of both aligners (team
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -194,10 +194,11 @@ class Prediction:
     transients: dict[str, Any] | None = None
 
 
-#: Number of coefficient draws (batches) when propagating the fit's uncertainty: the aligner
-#: simulator takes one noise model per call, so runs are split into this many batches, each with
-#: its own drawn model (module notes); the per-run outcomes of all batches are pooled.
-UNCERTAINTY_DRAWS = 10
+#: Default number of coefficient draws when propagating the fit's uncertainty: ``None`` = one
+#: drawn model per Monte Carlo run (``simulate_alignment(noise_models=...)``). An integer K
+#: draws K models and gives each to a contiguous group of about runs / K runs (``--draws K``),
+#: still in one simulation.
+UNCERTAINTY_DRAWS: int | None = None
 #: Monte Carlo runs of each single-term re-run of the heading attribution (at most ``runs``).
 ATTRIBUTION_RUNS = 20
 
@@ -222,22 +223,6 @@ def _with_model(sc: Any, model: Any, runs: int) -> Any:
     return replace(sc, noise=noise, runs=int(runs))
 
 
-def _pool(results: Sequence[Any], sc: Any, seed: int) -> Any:
-    """One AlignmentResult from several (runs concatenated in order)."""
-    from ..ins.simulate import AlignerResult, AlignmentResult
-
-    aligners = {}
-    for name in results[0].aligners:
-        parts = [r.aligners[name] for r in results]
-        cat = lambda attr: np.concatenate([getattr(p, attr) for p in parts])  # noqa: E731
-        extra = {k: np.concatenate([p.extra[k] for p in parts]) for k in parts[0].extra}
-        aligners[name] = AlignerResult(name=name, t_align_s=cat("t_align_s"), censored=cat("censored"),
-                                       final_error_rad=cat("final_error_rad"), window_mean_rad=cat("window_mean_rad"),
-                                       window_std_rad=cat("window_std_rad"), history_rad=cat("history_rad"), extra=extra)
-    return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=results[0].history_time_s,
-                           white_gyro_n_rad_rt_s=results[0].white_gyro_n_rad_rt_s)
-
-
 def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
     """Median and 5 / 95 % envelopes of the error transients [deg], every ``step_s`` seconds."""
     from ..ins.simulate import CHANNELS
@@ -256,7 +241,7 @@ def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
 
 def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, runs: int = 100, seed: int,
                       propagate_uncertainty: bool = True, attribute: bool = False,
-                      draws: int = UNCERTAINTY_DRAWS, unseen: str = "bound", progress: Any = None) -> Prediction:
+                      draws: int | None = UNCERTAINTY_DRAWS, unseen: str = "bound", progress: Any = None) -> Prediction:
     """Monte Carlo prediction of both aligners driven by noise from a fitted ``model``.
 
     Parameters
@@ -270,13 +255,15 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     runs : int
         Monte Carlo runs (overrides the scenario's).
     seed : int
-        Root seed; the batch seeds and coefficient draws are spawned from it.
+        Root seed; the simulation seed and coefficient draws are spawned from it.
     propagate_uncertainty : bool
-        Draw each batch's coefficients from their CIs (module notes); else use the fit as is.
+        Draw each run's coefficients from their CIs (module notes); else use the fit as is.
     attribute : bool
         Also attribute the heading error to the noise terms (:func:`heading_contributions`).
-    draws : int
-        Number of coefficient draws (batches), at most ``runs``.
+    draws : int or None
+        ``None`` (default): one drawn model per run. An integer K (at most ``runs``): K drawn
+        models, each shared by a contiguous group of runs (sizes differ by at most one); one
+        simulation either way.
     unseen : "bound" or "zero"
         Terms the record cannot see (``upper-bound``): kept at their 95 % upper bound
         (conservative, default) or ignored (optimistic). Either way a note says which.
@@ -300,26 +287,29 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
             notes.append(f"terms the record cannot see ({', '.join(bounded)}) are taken at their 95 % upper "
                          "bounds (unseen = bound, conservative); record longer to resolve them, or use "
                          "--unseen zero for the optimistic case")
-    draw_ss, batch_ss, attr_ss = np.random.SeedSequence(int(seed)).spawn(3)
-    if propagate_uncertainty:
-        n_draws = max(1, min(int(draws), int(runs)))
-        models = draw_models(full, n_draws, rng=np.random.default_rng(draw_ss))
-        notes.append(f"coefficient uncertainty propagated: {n_draws} models drawn from the 68 % CIs, "
-                     f"{runs} runs split over them (docs/lot.md)")
-    else:
-        n_draws, models = 1, [full]
-    sizes = [runs // n_draws + (1 if i < runs % n_draws else 0) for i in range(n_draws)]
-    seeds = [int(s.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)) for s in batch_ss.spawn(n_draws)]
-    parts = [simulate_alignment(_with_model(sc0, m, k), seed=sd, progress=progress)
-             for m, k, sd in zip(models, sizes, seeds) if k > 0]
+    draw_ss, sim_ss, attr_ss = np.random.SeedSequence(int(seed)).spawn(3)
+    runs = int(runs)
+    sim_seed = int(sim_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
     sc = _with_model(sc0, full, runs)
-    pooled = _pool(parts, sc, seed) if len(parts) > 1 else parts[0]
-    alignment = pooled.to_dict()
+    if propagate_uncertainty:
+        n_draws = runs if draws is None else max(1, min(int(draws), runs))
+        models = draw_models(full, n_draws, rng=np.random.default_rng(draw_ss))
+        sizes = [runs // n_draws + (1 if i < runs % n_draws else 0) for i in range(n_draws)]
+        per_run = [m for m, k in zip(models, sizes) for _ in range(k)]
+        notes.append(f"coefficient uncertainty propagated: {n_draws} models drawn from the 68 % CIs"
+                     + (", one per run" if n_draws == runs else f", each shared by about {runs // n_draws} runs")
+                     + " (docs/lot.md)")
+        result = simulate_alignment(sc, seed=sim_seed, progress=progress, noise_models=per_run)
+    else:
+        n_draws, sizes = 1, [runs]
+        result = simulate_alignment(sc, seed=sim_seed, progress=progress)
+    alignment = result.to_dict()
     alignment["scenario"]["seed"] = int(seed)
-    alignment["uncertainty"] = {"propagated": bool(propagate_uncertainty), "draws": n_draws, "batch_runs": sizes,
-                                "batch_seeds": seeds}
+    per_run_draws = bool(propagate_uncertainty and n_draws == runs)
+    alignment["uncertainty"] = {"propagated": bool(propagate_uncertainty), "draws": n_draws, "per_run": per_run_draws,
+                                "batch_runs": None if per_run_draws else sizes, "simulation_seed": sim_seed}
     pred = Prediction(alignment=alignment, model=full, notes=notes)
-    pred.transients = transients_summary(pooled)
+    pred.transients = transients_summary(result)
     if attribute:
         attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
         pred.contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed,

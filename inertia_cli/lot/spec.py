@@ -146,7 +146,7 @@ class QualificationSpec:
     alignment_runs: int = 100
     alignment_scenario: Path | None = None
     alignment_unseen: str = "bound"
-    alignment_draws: int = 10
+    alignment_draws: int | None = None  # None: one drawn model per run
     outlier_threshold: float = 3.5
     fit_method: str = "weighted"
     source: str | None = None
@@ -340,7 +340,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
     runs = 100
     scenario: Path | None = None
     unseen = "bound"
-    draws = 10
+    draws: int | None = None
     if "alignment" in data:
         a = _table(data["alignment"], "alignment", src)
         for key in a:
