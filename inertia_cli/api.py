@@ -502,7 +502,8 @@ def predict(
     from .report.html import allan_png, render_html, transients_figure
     from .report.json import dumps_json
 
-    check_output_dir(outdir, force=force)
+    inputs = [x for x in (recording, scenario) if isinstance(x, (str, os.PathLike))]
+    check_output_dir(outdir, force=force, inputs=inputs)
     seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
     rec = read_recording(recording, quiet=True, **(read_options or {}))
     fit_rng, align_seed = job_streams(seed)
@@ -518,7 +519,7 @@ def predict(
            "command": command, "seed": seed, "runs": runs, "unseen": unseen,
            "scenario": os.fspath(scenario) if scenario is not None else None,
            "sensor": sensor, "contributions": pred.contributions}
-    with atomic_output_dir(outdir, force=force) as tmp:
+    with atomic_output_dir(outdir, force=force, inputs=inputs) as tmp:
         (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
         (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
         (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")

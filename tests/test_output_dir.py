@@ -9,11 +9,12 @@ import os
 import pytest
 
 from inertia_cli.errors import OutputError
-from inertia_cli.io.output import atomic_output_dir, check_output_dir
+from inertia_cli.io.output import MANIFEST_NAME, atomic_output_dir, check_output_dir
 
 
 def _entries(folder) -> list[str]:
-    return sorted(p.name for p in folder.iterdir())
+    """The entries of ``folder`` other than the manifest atomic_output_dir leaves."""
+    return sorted(p.name for p in folder.iterdir() if p.name != MANIFEST_NAME)
 
 
 def test_new_folder_appears_only_on_success(tmp_path) -> None:
@@ -22,6 +23,7 @@ def test_new_folder_appears_only_on_success(tmp_path) -> None:
         (tmp / "a.txt").write_text("1")
         assert not out.exists() and tmp.parent == tmp_path
     assert _entries(out) == ["a.txt"] and _entries(tmp_path) == ["res"]
+    assert (out / MANIFEST_NAME).is_file()
     umask = os.umask(0)
     os.umask(umask)
     assert out.stat().st_mode & 0o777 == 0o777 & ~umask  # an ordinary folder, not mkdtemp's 0700
@@ -38,8 +40,8 @@ def test_failure_leaves_nothing(tmp_path) -> None:
 
 def test_non_empty_folder_refused_without_force_and_replaced_with_it(tmp_path) -> None:
     out = tmp_path / "res"
-    out.mkdir()
-    (out / "old.txt").write_text("old")
+    with atomic_output_dir(out) as tmp:
+        (tmp / "old.txt").write_text("old")
     with pytest.raises(OutputError, match="not empty; use --force"):
         check_output_dir(out)
     with pytest.raises(OutputError, match="not empty"):
@@ -53,6 +55,37 @@ def test_non_empty_folder_refused_without_force_and_replaced_with_it(tmp_path) -
     with atomic_output_dir(out, force=True) as tmp:
         (tmp / "new.txt").write_text("new")
     assert _entries(out) == ["new.txt"] and _entries(tmp_path) == ["res"]
+
+
+def test_force_never_replaces_a_folder_inertia_did_not_write(tmp_path) -> None:
+    # issue 14, defect 1: --force on a folder of someone else's files deleted them (a thesis.tex)
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("years of work")
+    with pytest.raises(OutputError, match=r"not written by inertia.*thesis\.tex"):
+        with atomic_output_dir(out, force=True):
+            pytest.fail("the block must not run")
+    assert (out / "thesis.tex").read_text() == "years of work"
+    # a folder inertia wrote, into which the user then put a file of their own: refused, naming it
+    res = tmp_path / "res"
+    with atomic_output_dir(res) as tmp:
+        (tmp / "a.txt").write_text("1")
+    (res / "notes.md").write_text("mine")
+    with pytest.raises(OutputError, match=r"did not write: notes\.md"):
+        check_output_dir(res, force=True)
+    assert sorted(_entries(res)) == ["a.txt", "notes.md"]
+
+
+def test_folder_holding_an_input_is_refused_even_when_ours(tmp_path) -> None:
+    # issue 14, defect 1: `predict rec.csv -o . --force` deleted rec.csv
+    res = tmp_path / "res"
+    with atomic_output_dir(res) as tmp:
+        (tmp / "rec.csv").write_text("t,x\n")
+    for inp in (res / "rec.csv", res, res / "sub" / "deeper.csv"):
+        with pytest.raises(OutputError, match="holds the input"):
+            check_output_dir(res, force=True, inputs=[inp])
+    assert _entries(res) == ["rec.csv"]
+    check_output_dir(res, force=True, inputs=[tmp_path / "elsewhere.csv"])  # an input beside it is fine
 
 
 def test_empty_folder_is_filled_and_folder_appearing_meanwhile_is_kept(tmp_path) -> None:
@@ -83,8 +116,8 @@ def test_bad_targets(tmp_path) -> None:
 
 def test_failed_final_rename_puts_the_old_folder_back(tmp_path, monkeypatch) -> None:
     out = tmp_path / "res"
-    out.mkdir()
-    (out / "old.txt").write_text("old")
+    with atomic_output_dir(out) as tmp:
+        (tmp / "old.txt").write_text("old")
     real_replace = os.replace
 
     def flaky(src, dst):

@@ -8,8 +8,10 @@ whole folder).
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -18,7 +20,11 @@ from pathlib import Path
 from ..errors import OutputError, UsageError
 
 __all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes", "check_writable", "check_plot_path",
-           "PLOT_SUFFIXES", "check_output_dir", "atomic_output_dir"]
+           "PLOT_SUFFIXES", "check_output_dir", "atomic_output_dir", "MANIFEST_NAME"]
+
+#: File that :func:`atomic_output_dir` leaves in every folder it writes, listing the files it wrote.
+#: ``--force`` replaces only a folder that carries it and holds nothing else.
+MANIFEST_NAME: str = ".inertia-manifest.json"
 
 #: Figure formats the tool writes (chosen by the file suffix, case-insensitive).
 PLOT_SUFFIXES: tuple[str, ...] = (".png", ".svg", ".pdf")
@@ -33,19 +39,37 @@ def _umask() -> int:
 def check_writable(path: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Check, before any work is done, that ``path`` may be written.
 
+    An output is a regular file or does not exist. Anything else (a folder, a device node, a
+    FIFO, a socket, a symlink to one of these) is refused whatever ``force`` says; an existing
+    file, or a symlink (even a dangling one), is replaced only with ``force``.
+
     Raises
     ------
     OutputError
-        If the file exists and ``force`` is false, or its folder does not exist.
+        If the path exists and is not a regular file, exists and ``force`` is false, or its
+        folder does not exist.
     """
     p = Path(path)
-    if p.exists() and not force:
+    if p.exists():
+        mode = os.stat(p).st_mode
+        if stat.S_ISDIR(mode):
+            raise OutputError(f"{p}: is a directory, expected a file path")
+        if not stat.S_ISREG(mode):
+            raise OutputError(f"{p}: exists and is not a regular file ({_kind(mode)}); an output must be "
+                              "a regular file or not exist, even with --force")
+    if os.path.lexists(p) and not force:
         raise OutputError(f"{p}: output file exists; use --force to overwrite it")
-    if p.exists() and p.is_dir():
-        raise OutputError(f"{p}: is a directory, expected a file path")
     if not p.parent.is_dir():
         raise OutputError(f"{p}: folder {p.parent} does not exist")
     return p
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "a special file"
 
 
 @contextmanager
@@ -64,8 +88,9 @@ def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Itera
     tmp = Path(tmp_name)
     try:
         yield tmp
-        if p.exists() and not force:  # appeared while we worked
+        if os.path.lexists(p) and not force:  # appeared while we worked
             raise OutputError(f"{p}: output file appeared during the run; use --force to overwrite it")
+        check_writable(p, force=force)  # still a regular file (or absent), never a device node
         if tmp.exists():  # mkstemp creates 0600: give the file the mode a plain open() would
             os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, p)
@@ -113,17 +138,20 @@ def check_plot_path(path: str | os.PathLike[str], *, force: bool = False) -> Pat
     return check_writable(p, force=force)
 
 
-def check_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+def check_output_dir(path: str | os.PathLike[str], *, force: bool = False,
+                     inputs: tuple[str | os.PathLike[str], ...] | list[str | os.PathLike[str]] = ()) -> Path:
     """Check, before any work, that the folder ``path`` may be written by :func:`atomic_output_dir`.
 
-    A missing or empty folder is fine; a non-empty one needs ``force`` (it will be replaced
-    as a whole).
+    A missing or empty folder is fine. A non-empty one is replaced only with ``force``, and only
+    if ``inertia`` wrote it: it carries the manifest :data:`MANIFEST_NAME` and holds nothing that
+    the manifest does not list. Any other non-empty folder is refused even with ``force``, naming
+    the files that are not ours. A folder that holds (or is) one of ``inputs`` is always refused.
 
     Raises
     ------
     OutputError
-        If ``path`` is a file, a non-empty folder without ``force``, the file-system root, or
-        its parent folder does not exist.
+        If ``path`` is a file, holds an input, is non-empty without ``force``, holds files
+        ``inertia`` did not write, is the file-system root, or its parent folder does not exist.
     """
     p = Path(path)
     full = Path(os.path.abspath(p))
@@ -131,15 +159,52 @@ def check_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> Pa
         raise OutputError(f"{p}: cannot use the file-system root as an output folder")
     if p.exists() and not p.is_dir():
         raise OutputError(f"{p}: exists and is not a folder")
-    if p.is_dir() and any(p.iterdir()) and not force:
-        raise OutputError(f"{p}: output folder exists and is not empty; use --force to replace it")
+    real = Path(os.path.realpath(full))
+    for inp in inputs:
+        ri = Path(os.path.realpath(os.path.abspath(inp)))
+        if ri == real or real in ri.parents:
+            raise OutputError(f"{p}: output folder holds the input {os.fspath(inp)}; replacing it would delete "
+                              "the input: choose another output folder")
+    if p.is_dir():
+        entries = sorted(e.name for e in p.iterdir())
+        if entries and not force:
+            raise OutputError(f"{p}: output folder exists and is not empty; use --force to replace it")
+        if entries:
+            foreign = _foreign_entries(p, entries)
+            if foreign:
+                shown = ", ".join(foreign[:10]) + (f" and {len(foreign) - 10} more" if len(foreign) > 10 else "")
+                why = ("it was not written by inertia (no " + MANIFEST_NAME + ")" if MANIFEST_NAME not in entries
+                       else "it holds files inertia did not write")
+                raise OutputError(f"{p}: refusing to replace this folder even with --force: {why}: {shown}; "
+                                  "move them away or choose another output folder")
     if not full.parent.is_dir():
         raise OutputError(f"{p}: parent folder {full.parent} does not exist")
     return p
 
 
+def _foreign_entries(folder: Path, entries: list[str]) -> list[str]:
+    """The entries of ``folder`` that its manifest does not list (all of them without a manifest)."""
+    if MANIFEST_NAME not in entries:
+        return entries
+    try:
+        listed = json.loads((folder / MANIFEST_NAME).read_text(encoding="utf-8"))["files"]
+        ours = {str(name) for name in listed} | {MANIFEST_NAME}
+    except (OSError, ValueError, KeyError, TypeError):
+        return entries  # an unreadable manifest proves nothing
+    return [e for e in entries if e not in ours]
+
+
+def _write_manifest(folder: Path) -> None:
+    from .. import __version__
+
+    files = sorted(e.name for e in folder.iterdir() if e.name != MANIFEST_NAME)
+    doc = {"schema": "inertia.output-folder/1", "tool": {"name": "inertia", "version": __version__}, "files": files}
+    (folder / MANIFEST_NAME).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+
+
 @contextmanager
-def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[Path]:
+def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False,
+                      inputs: tuple[str | os.PathLike[str], ...] | list[str | os.PathLike[str]] = ()) -> Iterator[Path]:
     """Yield a new temporary folder; when the block succeeds it becomes the folder ``path``.
 
     The temporary folder is created beside ``path`` (same file system, so the final rename is
@@ -148,7 +213,10 @@ def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> I
     meanwhile). With ``force`` the old folder is renamed aside, the new one renamed in, and only
     then the old one deleted; if the second rename fails the old folder is put back. If the block
     raises or is interrupted, the temporary folder is removed and ``path`` is left as it was
-    (no empty folder is created).
+    (no empty folder is created). On success the folder carries the manifest
+    :data:`MANIFEST_NAME` listing what was written, so a later ``force`` may replace it; a
+    folder holding anything else, or holding one of ``inputs``, is never replaced
+    (:func:`check_output_dir`).
 
     Raises
     ------
@@ -160,7 +228,7 @@ def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> I
     >>> with atomic_output_dir("results") as tmp:  # doctest: +SKIP
     ...     (tmp / "table.csv").write_text("a,b\n")
     """
-    p = check_output_dir(path, force=force)
+    p = check_output_dir(path, force=force, inputs=inputs)
     full = Path(os.path.abspath(p))
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{full.name}.", suffix=".tmp", dir=full.parent))
@@ -171,7 +239,8 @@ def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False) -> I
     os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700; the result is an ordinary folder
     try:
         yield tmp
-        check_output_dir(p, force=force)  # something may have appeared while we worked
+        _write_manifest(tmp)
+        check_output_dir(p, force=force, inputs=inputs)  # something may have appeared while we worked
         aside = None
         if full.exists():
             aside = Path(tempfile.mkdtemp(prefix=f".{full.name}.", suffix=".old", dir=full.parent))

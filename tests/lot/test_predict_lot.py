@@ -74,7 +74,7 @@ def test_predict_budget_matches_simulation_on_the_true_model(recording_path, tmp
     assert n_fit == pytest.approx(GYRO_N, rel=0.05)
     out = tmp_path / "out"
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["alignment.json", "allan.png", "model.json", "predict.json",
+    assert names == [".inertia-manifest.json", "alignment.json", "allan.png", "model.json", "predict.json",
                      "report.html", "transients.png"]
     assert json.loads((out / "model.json").read_text())["schema"] == "inertia.noise-model/1"
     assert json.loads((out / "alignment.json").read_text())["schema"] == "inertia.alignment/1"
