@@ -1,0 +1,571 @@
+"""IEEE Std 952 coefficients from the PSD (``inertia fit --method psd``; ``docs/psd-fit.md``).
+
+Data: the log-binned multiscale PSD (:mod:`~inertia_cli.noise.logpsd`), spectral lines and
+their aliases left out (:mod:`~inertia_cli.noise.lines`).
+
+Model: the expected Welch ordinate of each bin, linear in theta = (Q^2, N^2, B^2, K^2), from
+the discrete-time spectra of the sample-averaged terms (:func:`~inertia_cli.noise.logpsd.term_ordinates`).
+
+Fit: dof-weighted log-PSD regression. For a bin mean with nu dof (chi^2_nu / nu),
+E[ln P] = ln S + psi(nu/2) - ln(nu/2) and Var[ln P] = psi'(nu/2) (the psi bias correction);
+neighbouring bins of one level correlate as computed by the estimator. The covariance is fixed
+before the fit (it depends on the dof only, not on the model, so the weights cannot follow the
+model away from the data), and chi^2(theta) = r' C^-1 r, r = y - ln(A theta), is minimised over
+theta >= 0 by projected Gauss-Newton (a non-negative least-squares step on the linearised
+problem, step halving).
+
+Statuses (as the Allan fit's; ``docs/noise-model.md``): phi = max(1, chi^2/dof) scales every
+threshold (a model discrepancy widens intervals and bounds). Backward elimination: while the
+least significant kept term lowers chi^2 by less than 2.71 phi when added (the 5 % point of the
+chi-bar^2 law of a parameter on its boundary), it is dropped. Kept terms are ``fitted`` with
+the profile-likelihood 68 % interval (Delta chi^2 = phi); dropped terms are ``upper-bound``,
+value the 95 % profile bound (Delta chi^2 = 2.71 phi) and ci68 = [0, the Delta = phi bound].
+
+Low-pass roll-off: a sum of non-negative power laws cannot fall below its white level towards
+Nyquist. While the top octave of the band lies significantly (z < -3) and materially (> 5 % in
+PSD) below the fitted model, it is left out and the fit repeated (down to fs/64), so a
+sensor's anti-alias filter neither biases N nor hides or fakes Q.
+
+Ramp R: a rate ramp has no stationary PSD (its Welch contribution is f^-2 like K's), so R is
+estimated as the least-squares slope of the rate against time, accumulated chunk by chunk,
+with the standard error the fitted Q, N, B, K imply (:func:`slope_variance`). |z| >= 1.96 gives
+``fitted`` (interval +- 1 se) and the ramp's known Welch contribution is then subtracted from
+the PSD fit; otherwise ``upper-bound`` |slope| + 1.645 se.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InsufficientDataError, UsageError
+from .lines import LINE_ALPHA, LineDetector, SpectralLine, line_segment_samples
+from .logpsd import BinnedPsd, LogPsd, MultiscalePsd, default_segment_samples, ramp_ordinates, term_ordinates
+
+__all__ = [
+    "PsdFit",
+    "ChannelSpectrum",
+    "SpectralAccumulator",
+    "fit_binned_psd",
+    "fit_channel_spectrum",
+    "slope_variance",
+    "PSD_FIT_TERMS",
+]
+
+PSD_FIT_TERMS = ("Q", "N", "B", "K", "R")
+_SPECTRAL = ("Q", "N", "B", "K")
+_DETECT = 2.71  # chi-bar^2 5 % point (a parameter on its boundary)
+_ONE_SIGMA = 1.0  # Delta chi^2 of a 68.3 % profile interval
+_Z_RAMP = 1.96
+
+
+# =========================================================================================
+# accumulation over chunks: multiscale PSD, line detector, mean and slope
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class ChannelSpectrum:
+    """Everything the PSD fit needs of one channel (the output of :class:`SpectralAccumulator`)."""
+
+    psd: LogPsd
+    channel: int
+    lines: tuple[SpectralLine, ...]
+    mean: float
+    slope: float  # least-squares rate slope [unit/s]
+    n_samples: int
+    sample_rate_hz: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_samples / self.sample_rate_hz
+
+
+class SpectralAccumulator:
+    """One pass over a recording in chunks: multiscale PSD, lines, mean and time slope.
+
+    Parameters
+    ----------
+    sample_rate_hz : float [Hz]
+    n_samples : int
+        The record length (chooses the segment lengths; the chunks must add up to it).
+    line_alpha : float or None
+        Family-wise false-alarm probability of the line detector; None: no line detection.
+    """
+
+    def __init__(self, sample_rate_hz: float, n_samples: int, *, line_alpha: float | None = LINE_ALPHA) -> None:
+        self.fs = float(sample_rate_hz)
+        self.n_expected = int(n_samples)
+        self.psd = MultiscalePsd(self.fs, segment_samples=default_segment_samples(self.n_expected))
+        self.lines: LineDetector | None = None
+        if line_alpha is not None and self.n_expected >= 4 * 64:
+            self.lines = LineDetector(self.fs, line_segment_samples(self.n_expected, self.fs), alpha=line_alpha)
+        self._n = 0
+        self._ref: NDArray[np.float64] | None = None
+        self._sy: NDArray[np.float64] | None = None
+        self._sty: NDArray[np.float64] | None = None
+
+    def update(self, chunk: NDArray[np.float64]) -> None:
+        """Add the next samples, shape (n,) or (n, C) [unit]."""
+        x = np.asarray(chunk, dtype=np.float64)
+        if x.ndim == 1:
+            x = x[:, None]
+        if x.shape[0] == 0:
+            return
+        if self._ref is None:
+            self._ref = x[0].copy()
+            self._sy = np.zeros(x.shape[1])
+            self._sty = np.zeros(x.shape[1])
+        d = x - self._ref
+        tau = np.arange(x.shape[0], dtype=np.float64)
+        sy = d.sum(axis=0)
+        self._sty += self._n * sy + tau @ d  # type: ignore[operator]
+        self._sy += sy  # type: ignore[operator]
+        self._n += x.shape[0]
+        self.psd.update(x)
+        if self.lines is not None:
+            self.lines.update(x)
+
+    def finish(self) -> list[ChannelSpectrum]:
+        """One :class:`ChannelSpectrum` per column."""
+        if self._n == 0:
+            raise InsufficientDataError("no samples were given")
+        psd = self.psd.finish()
+        lines = self.lines.finish() if self.lines is not None else [[] for _ in range(self._sy.size)]  # type: ignore[union-attr]
+        n = float(self._n)
+        t_mean = (n - 1.0) / 2.0
+        stt = n * (n * n - 1.0) / 12.0
+        out = []
+        for c in range(self._sy.size):  # type: ignore[union-attr]
+            sy, sty = float(self._sy[c]), float(self._sty[c])  # type: ignore[index]
+            slope = (sty - t_mean * sy) / stt * self.fs
+            out.append(ChannelSpectrum(psd, c, tuple(lines[c]), float(self._ref[c]) + sy / n, slope,  # type: ignore[index]
+                                       self._n, self.fs))
+        return out
+
+
+# =========================================================================================
+# slope of the rate against time: standard error under the noise model
+# =========================================================================================
+
+
+@lru_cache(maxsize=1)
+def _slope_integrals() -> tuple[float, float]:
+    """I_K = int g^2/x^2 dx and I_B = int g^2/|x| dx over the real line, g = sin x/x^2 - cos x/x."""
+    from scipy.integrate import quad
+
+    def g(x: float) -> float:
+        if x < 1e-3:
+            return x / 3.0 - x**3 / 30.0
+        return math.sin(x) / x**2 - math.cos(x) / x
+
+    ik = 2.0 * sum(quad(lambda x: g(x) ** 2 / x**2, a, b, limit=200)[0] for a, b in _pieces())
+    ib = 2.0 * sum(quad(lambda x: g(x) ** 2 / x, a, b, limit=200)[0] for a, b in _pieces())
+    return ik, ib
+
+
+def _pieces() -> list[tuple[float, float]]:
+    edges = [0.0] + [math.pi * k for k in range(1, 400)] + [math.inf]
+    return list(zip(edges[:-1], edges[1:]))
+
+
+def slope_variance(duration_s: float, *, Q: float = 0.0, N: float = 0.0, B: float = 0.0, K: float = 0.0) -> float:
+    """Variance [unit^2/s^2] of the least-squares rate slope over a record of T seconds.
+
+    With weights a(t) = 12 (t - T/2)/T^3, Var = int |a^(f)|^2 S(f) df over the two-sided model
+    PSD, |a^(f)|^2 = (36/T^2)(sin x/x^2 - cos x/x)^2, x = pi f T: white 12 N^2/T^3; random
+    walk (9 K^2/(pi T)) I_K = 6 K^2/(5 T); flicker (18 B^2/(pi T^2)) I_B; quantization (its
+    end-point differences) 72 Q^2/T^4.
+    """
+    T = float(duration_s)
+    ik, ib = _slope_integrals()
+    return 12.0 * N**2 / T**3 + 9.0 * K**2 / (math.pi * T) * ik + 18.0 * B**2 / (math.pi * T**2) * ib + 72.0 * Q**2 / T**4
+
+
+# =========================================================================================
+# the log-PSD regression
+# =========================================================================================
+
+
+def _design(b: BinnedPsd, terms: Sequence[str]) -> NDArray[np.float64]:
+    """Expected bin means per unit theta: (bins, terms)."""
+    L = b.segment_samples
+    rates = b.level_rate_hz()
+    A = np.empty((b.n_bins, len(terms)))
+    cache: dict[tuple[str, float], NDArray[np.float64]] = {}
+    for i in range(b.n_bins):
+        fsj = float(rates[i])
+        for j, t in enumerate(terms):
+            key = (t, fsj)
+            if key not in cache:
+                cache[key] = ramp_ordinates(L, fsj) if t == "R" else term_ordinates(t, L, fsj)
+            A[i, j] = cache[key][b.ordinates[i]].mean()
+    return A
+
+
+def _tridiagonal_whitener(corr: NDArray[np.float64], sd: NDArray[np.float64]) -> NDArray[np.float64]:
+    """W = U^-1 for C = U U', C = corr * sd sd' tridiagonal (neighbouring bins only).
+
+    The bidiagonal Cholesky factor and its inverse by recurrence, O(n^2) without LAPACK
+    (a LAPACK call on a small matrix can cost 0.1 s on a loaded machine, OpenBLAS threads).
+    """
+    n = sd.size
+    d = sd**2
+    e = np.diag(corr, 1) * sd[:-1] * sd[1:] if n > 1 else np.zeros(0)
+    diag = np.empty(n)
+    low = np.zeros(n)  # low[i] = U[i, i-1]
+    for i in range(n):
+        v = d[i] - (low[i] ** 2 if i else 0.0)
+        diag[i] = math.sqrt(max(v, 1e-300))
+        if i + 1 < n:
+            low[i + 1] = e[i] / diag[i]
+    W = np.zeros((n, n))
+    for i in range(n):
+        W[i, i] = 1.0 / diag[i]
+        if i:
+            W[i, :i] = -low[i] * W[i - 1, :i] / diag[i]
+    return W
+
+
+class _LogProblem:
+    """y = ln P - bias, whitened by the fixed covariance; model ln(A theta + offset)."""
+
+    def __init__(self, b: BinnedPsd, A: NDArray[np.float64], offset: NDArray[np.float64]) -> None:
+        from scipy.special import polygamma, psi
+
+        nu = b.dof
+        self.y = np.log(b.psd) - (psi(nu / 2.0) - np.log(nu / 2.0))
+        self.var = polygamma(1, nu / 2.0)
+        sd = np.sqrt(self.var)
+        self.W = _tridiagonal_whitener(b.corr, sd)
+        self.A = A
+        self.offset = offset
+        # column scales: theta_j = s_j x_j with each column reaching the data somewhere
+        with np.errstate(divide="ignore"):
+            ratio = A / b.psd[:, None]
+        self.scale = 1.0 / np.maximum(ratio.max(axis=0), 1e-300)
+
+    def white(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self.W @ v
+
+    def model(self, theta: NDArray[np.float64], cols: Sequence[int], fixed: float = 0.0, fixed_col: int | None = None) -> NDArray[np.float64]:
+        e = self.offset + self.A[:, list(cols)] @ theta
+        if fixed_col is not None:
+            e = e + self.A[:, fixed_col] * fixed
+        return e
+
+    def chi2(self, theta: NDArray[np.float64], cols: Sequence[int], fixed: float = 0.0, fixed_col: int | None = None) -> float:
+        e = self.model(theta, cols, fixed, fixed_col)
+        if np.any(e <= 0):
+            return math.inf
+        r = self.white(self.y - np.log(e))
+        return float(r @ r)
+
+    def solve(self, cols: Sequence[int], *, fixed: float = 0.0, fixed_col: int | None = None,
+              start: NDArray[np.float64] | None = None, max_iter: int = 100) -> tuple[NDArray[np.float64], float]:
+        """min chi^2 over theta[cols] >= 0 (projected Gauss-Newton); (theta, chi2)."""
+        from scipy.optimize import nnls
+
+        cols = list(cols)
+        s = self.scale[cols]
+        base = self.offset + (self.A[:, fixed_col] * fixed if fixed_col is not None else 0.0)
+        if not cols:
+            return np.zeros(0), self.chi2(np.zeros(0), cols, fixed, fixed_col)
+        As = self.A[:, cols] * s
+        if start is None:
+            # relative least squares in linear space
+            P = np.exp(self.y)
+            x, _ = nnls(As / P[:, None], 1.0 - base / P)
+            if not np.any(x > 0) and np.all(base <= 0):
+                x = np.full(len(cols), 1e-3)
+        else:
+            x = np.asarray(start, dtype=np.float64) / s
+        x = np.maximum(x, 0.0)
+
+        def cost(xx: NDArray[np.float64]) -> float:
+            e = base + As @ xx
+            if np.any(e <= 0):
+                return math.inf
+            r = self.white(self.y - np.log(e))
+            return float(r @ r)
+
+        c = cost(x)
+        if not math.isfinite(c):
+            x = x + 1e-3
+            c = cost(x)
+        for _ in range(max_iter):
+            e = base + As @ x
+            r = self.y - np.log(e)
+            J = As / e[:, None]  # d ln e / d x
+            both = self.white(np.column_stack([J, r + J @ x]))
+            Jw, rhs = both[:, :-1], both[:, -1]
+            xn, _ = nnls(Jw, rhs, maxiter=50 * len(cols))
+            step = 1.0
+            cn = cost(xn)
+            while cn > c and step > 1e-6:
+                step *= 0.5
+                xt = x + step * (xn - x)
+                cn = cost(xt)
+                if cn <= c:
+                    xn = xt
+                    break
+            if cn > c:
+                break
+            done = c - cn <= 1e-10 * max(c, 1.0)
+            x, c = xn, cn
+            if done:
+                break
+        return x * s, c
+
+
+@dataclass(frozen=True)
+class PsdFit:
+    """Result of :func:`fit_binned_psd` (one channel).
+
+    ``value`` / ``ci68`` / ``status`` / ``message`` per term as in the Allan fit; ``bins`` the
+    data fitted (with the fitted model per bin); ``phi`` the chi^2 scale applied to every
+    threshold.
+    """
+
+    value: dict[str, float]
+    ci68: dict[str, tuple[float, float] | None]
+    status: dict[str, str]
+    message: dict[str, str | None]
+    chi2: float
+    dof: int
+    phi: float
+    f_min_hz: float
+    f_max_hz: float
+    bins: BinnedPsd
+    model_psd: NDArray[np.float64]
+    notes: tuple[str, ...] = ()
+    slope: float = 0.0
+    slope_se: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def reduced_chi2(self) -> float:
+        return self.chi2 / self.dof if self.dof > 0 else math.nan
+
+    def fit_info(self) -> dict[str, Any]:
+        """The ``fit`` object of the channel JSON (SI)."""
+        b = self.bins
+        return {
+            "method": "psd",
+            "chi2": self.chi2,
+            "dof": self.dof,
+            "reduced_chi2": self.reduced_chi2 if self.dof > 0 else None,
+            "phi": self.phi,
+            "f_min_hz": self.f_min_hz,
+            "f_max_hz": self.f_max_hz,
+            "segment_samples": b.segment_samples,
+            "psd_bins": {
+                "f_hz": b.f_hz.tolist(),
+                "psd": b.psd.tolist(),
+                "dof": b.dof.tolist(),
+                "model": self.model_psd.tolist(),
+            },
+            "slope": self.slope,
+            "slope_se": self.slope_se,
+            "notes": list(self.notes),
+            **self.extra,
+        }
+
+
+def _why(name: str, kind: str, f_min: float, f_max: float, trimmed: bool) -> str:
+    if name == "K":
+        region = "rate-random-walk" if kind == "gyro" else "acceleration-random-walk"
+        return (f"record too short to reach the {region} region: no f^-2 rise above the other terms down to "
+                f"the lowest frequency {f_min:.3g} Hz (about 2/T); value = 95 % profile upper bound")
+    if name == "Q":
+        why = " (the band above was left out as a low-pass roll-off)" if trimmed else ""
+        return (f"not detected: no f^2 rise up to {f_max:.3g} Hz{why}; value = 95 % profile upper bound")
+    if name == "B":
+        return ("not detected: no 1/f region between the white noise and the random walk; "
+                "value = 95 % profile upper bound")
+    return "not detected under the other terms; value = 95 % profile upper bound"
+
+
+def _profile_root(prob: _LogProblem, col: int, others: list[int], chi2_min: float, delta: float,
+                  theta_hat: float, scale: float, start: NDArray[np.float64]) -> tuple[float, float]:
+    """(lower, upper) theta_col where the profile chi^2 exceeds chi2_min by delta."""
+    from scipy.optimize import brentq
+
+    warm = {"x": start.copy()}
+
+    def g(v: float) -> float:
+        th, c = prob.solve(others, fixed=v, fixed_col=col, start=warm["x"] if warm["x"].size else None)
+        if th.size:
+            warm["x"] = np.maximum(th, 0.0)
+        return c - chi2_min - delta
+
+    # upper: grow geometrically from the estimate
+    step = max(scale, theta_hat * 0.05, 1e-300)
+    lo_v, hi_v = theta_hat, theta_hat + step
+    for _ in range(200):
+        if g(hi_v) > 0:
+            break
+        lo_v, hi_v = hi_v, hi_v + 2.0 * (hi_v - theta_hat) + step
+    else:
+        return 0.0, hi_v
+    upper = brentq(g, lo_v, hi_v, xtol=1e-6 * hi_v + 1e-300, rtol=1e-6, maxiter=100)
+    lower = 0.0
+    if theta_hat > 0:
+        warm["x"] = start.copy()
+        if g(0.0) > 0:
+            lower = brentq(g, 0.0, theta_hat, xtol=1e-6 * theta_hat + 1e-300, rtol=1e-6, maxiter=100)
+    return lower, upper
+
+
+def fit_binned_psd(
+    bins: BinnedPsd,
+    *,
+    kind: str = "gyro",
+    terms: Sequence[str] = _SPECTRAL,
+    ramp: float = 0.0,
+    f_min_hz: float | None = None,
+    trimmed: bool = False,
+) -> tuple[dict[str, Any], NDArray[np.float64], float, int, float]:
+    """Log-PSD regression of Q, N, B, K on binned data (module docstring).
+
+    ``ramp`` [unit/s] adds the known Welch contribution of a rate ramp. Returns
+    ``(terms_dict, model_psd, chi2, dof, phi)`` with ``terms_dict[name] = (value, ci68,
+    status, message)`` for the spectral terms asked for.
+    """
+    names = [t for t in _SPECTRAL if t in terms]
+    if not names:
+        raise UsageError("terms: the PSD fit needs at least one of Q, N, B, K")
+    A = _design(bins, names)
+    offset = np.zeros(bins.n_bins)
+    if ramp:
+        offset = ramp**2 * _design(bins, ["R"])[:, 0]
+    prob = _LogProblem(bins, A, offset)
+    n_b = bins.n_bins
+    if n_b <= len(names):
+        raise InsufficientDataError(
+            f"the PSD has {n_b} bins for {len(names)} terms: the record is too short for this model"
+        )
+    all_cols = list(range(len(names)))
+    th_full, c_full = prob.solve(all_cols)
+    dof_full = n_b - len(names)
+    phi = max(1.0, c_full / dof_full)
+    kept = list(all_cols)
+    th_kept, c_kept = th_full, c_full
+    while len(kept) > 1:
+        gains = []
+        for j in kept:
+            rest = [i for i in kept if i != j]
+            _, c_wo = prob.solve(rest)
+            gains.append((c_wo - c_kept) / phi)
+        worst = int(np.argmin(gains))
+        if gains[worst] >= _DETECT:
+            break
+        kept.pop(worst)
+        th_kept, c_kept = prob.solve(kept)
+    full_theta = np.zeros(len(names))
+    full_theta[kept] = th_kept
+    # Fisher-type scale per column for the profile search: 1 / sqrt(J'C^-1 J)_jj
+    e = prob.model(full_theta, all_cols)
+    Jw = prob.white(A / e[:, None])
+    info_diag = np.maximum(np.einsum("ij,ij->j", Jw, Jw), 1e-300)
+    f_min = float(bins.f_lo_hz.min()) if f_min_hz is None else f_min_hz
+    f_max = float(bins.f_hi_hz.max())
+    out: dict[str, Any] = {}
+    for j, name in enumerate(names):
+        sc = 1.0 / math.sqrt(info_diag[j])
+        if j in kept:
+            others = [i for i in kept if i != j]
+            start = th_kept[[kept.index(i) for i in others]]
+            lo, hi = _profile_root(prob, j, others, c_kept, _ONE_SIGMA * phi, float(th_kept[kept.index(j)]), sc, start)
+            out[name] = (math.sqrt(max(th_kept[kept.index(j)], 0.0)), (math.sqrt(lo), math.sqrt(hi)), "fitted", None)
+        else:
+            cols = sorted(kept + [j])
+            th_j, c_j = prob.solve(cols)
+            tj = float(th_j[cols.index(j)])
+            others = [i for i in cols if i != j]
+            start = th_j[[cols.index(i) for i in others]]
+            _, ub = _profile_root(prob, j, others, c_j, _DETECT * phi, tj, sc, start)
+            _, hi68 = _profile_root(prob, j, others, c_j, _ONE_SIGMA * phi, tj, sc, start)
+            out[name] = (math.sqrt(ub), (0.0, math.sqrt(min(hi68, ub))), "upper-bound",
+                         _why(name, kind, f_min, f_max, trimmed))
+    model = prob.model(th_kept, kept)
+    return out, model, c_kept, n_b - len(kept), phi
+
+
+def _top_octave_deficit(bins: BinnedPsd, model: NDArray[np.float64], f_top: float) -> tuple[float, float]:
+    """Weighted mean ln(data/model) over [f_top/2, f_top) and its standard error."""
+    from scipy.special import polygamma, psi
+
+    sel = bins.f_hz >= f_top / 2
+    if not sel.any():
+        return 0.0, math.inf
+    nu = bins.dof[sel]
+    r = np.log(bins.psd[sel] / model[sel]) - (psi(nu / 2) - np.log(nu / 2))
+    w = 1.0 / polygamma(1, nu / 2)
+    return float(np.sum(w * r) / np.sum(w)), float(1.0 / math.sqrt(np.sum(w)))
+
+
+def fit_channel_spectrum(
+    spec: ChannelSpectrum,
+    *,
+    kind: str = "gyro",
+    terms: Sequence[str] = PSD_FIT_TERMS,
+    bins_per_octave: int = 8,
+    min_dof: float = 10.0,
+) -> PsdFit:
+    """PSD fit of one channel: lines left out, roll-off trimmed, R from the slope."""
+    fs = spec.sample_rate_hz
+    exclude = []
+    for ln in spec.lines:
+        gain = ln.snr if math.isfinite(ln.snr) else 1e6
+        exclude.append((ln.f_lo_hz, ln.f_hi_hz, max(gain - 1.0, 0.0)))
+    bins_all = spec.psd.binned(spec.channel, bins_per_octave=bins_per_octave, exclude=exclude, min_dof=min_dof)
+    f_min = spec.psd.f_min_hz
+    notes: list[str] = []
+    if spec.lines:
+        notes.append(f"{len(spec.lines)} spectral line(s)/hump(s) and their aliases left out of the PSD fit")
+    f_top = fs / 2.0
+    bins = bins_all
+    spectral = [t for t in _SPECTRAL if t in terms]
+    trimmed = False
+    while True:
+        res, model, c2, dof, phi = fit_binned_psd(bins, kind=kind, terms=spectral, f_min_hz=f_min, trimmed=trimmed)
+        mean_r, se = _top_octave_deficit(bins, model, f_top)
+        if f_top / 2 >= fs / 64 and mean_r < math.log(0.95) and mean_r < -3.0 * se * math.sqrt(phi):
+            trimmed = True
+            notes.append(
+                f"the PSD above {f_top / 2:.4g} Hz lies {100 * (1 - math.exp(mean_r)):.0f} % below the model "
+                "(a low-pass filter in the sensor): left out of the fit"
+            )
+            f_top /= 2
+            bins = bins_all.select(bins_all.f_hi_hz < f_top)
+            continue
+        break
+    # ramp from the slope, its standard error from the fitted spectral terms
+    # (upper-bound terms at their bound: a random walk hidden under the bound must not pass for a ramp)
+    vals = {t: (res[t][0] if t in res else 0.0) for t in _SPECTRAL}
+    se_slope = math.sqrt(slope_variance(spec.duration_s, **vals))
+    r_abs = abs(spec.slope)
+    if "R" in terms:
+        if se_slope > 0 and r_abs / se_slope >= _Z_RAMP:
+            res, model, c2, dof, phi = fit_binned_psd(bins, kind=kind, terms=spectral, ramp=spec.slope,
+                                                      f_min_hz=f_min, trimmed=trimmed)
+            res["R"] = (r_abs, (max(r_abs - se_slope, 0.0), r_abs + se_slope), "fitted", None)
+        else:
+            res["R"] = (r_abs + 1.645 * se_slope, (0.0, r_abs + se_slope), "upper-bound",
+                        f"no significant rate trend: least-squares slope {spec.slope:.3g} +- {se_slope:.3g} per s "
+                        f"(|z| < {_Z_RAMP}); a ramp has no PSD, so R comes from the slope of the rate against time")
+    value, ci68, status, message = {}, {}, {}, {}
+    for t in PSD_FIT_TERMS:
+        if t in res:
+            value[t], ci68[t], status[t], message[t] = res[t]
+        else:
+            value[t], ci68[t], status[t], message[t] = 0.0, None, "absent", None
+    return PsdFit(value, ci68, status, message, c2, dof, phi, f_min, float(bins.f_hi_hz.max()), bins, model,
+                  tuple(notes), spec.slope, se_slope, {"mean": spec.mean})
