@@ -540,7 +540,8 @@ def test_one_avar_basis_and_no_private_imports() -> None:
     np.testing.assert_allclose(ch.avar(tau), closed_form(tau, 1e-3, 2e-3, 3e-4, 5e-5, 1e-6), rtol=1e-14)
     np.testing.assert_allclose(ch.avar(tau.reshape(3, 1)).ravel(), ch.avar(tau), rtol=0)
     pkg = Path(inertia_cli.__file__).parent
-    mine = ["noise/fit.py", "noise/synth.py", "noise/model.py", "noise/export.py", "report/fit_plot.py",
+    mine = [str(f.relative_to(pkg)) for f in sorted((pkg / "noise" / "fit").glob("*.py"))]
+    mine += ["noise/synth.py", "noise/model.py", "noise/export.py", "report/fit_plot.py",
             "report/text.py", "api.py"]
     for rel in mine:
         for node in ast.walk(ast.parse((pkg / rel).read_text())):

@@ -68,10 +68,10 @@ def test_continuous_and_discrete_forms_agree_and_model_uses_them() -> None:
 
 
 def test_spectra_are_written_once() -> None:
-    """fit.py and synth.py used to carry their own model spectrum and AVAR kernel."""
+    """fit (now the package noise/fit/) and synth.py used to carry their own model spectrum and AVAR kernel."""
     pkg = Path(inertia_cli.__file__).parent / "noise"
-    gone = {"fit.py": {"_avar_filter_gain", "welch_psd_two_sided"},
-            "synth.py": {"_allan_kernel", "_aliased_inverse_cube", "_alias_table"}}
+    gone = {str(f.relative_to(pkg)): {"_avar_filter_gain", "welch_psd_two_sided"} for f in (pkg / "fit").glob("*.py")}
+    gone["synth.py"] = {"_allan_kernel", "_aliased_inverse_cube", "_alias_table"}
     for name, funcs in gone.items():
         tree = ast.parse((pkg / name).read_text())
         defined = {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
