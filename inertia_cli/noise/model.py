@@ -363,6 +363,10 @@ class ChannelNoise:
         Fit information written by ``inertia fit`` (``reduced_chi2``, ``taus_used``, ...):
         free-form, JSON-serializable; stored as plain JSON types (numpy arrays become lists,
         NaN becomes None), so that a model equals itself after a file round trip.
+    adequacy : dict or None
+        How well the fitted model explains the measured Allan curve (written by ``inertia
+        fit``, ``docs/fit.md``): ``verdict`` (``adequate`` / ``poor``), ``reason``, ratios,
+        ... Free-form JSON like ``fit``; None for models not fitted to data.
     """
 
     kind: SensorKind
@@ -370,6 +374,7 @@ class ChannelNoise:
     gauss_markov: tuple[GaussMarkov, ...] = ()
     bias: float = 0.0
     fit: dict[str, Any] | None = None
+    adequacy: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in _SI_UNITS:
@@ -400,6 +405,12 @@ class ChannelNoise:
 
             # plain JSON types (numpy arrays -> lists, NaN -> None): what a file round trip gives
             object.__setattr__(self, "fit", to_jsonable(dict(self.fit)))
+        if self.adequacy is not None:
+            if not isinstance(self.adequacy, Mapping):
+                raise InputDataError(f"adequacy: expected an object or null, got {type(self.adequacy).__name__}")
+            from ..report.json import to_jsonable
+
+            object.__setattr__(self, "adequacy", to_jsonable(dict(self.adequacy)))
 
     # --- values ------------------------------------------------------------------------
     def value(self, name: str) -> float:
@@ -499,11 +510,17 @@ class ChannelNoise:
             "bias": self.bias,
             "units": self.units(),
             "fit": self.fit,
+            **({"adequacy": self.adequacy} if self.adequacy is not None else {}),
         }
+
+    @property
+    def verdict(self) -> str | None:
+        """``adequate`` / ``poor`` from the fit's adequacy check, None when there is none."""
+        return None if self.adequacy is None else self.adequacy.get("verdict")
 
     @classmethod
     def from_dict(cls, d: Any, *, where: str = "channel") -> ChannelNoise:
-        _check_keys(d, where, ("kind", "terms", "gauss_markov", "bias", "units", "fit"), ("kind", "terms"))
+        _check_keys(d, where, ("kind", "terms", "gauss_markov", "bias", "units", "fit", "adequacy"), ("kind", "terms"))
         kind = d["kind"]
         if kind not in _SI_UNITS:
             raise InputDataError(f"{where}.kind: {kind!r} is not 'gyro' or 'accel'")
@@ -535,7 +552,11 @@ class ChannelNoise:
         fit = d.get("fit")
         if fit is not None and not isinstance(fit, Mapping):
             raise InputDataError(f"{where}.fit: expected an object or null, got {type(fit).__name__}")
-        return cls(kind, terms, gm, float(bias), dict(fit) if fit is not None else None)
+        adequacy = d.get("adequacy")
+        if adequacy is not None and not isinstance(adequacy, Mapping):
+            raise InputDataError(f"{where}.adequacy: expected an object or null, got {type(adequacy).__name__}")
+        return cls(kind, terms, gm, float(bias), dict(fit) if fit is not None else None,
+                   dict(adequacy) if adequacy is not None else None)
 
 
 # =========================================================================================

@@ -11,7 +11,7 @@ from typing import Any
 
 from ..units import to_display
 
-__all__ = ["render_fit", "format_term"]
+__all__ = ["render_fit", "format_term", "adequacy_line"]
 
 def _g(v: float) -> str:
     return f"{v:.4g}"
@@ -31,6 +31,17 @@ def format_term(kind: str, name: str, term: Any) -> tuple[str, str, str, str]:
     return value, ci, unit, term.status
 
 
+def adequacy_line(name: str, a: Any) -> str:
+    """One line: the channel's adequacy verdict first, then its evidence (or the reason)."""
+    r = a.get("ratio") or {}
+    ev = (f"model/measured ADEV {r.get('min', float('nan')):.3g}-{r.get('max', float('nan')):.3g}, median "
+          f"{r.get('median', float('nan')):.3g}; the 95 % CI holds the model at "
+          f"{round(a.get('share_in_ci95', 0) * a.get('n_taus', 0))} of {a.get('n_taus', 0)} taus")
+    if a.get("verdict") == "poor":
+        return f"{name}: model POOR ({ev}): {a.get('reason')}"
+    return f"{name}: model adequate ({ev})"
+
+
 def render_fit(model: Any) -> str:
     """Coefficient table per channel with CIs, statuses, goodness of fit and footnotes."""
     lines: list[str] = []
@@ -46,6 +57,8 @@ def render_fit(model: Any) -> str:
     header = f"{'channel':<9} {'term':<4} {'value':>12}  {'68 % CI':<25} {'unit':<15} status"
     notes: list[str] = []
     for name, ch in model.channels.items():
+        if ch.adequacy:
+            lines.append(adequacy_line(name, ch.adequacy))
         lines.append(header)
         for term in ("Q", "N", "B", "K", "R"):
             t = ch.terms[term]
@@ -67,11 +80,23 @@ def render_fit(model: Any) -> str:
                 notes.append(f"{name} GM{k}: {g.message}")
         fit = ch.fit or {}
         if fit.get("method") == "weighted":
+            delta = fit.get("delta_avar") or 0.0
             lines.append(
-                f"{'':<9} fit: reduced chi^2 = {fit.get('reduced_chi2', float('nan')):.3g} "
-                f"on {len(fit.get('taus_used', []))} octave taus ({fit.get('dof', '?')} dof), "
-                f"{fit.get('n_iter', '?')} reweighting iterations"
+                f"{'':<9} fit: log-AVAR GLS on {len(fit.get('taus_used', []))} taus ({fit.get('dof', '?')} dof), "
+                f"chi^2 = {_g(fit.get('chi2_no_delta', float('nan')))} without the discrepancy floor"
+                + (f", delta = {100 * delta:.3g} % of AVAR" if delta > 0 else "")
             )
+            filt = fit.get("short_tau_filter")
+            if filt:
+                lines.append(f"{'':<9} sensor low-pass filter at the shortest taus: AVAR "
+                             f"{100 * (filt.get('deficit_first_tau') or 0):.3g} % below the white-noise line at the "
+                             "first tau (a nuisance term, not Q; left out of synth/predict)")
+            for ln in fit.get("lines", []):
+                a, unit = to_display(ch.kind, "gm_sigma", ln["amplitude"])
+                lines.append(f"{'':<9} spectral line {ln['frequency_hz']:.4g} Hz: peak amplitude {_g(a)} {unit} "
+                             f"({'detected' if ln.get('detected') else 'not detected'} in the Allan curve)")
+            for ex in fit.get("taus_excluded", []):
+                notes.append(f"{name}: tau = {ex['tau_s']:.4g} s left out: {ex['reason']}")
             if fit.get("ci_method") == "bootstrap":
                 lines.append(f"{'':<9} 68 % intervals: parametric bootstrap, {fit.get('n_boot')} replicates, "
                              f"seed {fit.get('seed')}")

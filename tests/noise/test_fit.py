@@ -86,7 +86,8 @@ def test_exact_curve_gives_exact_coefficients() -> None:
     m = octave_m(n)
     tau = m / fs
     truth = dict(N=2e-3, B=5e-4, K=3e-5)
-    fit = fit_avar(tau, closed_form(tau, **truth), m, n, edf_func=edf_allantools)
+    # an exact curve is not a noisy estimate: fitted without the log-bias correction
+    fit = fit_avar(tau, closed_form(tau, **truth), m, n, edf_func=edf_allantools, bias_correct=False)
     for k, v in truth.items():
         assert fit.status[k] == "fitted"
         assert fit.value[k] == pytest.approx(v, rel=1e-6)
@@ -195,7 +196,7 @@ def test_gauss_markov_fit_on_closed_form() -> None:
     tau = m / fs
     sigma, tc, N = 2e-4, 30.0, 1e-3
     av = N**2 / tau + gauss_markov_avar(tau, sigma, tc)
-    fit = fit_avar(tau, av, m, n, terms=("N",), gauss_markov=1, edf_func=edf_allantools)
+    fit = fit_avar(tau, av, m, n, terms=("N",), gauss_markov=1, edf_func=edf_allantools, bias_correct=False)
     (gm,) = fit.gauss_markov
     assert gm["sigma"] == pytest.approx(sigma, rel=1e-3)
     assert gm["tau_c_s"] == pytest.approx(tc, rel=1e-3)
@@ -221,7 +222,7 @@ def test_ieee_points_exact_on_single_terms_and_biased_on_overlap() -> None:
     assert 1.1 < pts["B"][0] / truth["B"] < 1.5
     fs, n = 100.0, 2_160_000
     m = octave_m(n)
-    fit = fit_avar(m / fs, closed_form(m / fs, **truth), m, n, edf_func=edf_allantools)
+    fit = fit_avar(m / fs, closed_form(m / fs, **truth), m, n, edf_func=edf_allantools, bias_correct=False)
     assert fit.value["B"] == pytest.approx(truth["B"], rel=1e-6)
 
 

@@ -15,7 +15,8 @@ Layout
                        fit's internals)
 ``common``             term names, noise exponents, closed forms, option checks
 ``spectral``           covariance model of overlapping AVAR points (EDF, correlation)
-``weighted``           the weighted Allan-variance fit (``method="weighted"``)
+``allan_gls``          the Allan-variance fit (``method="weighted"``): log-AVAR GLS
+``adequacy``           does the model explain the measured curve (verdict, ratios)
 ``readoffs``           the classic single-point read-offs (``method="ieee-points"``)
 ``bootstrap``          parametric-bootstrap intervals for the weighted fit
 ``observability``      why a term is an ``upper-bound`` (message wording)
@@ -36,7 +37,7 @@ An estimator is a module with a function ::
   ``samples`` themselves (None when the fit starts from an Allan table) and spectral
   ``lines`` (objects with ``frequency_hz`` and ``amplitude``). All SI.
 - ``terms`` are the IEEE terms to estimate (a subset of ``Q N B K R``); the others must come
-  back ``absent``. ``options`` are keyword-only and estimator-specific (the weighted fit takes
+  back ``absent``. ``options`` are keyword-only and estimator-specific (the Allan fit takes
   ``gauss_markov``, ``correlated``, ``edf_func``).
 - It returns a :class:`~.result.ChannelFit`: for each of the five names ``value`` (the
   coefficient, SI), ``ci68``, ``status`` (``fitted`` / ``upper-bound`` / ``absent``) and
@@ -62,7 +63,8 @@ from .readoffs import ieee_points
 from .orchestrate import CI_METHODS, METHODS, FitRun, check_fit_options, fit_noise_model, fit_recording
 from .result import AvarFit, ChannelData, ChannelFit, channel_from_fit
 from .spectral import AvarProblem
-from .weighted import fit_avar
+from .allan_gls import fit_avar, point_estimate, sinusoid_avar
+from .adequacy import assess as assess_adequacy
 
 #: backward-compatible private names (tests and older callers)
 _Problem = AvarProblem
@@ -84,6 +86,9 @@ __all__ = [
     "channel_from_fit",
     "AvarProblem",
     "fit_avar",
+    "point_estimate",
+    "sinusoid_avar",
+    "assess_adequacy",
     "ieee_points",
     "bootstrap_intervals",
     "fit_noise_model",

@@ -17,7 +17,8 @@ from ...errors import InertiaWarning, UsageError
 from ...model import Recording, channel_kind
 from ..model import TERM_NAMES, ChannelNoise, NoiseModel
 from . import readoffs
-from . import weighted
+from . import allan_gls
+from .adequacy import assess
 from .bootstrap import bootstrap_intervals
 from .common import FIT_TERMS, check_gauss_markov
 from .result import ChannelData, ChannelFit
@@ -28,13 +29,15 @@ __all__ = ["METHODS", "CI_METHODS", "check_fit_options", "fit_noise_model", "Fit
 METHODS: tuple[str, ...] = ("weighted", "ieee-points")
 
 
-def _one_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
-    """Indices of the averaging factors nearest (in log) to 1, 2, 4, ... (each used once)."""
+def _two_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
+    """Indices of the averaging factors nearest (in log) to 2^(k/2), k = 0, 1, 2, ... (each
+    used once): at most two points per octave (research note s. 2.2: denser grids add no
+    information and make the covariance near-singular)."""
     m = np.asarray(m)
     if m.size == 0:
         return np.arange(0)
-    logm = np.log2(m.astype(np.float64))
-    picks = []
+    logm = 2.0 * np.log2(m.astype(np.float64))
+    picks: list[int] = []
     for k in range(int(math.floor(logm.max())) + 1):
         i = int(np.argmin(np.abs(logm - k)))
         if abs(logm[i] - k) <= 0.5 and i not in picks:
@@ -139,7 +142,7 @@ def fit_noise_model(
     for d in data:
         extra: dict[str, Any] = {}
         if method == "weighted":
-            fit: ChannelFit = weighted.estimate(d, terms=terms, gauss_markov=gauss_markov, correlated=correlated)
+            fit: ChannelFit = allan_gls.estimate(d, terms=terms, gauss_markov=gauss_markov, correlated=correlated)
             if ci == "covariance":
                 extra["ci_method"] = "covariance"
             else:
@@ -151,14 +154,21 @@ def fit_noise_model(
                 extra.update({"ci_method": "bootstrap", "n_boot": n_boot})
             if d.name in thinned:
                 extra["notes"] = list(fit.notes) + [
-                    f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, one per octave "
+                    f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, at most two per octave "
                     "(denser points are nearly collinear and add no information to the fit)"
                 ]
         else:
             fit = readoffs.estimate(d, terms=terms)
         if d.name in means:
             extra["mean"] = means[d.name]
-        out[d.name] = fit.to_channel(d.kind, extra)
+        if d.excluded:
+            extra["taus_excluded"] = [dict(e) for e in d.excluded]
+        channel = fit.to_channel(d.kind, extra)
+        adequacy = assess(fit, channel)
+        if adequacy["verdict"] == "poor":
+            warnings.warn(f"{d.name}: the noise model is a poor fit of the measured Allan deviation: "
+                          f"{adequacy['reason']}", InertiaWarning, stacklevel=2)
+        out[d.name] = dataclasses.replace(channel, adequacy=adequacy)
     if not out:
         raise UsageError("fit_noise_model: no channel selected")
     return NoiseModel(out, fs, dur, source)
@@ -219,7 +229,7 @@ def _channel_data(
                 if al.estimator != "oadev":
                     raise UsageError(f"the weighted fit needs the overlapping Allan deviation (oadev), got {al.estimator}")
                 m_all = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
-                sel = _one_per_octave(m_all)
+                sel = _two_per_octave(m_all)
                 m = m_all[sel]
                 data.append(ChannelData(name=name, kind=channel_kind(name), sample_rate_hz=fs, n_samples=n,
                                         tau_s=m / fs, avar=np.asarray(ch.dev)[sel] ** 2, m=m))

@@ -6,6 +6,7 @@ returns. The contract is written out in the package docstring (:mod:`inertia_cli
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -49,6 +50,9 @@ class ChannelData:
     lines : sequence, optional
         Spectral lines (objects with ``frequency_hz`` [Hz] and ``amplitude`` [unit], the peak
         amplitude) found in the channel, for estimators that model them.
+    excluded : sequence of dict, optional
+        Taus the orchestration left out before the estimator saw the points, each
+        ``{"tau_s": ..., "reason": ...}`` (reported in the ``fit`` block).
     """
 
     name: str
@@ -62,6 +66,7 @@ class ChannelData:
     dev_hi: NDArray[np.float64] | None = None
     samples: NDArray[np.float64] | None = None
     lines: tuple[Any, ...] = ()
+    excluded: tuple[dict[str, Any], ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -103,12 +108,15 @@ class ChannelFit:
 
 @dataclass(frozen=True, kw_only=True)
 class AvarFit(ChannelFit):
-    """Result of the weighted Allan-variance fit (:func:`inertia_cli.noise.fit.fit_avar`).
+    """Result of the Allan-variance fit (:func:`inertia_cli.noise.fit.fit_avar`).
 
-    A :class:`ChannelFit` plus the fit's internals: ``theta`` / ``theta_cov`` are the squared
-    coefficients of the kept terms (``kept``) and their covariance; ``edf`` and ``alpha`` the
-    equivalent degrees of freedom and noise exponent used at each tau; chi^2, dof and the
-    reweighting's iteration count and convergence.
+    A :class:`ChannelFit` plus the fit's internals. ``kept`` are the detected IEEE terms and
+    ``theta`` / ``theta_cov`` their squared coefficients and Gauss covariance; ``columns`` /
+    ``theta_all`` / ``design`` every column of the model (IEEE terms, ``filter`` nuisance,
+    ``line<k>``, ``gm<k>``), ``sigma`` the frozen covariance of the log points ``y_log``
+    (before the discrepancy floor ``delta``: the fit used sigma + delta^2 I). ``lrt`` is each
+    column's likelihood-ratio statistic, ``edf`` / ``alpha`` the degrees of freedom and noise
+    exponent at each tau, ``chi2`` / ``dof`` at delta and ``chi2_no_delta`` without it.
     """
 
     method: str = "weighted"
@@ -122,21 +130,40 @@ class AvarFit(ChannelFit):
     reduced_chi2: float
     n_iter: int
     converged: bool
+    delta: float = 0.0
+    chi2_no_delta: float = math.nan
+    lrt: dict[str, float] = field(default_factory=dict)
+    lines: tuple[dict[str, Any], ...] = ()
+    short_tau_filter: dict[str, Any] | None = None
+    excluded: tuple[dict[str, Any], ...] = ()
+    columns: tuple[str, ...] = ()
+    theta_all: NDArray[np.float64] | None = None
+    design: NDArray[np.float64] | None = None
+    sigma: NDArray[np.float64] | None = None
+    y_log: NDArray[np.float64] | None = None
 
     def fit_info(self) -> dict[str, Any]:
         """The ``fit`` block of the noise-model JSON (SI)."""
         return {
             "method": "weighted",
             "estimator": "oadev",
+            "objective": "log-AVAR GLS, covariance fixed from the data (pass 2), discrepancy floor delta",
             "reduced_chi2": self.reduced_chi2,
             "chi2": self.chi2,
             "dof": self.dof,
+            "chi2_no_delta": self.chi2_no_delta,
+            "delta_avar": self.delta,
+            "lrt": dict(self.lrt),
             "n_iter": self.n_iter,
             "converged": self.converged,
             "taus_used": [float(t) for t in self.tau_s],
             "avar_measured": [float(v) for v in self.avar],
+            "avar_model": [float(v) for v in self.model_avar] if self.model_avar is not None else None,
             "edf": [float(v) for v in self.edf],
             "alpha": [int(a) for a in self.alpha],
+            "taus_excluded": [dict(e) for e in self.excluded],
+            "lines": [dict(ln) for ln in self.lines],
+            "short_tau_filter": dict(self.short_tau_filter) if self.short_tau_filter else None,
             "notes": list(self.notes),
         }
 
