@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputDataError, InsufficientDataError
-from .welch_stream import WelchStream, average_dof
+from .welch_stream import WelchStream, average_dof, power_sum
 
 __all__ = ["SpectralLine", "LineDetector", "detect_lines", "line_segment_samples", "LINE_ALPHA"]
 
@@ -195,22 +195,29 @@ class LineDetector:
         self._per_block = 4
         self._stream = WelchStream(self.L, self.fs, self._add)
 
-    def _add(self, power: NDArray[np.float64], first: int) -> None:
-        for s in range(power.shape[0]):
+    def _add(self, X: NDArray[np.complex128], first: int) -> None:
+        s = 0
+        while s < X.shape[1]:
             if not self._counts or self._counts[-1] >= self._per_block:
                 if len(self._counts) == _MAX_BLOCKS:
                     self._blocks = [self._blocks[i] + self._blocks[i + 1] for i in range(0, _MAX_BLOCKS, 2)]
                     self._counts = [self._counts[i] + self._counts[i + 1] for i in range(0, _MAX_BLOCKS, 2)]
                     self._per_block *= 2
                 if not self._counts or self._counts[-1] >= self._per_block:
-                    self._blocks.append(np.zeros_like(power[s]))
+                    self._blocks.append(np.zeros((X.shape[0], X.shape[2])))
                     self._counts.append(0)
-            self._blocks[-1] += power[s]
-            self._counts[-1] += 1
+            take = min(X.shape[1] - s, self._per_block - self._counts[-1])
+            self._blocks[-1] += power_sum(X[:, s:s + take]) * self._stream.scale
+            self._counts[-1] += take
+            s += take
 
     def update(self, chunk: NDArray[np.float64]) -> None:
         """Add the next samples, shape (n,) or (n, C) [unit]."""
         self._stream.update(chunk)
+
+    def update_rows(self, rows: NDArray[np.float64]) -> None:
+        """Add the next samples given channel by channel, shape (C, n) [unit]."""
+        self._stream.update_rows(np.ascontiguousarray(rows))
 
     def finish(self) -> list[list[SpectralLine]]:
         """The lines of every channel (a list per column of the chunks), strongest first."""

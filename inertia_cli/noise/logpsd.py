@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InsufficientDataError
-from .welch_stream import WelchStream, average_dof, cross_level_covariance, hann, pair_covariance
+from .welch_stream import WelchStream, average_dof, cross_level_covariance, hann, pair_covariance, power_sum
 
 __all__ = [
     "MultiscalePsd",
@@ -295,26 +295,27 @@ class MultiscalePsd:
         self.n_samples = 0
 
     def _sink(self, j: int):  # type: ignore[no-untyped-def]
-        def add(power: NDArray[np.float64], first: int) -> None:
-            s = power.sum(axis=0)
+        def add(X: NDArray[np.complex128], first: int) -> None:
+            s = power_sum(X)
             cur = self._sums[j]
             self._sums[j] = s if cur is None else cur + s
 
         return add
 
     def _push(self, j: int, x: NDArray[np.float64]) -> None:
-        while x.shape[0]:
+        """Feed rows (C, n) to level j and its pair averages to the levels below."""
+        while x.shape[1]:
             if j == len(self._streams):
                 self._streams.append(WelchStream(self.L, self.fs / 2**j, self._sink(j)))
                 self._sums.append(None)
                 self._carry.append(None)
-            self._streams[j].update(x)
+            self._streams[j].update_rows(x)
             c = self._carry[j]
-            if c is not None and c.shape[0]:
-                x = np.concatenate([c, x])
-            n2 = x.shape[0] // 2
-            self._carry[j] = x[2 * n2:].copy()
-            x = 0.5 * (x[0:2 * n2:2] + x[1:2 * n2:2])
+            if c is not None and c.shape[1]:
+                x = np.concatenate([c, x], axis=1)
+            n2 = x.shape[1] // 2
+            self._carry[j] = x[:, 2 * n2:].copy()
+            x = 0.5 * (x[:, 0:2 * n2:2] + x[:, 1:2 * n2:2])
             j += 1
 
     def update(self, chunk: NDArray[np.float64]) -> None:
@@ -323,7 +324,12 @@ class MultiscalePsd:
         if x.ndim == 1:
             x = x[:, None]
         self.n_samples += x.shape[0]
-        self._push(0, x)
+        self._push(0, np.ascontiguousarray(x.T))
+
+    def update_rows(self, rows: NDArray[np.float64]) -> None:
+        """Add the next samples given channel by channel, shape (C, n) [unit]."""
+        self.n_samples += rows.shape[1]
+        self._push(0, np.ascontiguousarray(rows))
 
     def finish(self) -> LogPsd:
         """The per-level Welch averages (levels holding at least one whole segment)."""
@@ -339,7 +345,7 @@ class MultiscalePsd:
             st = self._streams[j]
             k_hi = L // 2 if j == 0 else L // 4
             k_lo = 2 if j == deepest else L // 8
-            levels.append(PsdLevel(j, self.fs / 2**j, st.n_segments, self._sums[j] / st.n_segments,  # type: ignore[operator]
+            levels.append(PsdLevel(j, self.fs / 2**j, st.n_segments, self._sums[j] * (st.scale / st.n_segments),  # type: ignore[operator]
                                    k_lo, k_hi))
         return LogPsd(self.fs, self.n_samples, L, tuple(levels))
 

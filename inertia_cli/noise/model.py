@@ -367,6 +367,14 @@ class ChannelNoise:
         How well the fitted model explains the measured Allan curve (written by ``inertia
         fit``, ``docs/fit.md``): ``verdict`` (``adequate`` / ``poor``), ``reason``, ratios,
         ... Free-form JSON like ``fit``; None for models not fitted to data.
+    lines : tuple of SpectralLine or None
+        Narrow-band lines found in the channel's PSD (``inertia fit``; ``docs/psd-fit.md``),
+        strongest first; None when the spectrum was not searched. Informational: the model's
+        AVAR, PSD and synthesis do not include them.
+    cross_check : dict or None
+        The Allan-fit and PSD-fit estimates side by side, per term
+        (``{"Q": {"avar", "psd", "ratio", "agree", ...}, ...}``, ``docs/psd-fit.md``);
+        free-form JSON like ``fit``; None when no cross-check was made.
     """
 
     kind: SensorKind
@@ -375,6 +383,8 @@ class ChannelNoise:
     bias: float = 0.0
     fit: dict[str, Any] | None = None
     adequacy: dict[str, Any] | None = None
+    lines: tuple[Any, ...] | None = None
+    cross_check: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in _SI_UNITS:
@@ -411,6 +421,20 @@ class ChannelNoise:
             from ..report.json import to_jsonable
 
             object.__setattr__(self, "adequacy", to_jsonable(dict(self.adequacy)))
+        if self.lines is not None:
+            from .lines import SpectralLine
+
+            lines = tuple(self.lines)
+            for ln in lines:
+                if not isinstance(ln, SpectralLine):
+                    raise InputDataError(f"lines: expected SpectralLine items, got {type(ln).__name__}")
+            object.__setattr__(self, "lines", lines)
+        if self.cross_check is not None:
+            if not isinstance(self.cross_check, Mapping):
+                raise InputDataError(f"cross_check: expected an object or null, got {type(self.cross_check).__name__}")
+            from ..report.json import to_jsonable
+
+            object.__setattr__(self, "cross_check", to_jsonable(dict(self.cross_check)))
 
     # --- values ------------------------------------------------------------------------
     def value(self, name: str) -> float:
@@ -511,6 +535,8 @@ class ChannelNoise:
             "units": self.units(),
             "fit": self.fit,
             **({"adequacy": self.adequacy} if self.adequacy is not None else {}),
+            **({"lines": [ln.to_dict() for ln in self.lines]} if self.lines is not None else {}),
+            **({"cross_check": self.cross_check} if self.cross_check is not None else {}),
         }
 
     @property
@@ -520,7 +546,8 @@ class ChannelNoise:
 
     @classmethod
     def from_dict(cls, d: Any, *, where: str = "channel") -> ChannelNoise:
-        _check_keys(d, where, ("kind", "terms", "gauss_markov", "bias", "units", "fit", "adequacy"), ("kind", "terms"))
+        _check_keys(d, where, ("kind", "terms", "gauss_markov", "bias", "units", "fit", "adequacy", "lines", "cross_check"),
+                    ("kind", "terms"))
         kind = d["kind"]
         if kind not in _SI_UNITS:
             raise InputDataError(f"{where}.kind: {kind!r} is not 'gyro' or 'accel'")
@@ -555,8 +582,20 @@ class ChannelNoise:
         adequacy = d.get("adequacy")
         if adequacy is not None and not isinstance(adequacy, Mapping):
             raise InputDataError(f"{where}.adequacy: expected an object or null, got {type(adequacy).__name__}")
+        lines_d = d.get("lines")
+        lines = None
+        if lines_d is not None:
+            from .lines import SpectralLine
+
+            if not isinstance(lines_d, list):
+                raise InputDataError(f"{where}.lines: expected a list, got {type(lines_d).__name__}")
+            lines = tuple(SpectralLine.from_dict(x, where=f"{where}.lines[{i}]") for i, x in enumerate(lines_d))
+        cross = d.get("cross_check")
+        if cross is not None and not isinstance(cross, Mapping):
+            raise InputDataError(f"{where}.cross_check: expected an object or null, got {type(cross).__name__}")
         return cls(kind, terms, gm, float(bias), dict(fit) if fit is not None else None,
-                   dict(adequacy) if adequacy is not None else None)
+                   dict(adequacy) if adequacy is not None else None, lines,
+                   dict(cross) if cross is not None else None)
 
 
 # =========================================================================================

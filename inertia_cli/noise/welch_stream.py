@@ -4,9 +4,8 @@ The building block of the multiscale PSD (:mod:`~inertia_cli.noise.logpsd`) and 
 detector (:mod:`~inertia_cli.noise.lines`). A :class:`WelchStream` receives a rate stream in
 chunks of any size (``update(chunk)``, chunk shape ``(n,)`` or ``(n, C)``), cuts it into
 segments of ``L`` samples at a hop of ``L/2`` (50 % overlap, counted from the first sample of
-the stream, so the result does not depend on how the stream was chunked), removes each
-segment's mean, applies the periodic Hann window and hands the two-sided periodogram of each
-segment to a callback. Ordinates are in the two-sided convention of ``docs/conventions.md``:
+the stream, so the result does not depend on how the stream was chunked), applies the periodic Hann window and hands the DFTs of the windowed segments to a
+callback. Ordinates are in the two-sided convention of ``docs/conventions.md``:
 
     P_k = |sum_t w_t y_t e^{-2 pi i k t / L}|^2 / (fs sum_t w_t^2)    [unit^2/Hz],
 
@@ -30,7 +29,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["WelchStream", "hann", "window_correlation", "average_dof", "pair_covariance", "cross_level_covariance"]
+__all__ = ["WelchStream", "power_sum", "hann", "window_correlation", "average_dof", "pair_covariance", "cross_level_covariance"]
 
 #: Values per batch of windowed segments handed to the FFT (bounds the temporary memory).
 _BATCH_VALUES = 1 << 20
@@ -107,23 +106,37 @@ def average_dof(L: int, n_segments: int, k: NDArray[np.int64]) -> float:
     return 2.0 / pair_covariance(L, n_segments, k, k)
 
 
+def power_sum(X: NDArray[np.complexfloating]) -> NDArray[np.float64]:
+    """sum over the segment axis of |X|^2 (X of shape (C, s, K)), as float64 (C, K)."""
+    real = np.float32 if X.dtype == np.complex64 else np.float64
+    v = np.ascontiguousarray(X).view(real)  # (C, s, 2K): re, im interleaved
+    v = v * v
+    p = v.sum(axis=1).astype(np.float64)  # <= ~10^3 segments a batch: float32 sums are exact to ~1e-5
+    return p.reshape(p.shape[0], -1, 2).sum(axis=2)
+
+
 class WelchStream:
-    """Cut a stream into half-overlapping Hann segments and pass their periodograms on.
+    """Cut a stream into half-overlapping Hann segments and pass their spectra on.
 
     Parameters
     ----------
     segment_samples : int
         Segment length L (even, >= 8).
     sample_rate_hz : float [Hz]
-        Sample rate of the stream (sets the density scale).
+        Sample rate of the stream (sets the density scale :attr:`scale`).
     sink : callable
-        ``sink(power, first_segment)`` with ``power`` of shape (s, C, L//2 + 1), the two-sided
-        periodograms [unit^2/Hz] of s consecutive segments, and ``first_segment`` the index of
-        the first of them in the stream.
+        ``sink(X, first_segment)`` with ``X`` of shape (C, s, L//2 + 1), the DFTs of the
+        windowed segments of s consecutive segments, and ``first_segment`` the index of the
+        first of them in the stream. The two-sided periodogram is ``scale * |X|^2``
+        [unit^2/Hz] (:func:`power_sum` sums it over segments in one pass).
+
+    The segments' means are not removed: at the ordinates k >= 2 that the fits use, the
+    periodic Hann window's DFT vanishes, so a constant contributes nothing (callers subtract
+    one reference value from the stream to keep the numbers small).
     """
 
     def __init__(self, segment_samples: int, sample_rate_hz: float,
-                 sink: Callable[[NDArray[np.float64], int], None]) -> None:
+                 sink: Callable[[NDArray[np.complex128], int], None]) -> None:
         L = int(segment_samples)
         if L < 8 or L % 2:
             raise ValueError(f"segment_samples={segment_samples}: expected an even integer >= 8")
@@ -132,7 +145,9 @@ class WelchStream:
         self.fs = float(sample_rate_hz)
         self.sink = sink
         self._w = hann(L)
-        self._scale = 1.0 / (self.fs * float(np.dot(self._w, self._w)))
+        self._w32 = self._w.astype(np.float32)
+        #: periodogram scale: P_k = scale |X_k|^2 [unit^2/Hz per unit^2]
+        self.scale = 1.0 / (self.fs * float(np.dot(self._w, self._w)))
         self._buf: NDArray[np.float64] | None = None  # samples from the next segment start on
         self.n_segments = 0
         self.n_seen = 0
@@ -140,23 +155,27 @@ class WelchStream:
     def update(self, chunk: NDArray[np.float64]) -> None:
         """Add the next samples, shape (n,) or (n, C) (C fixed by the first chunk)."""
         x = np.asarray(chunk, dtype=np.float64)
-        if x.ndim == 1:
-            x = x[:, None]
-        self.n_seen += x.shape[0]
-        buf = x if self._buf is None or self._buf.shape[0] == 0 else np.concatenate([self._buf, x])
+        self.update_rows(np.ascontiguousarray((x[:, None] if x.ndim == 1 else x).T))
+
+    def update_rows(self, x: NDArray[np.float64]) -> None:
+        """Add the next samples given channel by channel, shape (C, n), C-contiguous."""
+        self.n_seen += x.shape[1]
+        buf = x if self._buf is None or self._buf.shape[1] == 0 else np.concatenate([self._buf, x], axis=1)
         L, hop = self.L, self.hop
-        n_full = 0 if buf.shape[0] < L else (buf.shape[0] - L) // hop + 1
+        n_full = 0 if buf.shape[1] < L else (buf.shape[1] - L) // hop + 1
         if n_full:
             from scipy import fft as sfft
 
-            view = np.lib.stride_tricks.sliding_window_view(buf, L, axis=0)  # (n-L+1, C, L)
-            per = max(1, _BATCH_VALUES // (L * buf.shape[1]))
+            view = np.lib.stride_tricks.sliding_window_view(buf, L, axis=1)  # (C, n-L+1, L)
+            per = max(1, _BATCH_VALUES // (L * buf.shape[0]))
             for s0 in range(0, n_full, per):
                 s1 = min(n_full, s0 + per)
-                seg = view[s0 * hop:(s1 - 1) * hop + 1:hop]  # (s, C, L)
-                seg = (seg - seg.mean(axis=2, keepdims=True)) * self._w
-                X = sfft.rfft(seg, axis=2, workers=2)
-                power = (X.real**2 + X.imag**2) * self._scale
-                self.sink(power, self.n_segments + s0)
+                # single precision: the rounding error is white at ~1e-15 of the signal power
+                # (the stream is referenced to its first sample), far below any statistic here
+                src = view[:, s0 * hop:(s1 - 1) * hop + 1:hop]
+                seg = np.empty(src.shape, dtype=np.float32)
+                np.multiply(src, self._w32, out=seg, casting="unsafe")  # (a preallocated out is 4x faster)
+                X = sfft.rfft(seg, axis=2, workers=2, overwrite_x=True)  # (C, s, K)
+                self.sink(X, self.n_segments + s0)
             self.n_segments += n_full
-        self._buf = buf[n_full * hop:].copy()
+        self._buf = buf[:, n_full * hop:].copy()

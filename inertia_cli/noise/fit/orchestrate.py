@@ -18,15 +18,20 @@ from ...model import Recording, channel_kind
 from ..model import TERM_NAMES, ChannelNoise, NoiseModel
 from . import readoffs
 from . import allan_gls
+from . import psd as psd_fit
 from .adequacy import assess
 from .bootstrap import bootstrap_intervals
 from .common import FIT_TERMS, check_gauss_markov
+from .cross_check import cross_check as compare
+from .cross_check import disagreements
+from ..lines import LINE_ALPHA
+from ..spectral_pass import spectra_of_recording
 from .result import ChannelData, ChannelFit
 
 __all__ = ["METHODS", "CI_METHODS", "check_fit_options", "fit_noise_model", "FitRun", "fit_recording"]
 
 #: Fit methods of :func:`fit_noise_model`.
-METHODS: tuple[str, ...] = ("weighted", "ieee-points")
+METHODS: tuple[str, ...] = ("weighted", "ieee-points", "psd")
 
 
 def _two_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
@@ -76,7 +81,7 @@ def check_fit_options(
         raise UsageError("--ci bootstrap needs --method weighted, --gauss-markov 0 and an rng (seed)")
     if ci == "bootstrap" and (isinstance(n_boot, bool) or int(n_boot) != n_boot or n_boot < 10):
         raise UsageError(f"--n-boot / n_boot: {n_boot!r}; expected an integer >= 10 (replicates for a standard deviation)")
-    if method == "ieee-points" and gm:
+    if method != "weighted" and gm:
         raise UsageError("--gauss-markov: only --method weighted fits Gauss-Markov terms")
     return gm
 
@@ -94,6 +99,8 @@ def fit_noise_model(
     source: str | None = None,
     ci: str = "covariance",
     n_boot: int = 100,
+    line_alpha: float | None = LINE_ALPHA,
+    cross_check: bool = True,
 ) -> NoiseModel:
     """Fit the IEEE Std 952 noise model of every channel.
 
@@ -103,9 +110,10 @@ def fit_noise_model(
         A static recording (rate in SI units), or an overlapping Allan result
         (``estimator="oadev"``) computed from one. From a recording, the weighted fit uses the
         octave grid and the ieee-points read-offs a 10-per-decade grid.
-    method : {"weighted", "ieee-points"}
+    method : {"weighted", "ieee-points", "psd"}
         ``weighted``: the EDF-weighted, correlated, non-negative, iterated least-squares fit
-        (module docstring). ``ieee-points``: the classic single-point read-offs.
+        (module docstring). ``ieee-points``: the classic single-point read-offs. ``psd``: the
+        log-PSD regression (:mod:`.psd`, ``docs/psd-fit.md``; from a recording only).
     gauss_markov : 0, 1 or 2
         First-order Gauss-Markov terms to add (weighted method only).
     terms : sequence of str
@@ -123,6 +131,13 @@ def fit_noise_model(
         68 % intervals of the fitted terms from the GLS covariance (default) or from a
         parametric bootstrap of ``n_boot`` records through the team synthesizer
         (:func:`bootstrap_intervals`; weighted method, no Gauss-Markov terms).
+    line_alpha : float or None
+        From a recording: family-wise false-alarm probability of the spectral line detector
+        (:mod:`~inertia_cli.noise.lines`); the lines are reported as ``ChannelNoise.lines``,
+        passed to the Allan fit and left out of the PSD fit. None: no line search.
+    cross_check : bool
+        From a recording with ``method="weighted"``: also fit the PSD and store both
+        estimates side by side as ``ChannelNoise.cross_check`` (:mod:`.cross_check`).
 
     Returns
     -------
@@ -137,11 +152,22 @@ def fit_noise_model(
 
     out: dict[str, ChannelNoise] = {}
     data, means, thinned, fs, dur = _channel_data(recording_or_allan, method, channels)
+    spectra: dict[str, Any] = {}
+    if isinstance(recording_or_allan, Recording):
+        # one chunked pass for the PSD, the lines, the mean and the slope of every channel
+        need = method == "psd" or line_alpha is not None or (method == "weighted" and cross_check)
+        if need:
+            spectra = spectra_of_recording(recording_or_allan, [d.name for d in data], line_alpha=line_alpha)
+            data = [dataclasses.replace(d, lines=spectra[d.name].lines) for d in data]
+    elif method == "psd":
+        raise UsageError("--method psd needs the recording (the rate samples), not an Allan result")
     if source is None and isinstance(recording_or_allan, Recording) and recording_or_allan.meta is not None:
         source = recording_or_allan.meta.source
     for d in data:
         extra: dict[str, Any] = {}
-        if method == "weighted":
+        if method == "psd":
+            fit = psd_fit.estimate(d, terms=terms, spectrum=spectra[d.name])
+        elif method == "weighted":
             fit: ChannelFit = allan_gls.estimate(d, terms=terms, gauss_markov=gauss_markov, correlated=correlated)
             if ci == "covariance":
                 extra["ci_method"] = "covariance"
@@ -168,7 +194,17 @@ def fit_noise_model(
         if adequacy["verdict"] == "poor":
             warnings.warn(f"{d.name}: the noise model is a poor fit of the measured Allan deviation: "
                           f"{adequacy['reason']}", InertiaWarning, stacklevel=2)
-        out[d.name] = dataclasses.replace(channel, adequacy=adequacy)
+        more: dict[str, Any] = {"adequacy": adequacy}
+        if d.name in spectra and spectra[d.name].lines is not None and line_alpha is not None:
+            more["lines"] = tuple(spectra[d.name].lines)
+        if method == "weighted" and cross_check and d.name in spectra:
+            other = psd_fit.estimate(d, terms=terms, spectrum=spectra[d.name]).to_channel(d.kind)
+            more["cross_check"] = compare(channel, other)
+            bad = disagreements(dataclasses.replace(channel, cross_check=more["cross_check"]))
+            if bad:
+                warnings.warn(f"{d.name}: the Allan and PSD fits disagree on {', '.join(bad)} "
+                              "(a misfit or a non-stationary record; see cross_check)", InertiaWarning, stacklevel=2)
+        out[d.name] = dataclasses.replace(channel, **more)
     if not out:
         raise UsageError("fit_noise_model: no channel selected")
     return NoiseModel(out, fs, dur, source)
@@ -202,7 +238,7 @@ def _channel_data(
                 "variance treats the samples as contiguous, which biases the long-tau points",
                 InertiaWarning, stacklevel=3,
             )
-        if method == "weighted":
+        if method in ("weighted", "psd"):
             m = tau_grid("octave", n, fs, "oadev")
             x = phase_from_rates([rec.channels[c] for c in names], 1.0 / fs)
             dev, _ = deviations_from_phase(x, 1.0 / fs, m, "oadev")

@@ -37,117 +37,31 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InsufficientDataError, UsageError
-from .lines import LINE_ALPHA, LineDetector, SpectralLine, line_segment_samples
-from .logpsd import BinnedPsd, LogPsd, MultiscalePsd, default_segment_samples, ramp_ordinates, term_ordinates
+from ...errors import InsufficientDataError, UsageError
+from ..lines import LINE_ALPHA, SpectralLine
+from ..logpsd import BinnedPsd, ramp_ordinates, term_ordinates
+from ..spectral_pass import ChannelSpectrum, SpectralAccumulator
+from .allan_gls import DCHI2_CI68, DCHI2_UB95, LRT_DETECT, sinusoid_avar
+from .common import FIT_TERMS, TERM_ALPHA, default_edf
+from .result import ChannelData, ChannelFit
 
 __all__ = [
     "PsdFit",
-    "ChannelSpectrum",
-    "SpectralAccumulator",
+    "estimate",
     "fit_binned_psd",
     "fit_channel_spectrum",
     "slope_variance",
-    "PSD_FIT_TERMS",
 ]
 
-PSD_FIT_TERMS = ("Q", "N", "B", "K", "R")
 _SPECTRAL = ("Q", "N", "B", "K")
-_DETECT = 2.71  # chi-bar^2 5 % point (a parameter on its boundary)
-_ONE_SIGMA = 1.0  # Delta chi^2 of a 68.3 % profile interval
-_Z_RAMP = 1.96
-
-
-# =========================================================================================
-# accumulation over chunks: multiscale PSD, line detector, mean and slope
-# =========================================================================================
-
-
-@dataclass(frozen=True)
-class ChannelSpectrum:
-    """Everything the PSD fit needs of one channel (the output of :class:`SpectralAccumulator`)."""
-
-    psd: LogPsd
-    channel: int
-    lines: tuple[SpectralLine, ...]
-    mean: float
-    slope: float  # least-squares rate slope [unit/s]
-    n_samples: int
-    sample_rate_hz: float
-
-    @property
-    def duration_s(self) -> float:
-        return self.n_samples / self.sample_rate_hz
-
-
-class SpectralAccumulator:
-    """One pass over a recording in chunks: multiscale PSD, lines, mean and time slope.
-
-    Parameters
-    ----------
-    sample_rate_hz : float [Hz]
-    n_samples : int
-        The record length (chooses the segment lengths; the chunks must add up to it).
-    line_alpha : float or None
-        Family-wise false-alarm probability of the line detector; None: no line detection.
-    """
-
-    def __init__(self, sample_rate_hz: float, n_samples: int, *, line_alpha: float | None = LINE_ALPHA) -> None:
-        self.fs = float(sample_rate_hz)
-        self.n_expected = int(n_samples)
-        self.psd = MultiscalePsd(self.fs, segment_samples=default_segment_samples(self.n_expected))
-        self.lines: LineDetector | None = None
-        if line_alpha is not None and self.n_expected >= 4 * 64:
-            self.lines = LineDetector(self.fs, line_segment_samples(self.n_expected, self.fs), alpha=line_alpha)
-        self._n = 0
-        self._ref: NDArray[np.float64] | None = None
-        self._sy: NDArray[np.float64] | None = None
-        self._sty: NDArray[np.float64] | None = None
-
-    def update(self, chunk: NDArray[np.float64]) -> None:
-        """Add the next samples, shape (n,) or (n, C) [unit]."""
-        x = np.asarray(chunk, dtype=np.float64)
-        if x.ndim == 1:
-            x = x[:, None]
-        if x.shape[0] == 0:
-            return
-        if self._ref is None:
-            self._ref = x[0].copy()
-            self._sy = np.zeros(x.shape[1])
-            self._sty = np.zeros(x.shape[1])
-        d = x - self._ref
-        tau = np.arange(x.shape[0], dtype=np.float64)
-        sy = d.sum(axis=0)
-        self._sty += self._n * sy + tau @ d  # type: ignore[operator]
-        self._sy += sy  # type: ignore[operator]
-        self._n += x.shape[0]
-        self.psd.update(x)
-        if self.lines is not None:
-            self.lines.update(x)
-
-    def finish(self) -> list[ChannelSpectrum]:
-        """One :class:`ChannelSpectrum` per column."""
-        if self._n == 0:
-            raise InsufficientDataError("no samples were given")
-        psd = self.psd.finish()
-        lines = self.lines.finish() if self.lines is not None else [[] for _ in range(self._sy.size)]  # type: ignore[union-attr]
-        n = float(self._n)
-        t_mean = (n - 1.0) / 2.0
-        stt = n * (n * n - 1.0) / 12.0
-        out = []
-        for c in range(self._sy.size):  # type: ignore[union-attr]
-            sy, sty = float(self._sy[c]), float(self._sty[c])  # type: ignore[index]
-            slope = (sty - t_mean * sy) / stt * self.fs
-            out.append(ChannelSpectrum(psd, c, tuple(lines[c]), float(self._ref[c]) + sy / n, slope,  # type: ignore[index]
-                                       self._n, self.fs))
-        return out
+_Z_RAMP = 1.96  # two-sided 5 % test of a signed slope
 
 
 # =========================================================================================
@@ -324,19 +238,20 @@ class _LogProblem:
         return x * s, c
 
 
-@dataclass(frozen=True)
-class PsdFit:
-    """Result of :func:`fit_binned_psd` (one channel).
+@dataclass(frozen=True, kw_only=True)
+class PsdFit(ChannelFit):
+    """Result of the PSD fit (:func:`estimate`): a :class:`~.result.ChannelFit` plus its internals.
 
-    ``value`` / ``ci68`` / ``status`` / ``message`` per term as in the Allan fit; ``bins`` the
-    data fitted (with the fitted model per bin); ``phi`` the chi^2 scale applied to every
-    threshold.
+    ``bins`` are the log-binned PSD values fitted and ``model_psd`` the fitted model there;
+    ``phi`` the chi^2 scale applied to every threshold; ``f_min_hz`` / ``f_max_hz`` the band
+    used; ``slope`` / ``slope_se`` the rate trend [unit/s] that gives R; ``spectral_lines`` the
+    lines left out. ``tau_s`` / ``avar`` are the measured Allan points the orchestration
+    passed (possibly empty) and ``model_avar`` the PSD model's AVAR there (detected terms plus
+    the lines as sinusoids), so that the adequacy check compares the PSD model with the
+    measured Allan curve.
     """
 
-    value: dict[str, float]
-    ci68: dict[str, tuple[float, float] | None]
-    status: dict[str, str]
-    message: dict[str, str | None]
+    method: str = "psd"
     chi2: float
     dof: int
     phi: float
@@ -344,10 +259,11 @@ class PsdFit:
     f_max_hz: float
     bins: BinnedPsd
     model_psd: NDArray[np.float64]
-    notes: tuple[str, ...] = ()
     slope: float = 0.0
     slope_se: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
+    mean: float = 0.0
+    spectral_lines: tuple[SpectralLine, ...] = ()
+    edf: NDArray[np.float64] | None = None
 
     @property
     def reduced_chi2(self) -> float:
@@ -358,6 +274,7 @@ class PsdFit:
         b = self.bins
         return {
             "method": "psd",
+            "objective": "log-PSD regression, dof-weighted, psi bias removed, covariance fixed from the dof",
             "chi2": self.chi2,
             "dof": self.dof,
             "reduced_chi2": self.reduced_chi2 if self.dof > 0 else None,
@@ -365,16 +282,14 @@ class PsdFit:
             "f_min_hz": self.f_min_hz,
             "f_max_hz": self.f_max_hz,
             "segment_samples": b.segment_samples,
-            "psd_bins": {
-                "f_hz": b.f_hz.tolist(),
-                "psd": b.psd.tolist(),
-                "dof": b.dof.tolist(),
-                "model": self.model_psd.tolist(),
-            },
+            "psd_bins": {"f_hz": b.f_hz.tolist(), "psd": b.psd.tolist(), "dof": b.dof.tolist(),
+                         "model": self.model_psd.tolist()},
             "slope": self.slope,
             "slope_se": self.slope_se,
+            "taus_used": [float(t) for t in self.tau_s],
+            "avar_measured": [float(v) for v in self.avar],
+            "avar_model": [float(v) for v in self.model_avar] if self.model_avar is not None else None,
             "notes": list(self.notes),
-            **self.extra,
         }
 
 
@@ -464,7 +379,7 @@ def fit_binned_psd(
             _, c_wo = prob.solve(rest)
             gains.append((c_wo - c_kept) / phi)
         worst = int(np.argmin(gains))
-        if gains[worst] >= _DETECT:
+        if gains[worst] >= LRT_DETECT:
             break
         kept.pop(worst)
         th_kept, c_kept = prob.solve(kept)
@@ -482,7 +397,7 @@ def fit_binned_psd(
         if j in kept:
             others = [i for i in kept if i != j]
             start = th_kept[[kept.index(i) for i in others]]
-            lo, hi = _profile_root(prob, j, others, c_kept, _ONE_SIGMA * phi, float(th_kept[kept.index(j)]), sc, start)
+            lo, hi = _profile_root(prob, j, others, c_kept, DCHI2_CI68 * phi, float(th_kept[kept.index(j)]), sc, start)
             out[name] = (math.sqrt(max(th_kept[kept.index(j)], 0.0)), (math.sqrt(lo), math.sqrt(hi)), "fitted", None)
         else:
             cols = sorted(kept + [j])
@@ -490,8 +405,8 @@ def fit_binned_psd(
             tj = float(th_j[cols.index(j)])
             others = [i for i in cols if i != j]
             start = th_j[[cols.index(i) for i in others]]
-            _, ub = _profile_root(prob, j, others, c_j, _DETECT * phi, tj, sc, start)
-            _, hi68 = _profile_root(prob, j, others, c_j, _ONE_SIGMA * phi, tj, sc, start)
+            _, ub = _profile_root(prob, j, others, c_j, DCHI2_UB95 * phi, tj, sc, start)
+            _, hi68 = _profile_root(prob, j, others, c_j, DCHI2_CI68 * phi, tj, sc, start)
             out[name] = (math.sqrt(ub), (0.0, math.sqrt(min(hi68, ub))), "upper-bound",
                          _why(name, kind, f_min, f_max, trimmed))
     model = prob.model(th_kept, kept)
@@ -515,11 +430,20 @@ def fit_channel_spectrum(
     spec: ChannelSpectrum,
     *,
     kind: str = "gyro",
-    terms: Sequence[str] = PSD_FIT_TERMS,
+    terms: Sequence[str] = FIT_TERMS,
     bins_per_octave: int = 8,
     min_dof: float = 10.0,
+    tau_s: NDArray[np.float64] | None = None,
+    avar: NDArray[np.float64] | None = None,
 ) -> PsdFit:
-    """PSD fit of one channel: lines left out, roll-off trimmed, R from the slope."""
+    """PSD fit of one channel: lines left out, roll-off trimmed, R from the slope.
+
+    ``tau_s`` / ``avar``: measured Allan points at which the fitted model's AVAR is evaluated
+    (for the adequacy check); optional.
+    """
+    bad = [t for t in terms if t not in FIT_TERMS]
+    if bad:
+        raise UsageError(f"terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
     fs = spec.sample_rate_hz
     exclude = []
     for ln in spec.lines:
@@ -547,8 +471,8 @@ def fit_channel_spectrum(
             bins = bins_all.select(bins_all.f_hi_hz < f_top)
             continue
         break
-    # ramp from the slope, its standard error from the fitted spectral terms
-    # (upper-bound terms at their bound: a random walk hidden under the bound must not pass for a ramp)
+    # ramp from the slope, its standard error from the spectral terms (upper-bound terms at
+    # their bound: a random walk hidden under the bound must not pass for a ramp)
     vals = {t: (res[t][0] if t in res else 0.0) for t in _SPECTRAL}
     se_slope = math.sqrt(slope_variance(spec.duration_s, **vals))
     r_abs = abs(spec.slope)
@@ -562,10 +486,57 @@ def fit_channel_spectrum(
                         f"no significant rate trend: least-squares slope {spec.slope:.3g} +- {se_slope:.3g} per s "
                         f"(|z| < {_Z_RAMP}); a ramp has no PSD, so R comes from the slope of the rate against time")
     value, ci68, status, message = {}, {}, {}, {}
-    for t in PSD_FIT_TERMS:
+    for t in FIT_TERMS:
         if t in res:
             value[t], ci68[t], status[t], message[t] = res[t]
         else:
             value[t], ci68[t], status[t], message[t] = 0.0, None, "absent", None
-    return PsdFit(value, ci68, status, message, c2, dof, phi, f_min, float(bins.f_hi_hz.max()), bins, model,
-                  tuple(notes), spec.slope, se_slope, {"mean": spec.mean})
+    tau = np.zeros(0) if tau_s is None else np.asarray(tau_s, dtype=np.float64)
+    av = np.zeros(0) if avar is None else np.asarray(avar, dtype=np.float64)
+    model_avar = edf = None
+    if tau.size:
+        from ..model import avar_basis
+
+        det = [t for t in FIT_TERMS if status[t] == "fitted"] or ["N"]
+        comps = avar_basis(tau, det) * np.array([value[t] ** 2 for t in det])
+        model_avar = comps.sum(axis=1)
+        m = np.rint(tau * fs)
+        for ln in spec.lines:
+            model_avar = model_avar + ln.amplitude**2 * sinusoid_avar(m, fs, ln.frequency_hz)
+        # EDF of each measured point for the adequacy check: Greenhall's, for the noise that
+        # dominates the PSD model there
+        edf_func = default_edf()
+        alpha = [TERM_ALPHA[det[int(i)]] for i in np.argmax(comps, axis=1)]
+        edf = np.array([max(float(edf_func(a, int(mi), spec.n_samples)), 0.5) for a, mi in zip(alpha, m)])
+    return PsdFit(
+        terms=tuple(t for t in FIT_TERMS if t in terms), value=value, ci68=ci68, status=status, message=message,
+        tau_s=tau, avar=av, model_avar=model_avar, edf=edf, notes=tuple(notes), chi2=c2, dof=dof, phi=phi,
+        f_min_hz=f_min, f_max_hz=float(bins.f_hi_hz.max()), bins=bins, model_psd=model, slope=spec.slope,
+        slope_se=se_slope, mean=spec.mean, spectral_lines=tuple(spec.lines),
+    )
+
+
+def estimate(
+    data: ChannelData,
+    *,
+    terms: Sequence[str] = FIT_TERMS,
+    spectrum: ChannelSpectrum | None = None,
+    line_alpha: float | None = LINE_ALPHA,
+    bins_per_octave: int = 8,
+) -> PsdFit:
+    """The PSD fit as an estimator (the package's estimator signature).
+
+    ``spectrum``: the channel's statistics from one chunked pass over the recording
+    (:func:`~inertia_cli.noise.spectral_pass.spectra_of_recording`, which the orchestration
+    shares between channels and with the line report); without it they are computed here from
+    ``data.samples``. ``data.tau_s`` / ``data.avar`` (if any) are the Allan points the
+    adequacy check compares the PSD model with.
+    """
+    if spectrum is None:
+        if data.samples is None:
+            raise UsageError(f"{data.name}: the PSD fit needs the rate samples, not only an Allan table")
+        acc = SpectralAccumulator(data.sample_rate_hz, int(np.asarray(data.samples).size), line_alpha=line_alpha)
+        acc.update(np.asarray(data.samples, dtype=np.float64))
+        spectrum = acc.finish()[0]
+    return fit_channel_spectrum(spectrum, kind=data.kind, terms=terms, bins_per_octave=bins_per_octave,
+                                tau_s=data.tau_s, avar=data.avar)
