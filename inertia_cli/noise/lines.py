@@ -237,29 +237,31 @@ class LineDetector:
         ks = np.arange(_K_MIN, k_hi + 1)
         if ks.size < 8:
             return []
-        bg, m_window = _running_median(P, ks)
-        bg = bg / (chi2.median(nu) / nu)
-        z = P[ks] / bg
-        nu_eff = nu / (1.0 + math.pi / (2.0 * m_window / 1.94))
         M = ks.size
-        logp = chi2.logsf(nu_eff * z, nu_eff)
-        hits = np.flatnonzero(logp < math.log(self.alpha / M))
-        if hits.size == 0:
-            return []
-        sd = math.sqrt(2.0 / nu_eff)
+        sd = 0.0
+        mask = np.zeros(P.size, dtype=bool)  # ordinates of found lines, left out of the background
         regions: list[list[int]] = []
-        for h in hits:
-            a = h
-            while a > 0 and z[a - 1] > 1 + 2 * sd:
-                a -= 1
-            b = h
-            while b < ks.size - 1 and z[b + 1] > 1 + 2 * sd:
-                b += 1
-            a, b = max(a - 2, 0), min(b + 2, ks.size - 1)
-            if regions and a <= regions[-1][1] + 1:
-                regions[-1][1] = max(regions[-1][1], b)
-            else:
-                regions.append([a, b])
+        for _ in range(4):
+            # background from the ordinates outside the lines found so far: a hump's skirts
+            # otherwise lift the running median and hide part of the hump
+            bg, m_window = _running_median(P, ks, mask)
+            bg = bg / (chi2.median(nu) / nu)
+            z = P[ks] / bg
+            nu_eff = nu / (1.0 + math.pi / (2.0 * m_window / 1.94))
+            logp = chi2.logsf(nu_eff * z, nu_eff)
+            hits = np.flatnonzero(logp < math.log(self.alpha / M))
+            if hits.size == 0:
+                break
+            sd = math.sqrt(2.0 / nu_eff)
+            regions = _grow(hits, z, 1.0 + 2.0 * sd)
+            new_mask = np.zeros(P.size, dtype=bool)
+            for a, b in regions:
+                new_mask[ks[a]:ks[b] + 1] = True
+            if np.array_equal(new_mask, mask):
+                break
+            mask = new_mask
+        if not regions:
+            return []
         df = fs / L
         out = []
         for a, b in regions:
@@ -299,6 +301,24 @@ class LineDetector:
         return out
 
 
+def _grow(hits: NDArray[np.int64], z: NDArray[np.float64], level: float) -> list[list[int]]:
+    """Index ranges around ``hits`` where z > level, widened by 2 (the Hann main lobe), merged."""
+    regions: list[list[int]] = []
+    for h in hits:
+        a = h
+        while a > 0 and z[a - 1] > level:
+            a -= 1
+        b = h
+        while b < z.size - 1 and z[b + 1] > level:
+            b += 1
+        a, b = max(a - 2, 0), min(b + 2, z.size - 1)
+        if regions and a <= regions[-1][1] + 1:
+            regions[-1][1] = max(regions[-1][1], b)
+        else:
+            regions.append([a, b])
+    return regions
+
+
 def _concentration(excess: NDArray[np.float64]) -> float:
     """Largest share of ``excess`` in five adjacent ordinates."""
     tot = float(excess.sum())
@@ -310,23 +330,31 @@ def _concentration(excess: NDArray[np.float64]) -> float:
     return float(win.max() / tot)
 
 
-def _running_median(P: NDArray[np.float64], ks: NDArray[np.int64]) -> tuple[NDArray[np.float64], float]:
-    """Median of P over k +- max(16, 0.2 k) at the ordinates ``ks`` (clipped to the band).
+def _running_median(P: NDArray[np.float64], ks: NDArray[np.int64],
+                    mask: NDArray[np.bool_] | None = None) -> tuple[NDArray[np.float64], float]:
+    """Median of P over k +- max(16, 0.2 k) at the ordinates ``ks`` (clipped to the band),
+    leaving out the ordinates where ``mask`` is True (all of them if fewer than 8 remain).
 
     Evaluated exactly up to k = 200 and at centres 1 % apart above, log-interpolated.
     Returns the medians and the smallest window size.
     """
     lo_b, hi_b = 1, P.size - 2
-    centres = np.unique(np.concatenate([ks[ks <= 200], np.rint(np.geomspace(max(200, ks[0]), ks[-1], 
-                        num=max(2, int(math.log(max(ks[-1], 201) / 200) / math.log(1.01)) + 2))).astype(np.int64)]))
+    n_geo = max(2, int(math.log(max(ks[-1], 201) / 200) / math.log(1.01)) + 2)
+    centres = np.unique(np.concatenate([ks[ks <= 200],
+                                        np.rint(np.geomspace(max(200, ks[0]), ks[-1], num=n_geo)).astype(np.int64)]))
     centres = centres[(centres >= ks[0]) & (centres <= ks[-1])]
     med = np.empty(centres.size)
     m_min = math.inf
     for i, k in enumerate(centres):
         h = max(16, int(0.2 * k))
         a, b = max(lo_b, k - h), min(hi_b, k + h)
-        med[i] = np.median(P[a:b + 1])
-        m_min = min(m_min, b - a + 1)
+        win = P[a:b + 1]
+        if mask is not None:
+            keep = win[~mask[a:b + 1]]
+            if keep.size >= 8:
+                win = keep
+        med[i] = np.median(win)
+        m_min = min(m_min, win.size)
     bg = np.exp(np.interp(ks, centres, np.log(med)))
     return bg, float(m_min)
 

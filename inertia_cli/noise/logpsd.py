@@ -169,12 +169,15 @@ class LogPsd:
             Column of the accumulated chunks.
         bins_per_octave : int
             Bin edges at ratio 2^(1/bins_per_octave) (a bin holds at least one ordinate).
-        exclude : sequence of (f_lo_hz, f_hi_hz, gain)
-            Frequency ranges to leave out (spectral lines and humps), each with the ratio of
-            its excess PSD to the background. At level j the range is widened by two ordinates
-            (the Hann main lobe) and its aliases |f - m fs_j| are left out too wherever the
-            pair-averaging filter passes more than 1 % of the background (``gain`` times the
-            filter's |H|^2 > 0.01).
+        exclude : sequence of (f_lo_hz, f_hi_hz, power)
+            Frequency ranges to leave out (spectral lines and humps found at the base rate),
+            each with its power [unit^2] at positive frequencies (Omega0^2 / 4 for a
+            sinusoid). At level j the range is widened by 2.5 ordinates (the Hann main lobe).
+            Its aliases |f - m fs_j| (the pair-averaging cascade folds everything above
+            fs_j / 2) are left out too wherever the power that reaches them, attenuated by the
+            cascade's |H_M|^2 <= 1 / (M sin(pi f / fs))^2, exceeds 1 % of the level's PSD
+            there (an image wider than the band folds over it: its power is then averaged
+            over its width).
         f_max_hz : float, optional
             Use ordinates below this frequency only.
         min_dof : float
@@ -193,9 +196,14 @@ class LogPsd:
                 keep &= f < f_max_hz
             df = fsj / L
             M = 2**lv.level
-            for f_lo, f_hi, gain in exclude:
-                for fa_lo, fa_hi in _images(f_lo, f_hi, fsj, fs0, M, gain):
-                    keep &= ~((f >= fa_lo - 2.5 * df) & (f <= fa_hi + 2.5 * df))
+            psd_all = lv.psd[channel]
+            for f_lo, f_hi, power in exclude:
+                for fa_lo, fa_hi, gain in _images(f_lo, f_hi, fsj, fs0, M):
+                    kc = min(max(int(round(0.5 * (fa_lo + fa_hi) / df)), 2), L // 2 - 1)
+                    bg = float(np.median(psd_all[max(2, kc - 8):kc + 9]))
+                    density = power * gain / max(fa_hi - fa_lo, 1.5 * df)
+                    if fa_lo == f_lo and fa_hi == f_hi or density > 0.01 * bg:
+                        keep &= ~((f >= fa_lo - 2.5 * df) & (f <= fa_hi + 2.5 * df))
             if not keep.any():
                 continue
             # log bins: edges at f_ref * 2^(i / bins_per_octave)
@@ -249,18 +257,15 @@ class LogPsd:
         )
 
 
-def _images(f_lo: float, f_hi: float, fsj: float, fs0: float, M: int, gain: float) -> list[tuple[float, float]]:
-    """Where a base-rate band [f_lo, f_hi] appears at a level of rate fsj (aliases folded)."""
-    if fsj >= fs0 or M == 1:
-        return [(f_lo, f_hi)]
+def _images(f_lo: float, f_hi: float, fsj: float, fs0: float, M: int) -> list[tuple[float, float, float]]:
+    """Where a base-rate band [f_lo, f_hi] appears at a level of rate fsj = fs0 / M:
+    (lo, hi, gain) per alias folded into [0, fsj/2], gain the bound on the pair-averaging
+    cascade's |H_M(f/fs0)|^2 = sin^2(pi M u) / (M^2 sin^2(pi u)) over the band."""
+    if M == 1:
+        return [(f_lo, f_hi, 1.0)]
+    u_lo = max(f_lo / fs0, 1e-12)
+    gain = 1.0 if u_lo * M < 0.5 else min(1.0, 1.0 / (M**2 * math.sin(math.pi * min(u_lo, 0.5)) ** 2))
     out = []
-    u_lo, u_hi = f_lo / fs0, f_hi / fs0
-    # pair-averaging cascade over M samples: |H_M(u)|^2 = sin^2(pi M u) / (M^2 sin^2(pi u)),
-    # bounded by its envelope 1 / (M^2 sin^2(pi u)) away from the pass band
-    u_near = min(max(u_lo, 1e-12), 0.5)
-    env = 1.0 / (M**2 * math.sin(math.pi * u_near) ** 2) if u_hi * M > 0.5 else 1.0
-    if gain * min(1.0, env) <= 0.01:
-        return out
     m_lo = int(math.floor(f_lo / fsj)) - 1
     m_hi = int(math.ceil(f_hi / fsj)) + 1
     for m in range(m_lo, m_hi + 1):
@@ -269,7 +274,7 @@ def _images(f_lo: float, f_hi: float, fsj: float, fs0: float, M: int, gain: floa
         if a < 0 < b:
             lo = 0.0
         if lo <= fsj / 2:
-            out.append((lo, min(hi, fsj / 2)))
+            out.append((lo, min(hi, fsj / 2), 1.0 if m == 0 else gain))
     return out
 
 

@@ -158,15 +158,18 @@ def fit_noise_model(
         need = method == "psd" or line_alpha is not None or (method == "weighted" and cross_check)
         if need:
             spectra = spectra_of_recording(recording_or_allan, [d.name for d in data], line_alpha=line_alpha)
-            data = [dataclasses.replace(d, lines=spectra[d.name].lines) for d in data]
     elif method == "psd":
         raise UsageError("--method psd needs the recording (the rate samples), not an Allan result")
     if source is None and isinstance(recording_or_allan, Recording) and recording_or_allan.meta is not None:
         source = recording_or_allan.meta.source
     for d in data:
         extra: dict[str, Any] = {}
+        psd_result = psd_fit.estimate(d, terms=terms, spectrum=spectra[d.name]) if d.name in spectra else None
+        if psd_result is not None and method == "weighted":
+            # the lines whose Allan-variance bump is material go to the Allan fit as sinusoid columns
+            d = dataclasses.replace(d, lines=psd_fit.material_lines(psd_result))
         if method == "psd":
-            fit = psd_fit.estimate(d, terms=terms, spectrum=spectra[d.name])
+            fit = psd_result  # type: ignore[assignment]
         elif method == "weighted":
             fit: ChannelFit = allan_gls.estimate(d, terms=terms, gauss_markov=gauss_markov, correlated=correlated)
             if ci == "covariance":
@@ -197,9 +200,8 @@ def fit_noise_model(
         more: dict[str, Any] = {"adequacy": adequacy}
         if d.name in spectra and spectra[d.name].lines is not None and line_alpha is not None:
             more["lines"] = tuple(spectra[d.name].lines)
-        if method == "weighted" and cross_check and d.name in spectra:
-            other = psd_fit.estimate(d, terms=terms, spectrum=spectra[d.name]).to_channel(d.kind)
-            more["cross_check"] = compare(channel, other)
+        if method == "weighted" and cross_check and psd_result is not None:
+            more["cross_check"] = compare(channel, psd_result.to_channel(d.kind))
             bad = disagreements(dataclasses.replace(channel, cross_check=more["cross_check"]))
             if bad:
                 warnings.warn(f"{d.name}: the Allan and PSD fits disagree on {', '.join(bad)} "

@@ -22,9 +22,9 @@ the profile-likelihood 68 % interval (Delta chi^2 = phi); dropped terms are ``up
 value the 95 % profile bound (Delta chi^2 = 2.71 phi) and ci68 = [0, the Delta = phi bound].
 
 Low-pass roll-off: a sum of non-negative power laws cannot fall below its white level towards
-Nyquist. While the top octave of the band lies significantly (z < -3) and materially (> 5 % in
-PSD) below the fitted model, it is left out and the fit repeated (down to fs/64), so a
-sensor's anti-alias filter neither biases N nor hides or fakes Q.
+Nyquist. While the top octave of the band lies significantly (z < -3) and materially (> 2 % in
+PSD) below the model fitted to the band under it, it is left out (at most the three octaves
+above fs/16), so a sensor's anti-alias filter neither biases N nor hides or fakes Q.
 
 Ramp R: a rate ramp has no stationary PSD (its Welch contribution is f^-2 like K's), so R is
 estimated as the least-squares slope of the rate against time, accumulated chunk by chunk,
@@ -55,6 +55,7 @@ from .result import ChannelData, ChannelFit
 __all__ = [
     "PsdFit",
     "estimate",
+    "material_lines",
     "fit_binned_psd",
     "fit_channel_spectrum",
     "slope_variance",
@@ -62,6 +63,14 @@ __all__ = [
 
 _SPECTRAL = ("Q", "N", "B", "K")
 _Z_RAMP = 1.96  # two-sided 5 % test of a signed slope
+#: a top octave this far (relative PSD) and 3 sd below the model fitted under it is a roll-off
+_ROLLOFF_TOL = 0.02
+#: at most the top three octaves (above fs/16) are left out as a roll-off
+_ROLLOFF_MIN_FRACTION = 1.0 / 16.0
+#: a line goes to the Allan fit when its AVAR bump is at least this share of the noise AVAR
+LINE_AVAR_SHARE = 0.05
+#: humps are left out over [f_lo / 1.25, 1.25 f_hi]
+_HUMP_SKIRT = 1.25
 
 
 # =========================================================================================
@@ -264,6 +273,7 @@ class PsdFit(ChannelFit):
     mean: float = 0.0
     spectral_lines: tuple[SpectralLine, ...] = ()
     edf: NDArray[np.float64] | None = None
+    sample_rate_hz: float = math.nan
 
     @property
     def reduced_chi2(self) -> float:
@@ -413,15 +423,19 @@ def fit_binned_psd(
     return out, model, c_kept, n_b - len(kept), phi
 
 
-def _top_octave_deficit(bins: BinnedPsd, model: NDArray[np.float64], f_top: float) -> tuple[float, float]:
-    """Weighted mean ln(data/model) over [f_top/2, f_top) and its standard error."""
+def _top_octave_deficit(bins: BinnedPsd, res_below: dict[str, Any], f_top: float) -> tuple[float, float]:
+    """Weighted mean ln(data / prediction) over the bins in [f_top/2, f_top) and its standard
+    error; the prediction extrapolates the detected terms of the fit below (``res_below``)."""
     from scipy.special import polygamma, psi
 
-    sel = bins.f_hz >= f_top / 2
+    sel = (bins.f_hi_hz >= f_top / 2) & (bins.f_hi_hz < f_top)
     if not sel.any():
         return 0.0, math.inf
-    nu = bins.dof[sel]
-    r = np.log(bins.psd[sel] / model[sel]) - (psi(nu / 2) - np.log(nu / 2))
+    names = [t for t in res_below if res_below[t][2] == "fitted"]
+    top = bins.select(sel)
+    pred = _design(top, names) @ np.array([res_below[t][0] ** 2 for t in names])
+    nu = top.dof
+    r = np.log(top.psd / pred) - (psi(nu / 2) - np.log(nu / 2))
     w = 1.0 / polygamma(1, nu / 2)
     return float(np.sum(w * r) / np.sum(w)), float(1.0 / math.sqrt(np.sum(w)))
 
@@ -445,10 +459,10 @@ def fit_channel_spectrum(
     if bad:
         raise UsageError(f"terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
     fs = spec.sample_rate_hz
-    exclude = []
-    for ln in spec.lines:
-        gain = ln.snr if math.isfinite(ln.snr) else 1e6
-        exclude.append((ln.f_lo_hz, ln.f_hi_hz, max(gain - 1.0, 0.0)))
+    # humps are left out with their skirts (a quarter of their frequency either side, where
+    # narrow-band noise still lifts the PSD by several per cent)
+    exclude = [((ln.f_lo_hz / _HUMP_SKIRT, ln.f_hi_hz * _HUMP_SKIRT) if ln.kind == "hump" else (ln.f_lo_hz, ln.f_hi_hz))
+               + (ln.amplitude**2 / 4.0,) for ln in spec.lines]
     bins_all = spec.psd.binned(spec.channel, bins_per_octave=bins_per_octave, exclude=exclude, min_dof=min_dof)
     f_min = spec.psd.f_min_hz
     notes: list[str] = []
@@ -458,19 +472,24 @@ def fit_channel_spectrum(
     bins = bins_all
     spectral = [t for t in _SPECTRAL if t in terms]
     trimmed = False
-    while True:
-        res, model, c2, dof, phi = fit_binned_psd(bins, kind=kind, terms=spectral, f_min_hz=f_min, trimmed=trimmed)
-        mean_r, se = _top_octave_deficit(bins, model, f_top)
-        if f_top / 2 >= fs / 64 and mean_r < math.log(0.95) and mean_r < -3.0 * se * math.sqrt(phi):
-            trimmed = True
-            notes.append(
-                f"the PSD above {f_top / 2:.4g} Hz lies {100 * (1 - math.exp(mean_r)):.0f} % below the model "
-                "(a low-pass filter in the sensor): left out of the fit"
-            )
-            f_top /= 2
-            bins = bins_all.select(bins_all.f_hi_hz < f_top)
-            continue
-        break
+    # low-pass roll-off: predict the top octave from a fit of the band below it; while the
+    # data fall significantly and materially (> _ROLLOFF_TOL) below the prediction, drop it
+    while f_top / 2 >= fs * _ROLLOFF_MIN_FRACTION:
+        below = bins.select(bins.f_hi_hz < f_top / 2)
+        if below.n_bins <= len(spectral) + 2:
+            break
+        res_b, _, _, _, phi_b = fit_binned_psd(below, kind=kind, terms=spectral, f_min_hz=f_min)
+        mean_r, se = _top_octave_deficit(bins, res_b, f_top)
+        if not (mean_r < math.log(1.0 - _ROLLOFF_TOL) and mean_r < -3.0 * se * math.sqrt(phi_b)):
+            break
+        trimmed = True
+        notes.append(
+            f"the PSD above {f_top / 2:.4g} Hz lies {100 * (1 - math.exp(mean_r)):.0f} % below the model fitted "
+            "below it (a low-pass filter in the sensor): left out of the fit"
+        )
+        f_top /= 2
+        bins = below
+    res, model, c2, dof, phi = fit_binned_psd(bins, kind=kind, terms=spectral, f_min_hz=f_min, trimmed=trimmed)
     # ramp from the slope, its standard error from the spectral terms (upper-bound terms at
     # their bound: a random walk hidden under the bound must not pass for a ramp)
     vals = {t: (res[t][0] if t in res else 0.0) for t in _SPECTRAL}
@@ -512,7 +531,7 @@ def fit_channel_spectrum(
         terms=tuple(t for t in FIT_TERMS if t in terms), value=value, ci68=ci68, status=status, message=message,
         tau_s=tau, avar=av, model_avar=model_avar, edf=edf, notes=tuple(notes), chi2=c2, dof=dof, phi=phi,
         f_min_hz=f_min, f_max_hz=float(bins.f_hi_hz.max()), bins=bins, model_psd=model, slope=spec.slope,
-        slope_se=se_slope, mean=spec.mean, spectral_lines=tuple(spec.lines),
+        slope_se=se_slope, mean=spec.mean, spectral_lines=tuple(spec.lines), sample_rate_hz=fs,
     )
 
 
@@ -540,3 +559,31 @@ def estimate(
         spectrum = acc.finish()[0]
     return fit_channel_spectrum(spectrum, kind=data.kind, terms=terms, bins_per_octave=bins_per_octave,
                                 tau_s=data.tau_s, avar=data.avar)
+
+
+def material_lines(fit: PsdFit, *, share: float = LINE_AVAR_SHARE) -> tuple[SpectralLine, ...]:
+    """The lines of ``fit`` that matter to the Allan variance (the ones the Allan fit models).
+
+    A line of peak amplitude Omega0 at f0 raises the AVAR most near tau = 0.371 / f0, by
+    Omega0^2 sin^4(pi f0 tau) / (m^2 sin^2(pi f0 / fs)) (:func:`~.allan_gls.sinusoid_avar`).
+    It is passed on when that peak, over the octave averaging factors m where it lies, is at
+    least ``share`` of the AVAR of the PSD-fitted noise there: a weaker line changes no Allan
+    point beyond its scatter, and a free column for it would only trade against N.
+    """
+    from ..model import avar_basis
+
+    if not fit.spectral_lines:
+        return ()
+    fs = fit.sample_rate_hz
+    det = [t for t in FIT_TERMS if fit.status[t] == "fitted"]
+    out = []
+    for ln in fit.spectral_lines:
+        if ln.frequency_hz <= 0:
+            continue
+        m_peak = max(1.0, 0.371 * fs / ln.frequency_hz)
+        m = np.unique(np.clip(np.rint(m_peak * np.array([0.5, 0.71, 1.0, 1.41, 2.0])), 1, None))
+        bump = ln.amplitude**2 * sinusoid_avar(m, fs, ln.frequency_hz)
+        noise = (avar_basis(m / fs, det) @ np.array([fit.value[t] ** 2 for t in det])) if det else np.zeros(m.size)
+        if np.any(bump >= share * np.maximum(noise, 1e-300)):
+            out.append(ln)
+    return tuple(out)
