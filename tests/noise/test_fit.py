@@ -174,7 +174,7 @@ def test_short_record_gives_upper_bound_for_k(rng: np.random.Generator) -> None:
         assert "record too short to reach the rate-random-walk region" in fit.message["K"]
         # the bound is a bound: above the truth it cannot see, and finite
         assert math.isfinite(fit.value["K"]) and fit.value["K"] > 0
-        assert fit.ci68["K"][0] == 0.0 and fit.ci68["K"][1] < fit.value["K"]
+        assert fit.ci68["K"][0] == 0.0 and fit.ci68["K"][1] <= fit.value["K"]
 
 
 def test_accel_wording() -> None:
@@ -312,12 +312,13 @@ def test_fit_noise_model_same_from_recording_and_from_allan() -> None:
             assert a.channels[name].terms[t].status == b.channels[name].terms[t].status
         fit = a.channels[name].fit
         assert fit["method"] == "weighted" and fit["reduced_chi2"] > 0 and len(fit["taus_used"]) >= 10
-    # a dense Allan grid is thinned to one tau per octave (nearly collinear points otherwise
-    # make the correlation matrix singular): same points, same answer as the octave grid
+    # a dense Allan grid is thinned to at most two taus per octave (nearly collinear points
+    # otherwise make the correlation matrix singular); the answer agrees with the octave grid
     dense = fit_noise_model(compute_allan(rec, taus="log:10", channels=["gyro_x"]))
     ch = dense.channels["gyro_x"]
-    assert len(ch.fit["taus_used"]) <= len(a.channels["gyro_x"].fit["taus_used"])
-    assert "one per octave" in ch.fit["notes"][-1]
+    n_oct = len(a.channels["gyro_x"].fit["taus_used"])
+    assert n_oct < len(ch.fit["taus_used"]) <= 2 * n_oct
+    assert "at most two per octave" in ch.fit["notes"][-1]
     assert ch.value("N") == pytest.approx(a.channels["gyro_x"].value("N"), rel=0.01)
     # the model JSON round-trips through the team schema
     from inertia_cli.noise.model import NoiseModel
@@ -569,20 +570,28 @@ def test_fit_noise_model_source_comes_from_the_recording() -> None:
 
 
 def test_upper_bound_value_and_ci68_follow_the_documented_rule(rng: np.random.Generator) -> None:
-    """docs/noise-model.md: for an upper-bound term value = sqrt(theta + 1.645 s) (95 % bound) and
-    ci68 = [0, sqrt(theta + s)] (68 % interval of the raw estimate), theta >= 0; so
-    ci68[1] <= value and value^2 <= 1.645 ci68[1]^2. ieee-points bounds: ci68 = [0, value]."""
-    fs, n = 100.0, 2 * 60 * 100  # K unseen in 2 minutes (see test_short_record_gives_upper_bound_for_k)
+    """docs/noise-model.md: an upper-bound term's value is its profile 95 % bound (the largest
+    value the data allow at Delta chi^2 = 2.71, the other terms refitted) and ci68 = [0, the
+    profile 68 % upper end]: 0 = ci68[0] < ci68[1] <= value (several bounds are scaled
+    together so that they hold jointly, which can bring value down to ci68[1]). A 95 % bound on a term that is
+    present but too weak to detect lies above the truth in >= 95 % of records: K = 3e-5 in
+    2-minute records (unseen, test_short_record_gives_upper_bound_for_k), 20 records: at
+    least 17 bounds above the truth (P(X <= 16 | n = 20, p = 0.95) = 1.6 %).
+    ieee-points bounds: ci68 = [0, value]. (This replaces a check of the old Gaussian rule
+    value^2 = theta + 1.645 s.)"""
+    fs, n = 100.0, 2 * 60 * 100
     m = octave_m(n)
-    tau, av = oavar(_white_plus_rw(rng, n, fs, 2e-3, 3e-5), fs, m)
-    fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
-    bounds = [k for k in "QNBKR" if fit.status[k] == "upper-bound"]
-    assert "K" in bounds
-    for k in bounds:
-        lo, hi = fit.ci68[k]
-        v = fit.value[k]
-        assert lo == 0.0 and 0 < hi < v
-        assert v**2 <= 1.6448536269514722 * hi**2 * (1 + 1e-12)
+    above = 0
+    for g in rng.spawn(20):
+        tau, av = oavar(_white_plus_rw(g, n, fs, 2e-3, 3e-5), fs, m)
+        fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
+        bounds = [k for k in "QNBKR" if fit.status[k] == "upper-bound"]
+        assert "K" in bounds
+        for k in bounds:
+            lo, hi = fit.ci68[k]
+            assert lo == 0.0 and 0 < hi <= fit.value[k]
+        above += fit.value["K"] >= 3e-5
+    assert above >= 17, above
     pts = ieee_points(tau, np.sqrt(av), 0.9 * np.sqrt(av), 1.1 * np.sqrt(av))
     ub = [k for k, p in pts.items() if p[2] == "upper-bound"]
     assert ub  # white + random walk only: no slope -1 part (Q) at least

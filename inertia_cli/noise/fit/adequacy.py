@@ -13,9 +13,10 @@ For every channel, over the taus the fit used:
   filter, an environmental cycle);
 - the estimator's model-discrepancy floor delta (relative AVAR, Paule-Mandel), if it has one.
 
-Verdict: ``poor`` when delta exceeds :data:`DELTA_TOL` or when a point lies outside its
-99.9 % band widened by that tolerance, |ln model - E ln measured| > 3.29 sqrt(psi'(nu/2) +
-DELTA_TOL^2); otherwise ``adequate``. The reason says which taus and what the curve does
+Verdict: ``poor`` when delta exceeds :data:`DELTA_TOL`, or when an innovation of the
+log residual (its one-step prediction error in increasing tau, whitened by the covariance of
+the points widened by DELTA_TOL^2: research note s. 4, T2) exceeds the 0.1 % family-wise
+normal quantile; otherwise ``adequate``. The reason says which taus and what the curve does
 there. (Long records make tiny misfits significant at the shortest taus, where nu ~ 1e5;
 the tolerance is what separates "explained within a few per cent" from "not explained".)
 """
@@ -32,13 +33,14 @@ from scipy.stats import chi2 as chi2_dist
 from scipy.stats import norm
 
 from ..model import ChannelNoise
+from .common import default_edf, slope_alpha
 
 __all__ = ["DELTA_TOL", "assess", "concave_taus"]
 
 #: Largest model-discrepancy floor (relative AVAR, about half of it in ADEV) still ``adequate``.
 DELTA_TOL = 0.10
-#: per-point two-sided 99.9 % normal quantile of the points test
-_Z_POINT = 3.2905267314919255
+#: family-wise false-alarm rate of the points test (Bonferroni over the taus)
+_ALPHA_POINT = 0.001
 #: family-wise false-alarm rate of the curvature test (Bonferroni over the triples)
 _ALPHA_CURV = 0.0025
 
@@ -81,21 +83,25 @@ def _ranges(taus: list[float]) -> str:
     return ", ".join(f"{t:.3g} s" for t in taus)
 
 
-def assess(fit: Any, channel: ChannelNoise, *, delta_tol: float = DELTA_TOL) -> dict[str, Any]:
+def assess(fit: Any, channel: ChannelNoise, data: Any, *, delta_tol: float = DELTA_TOL) -> dict[str, Any]:
     """The ``adequacy`` block of one channel (module docstring).
 
     ``fit`` is an estimator's :class:`~.result.ChannelFit`; its ``model_avar`` (or, if None,
     the channel model) is compared with its measured ``avar`` at ``tau_s``, with the EDF in
-    ``fit.edf`` when it has one (else white-noise EDF of the overlapping estimator).
+    ``fit.edf`` when it has one, else Greenhall's for the measured curve's local slope with
+    ``data``'s (:class:`~.result.ChannelData`) sample rate and record length.
     """
     tau = np.asarray(fit.tau_s, dtype=np.float64)
     meas = np.asarray(fit.avar, dtype=np.float64)
     model = np.asarray(fit.model_avar if fit.model_avar is not None else channel.avar(tau), dtype=np.float64)
     used = channel.avar(tau)
-    nu = np.asarray(getattr(fit, "edf", None) if getattr(fit, "edf", None) is not None else np.full(tau.size, np.nan),
-                    dtype=np.float64)
-    if not np.all(np.isfinite(nu)):
-        nu = np.full(tau.size, 1e3)
+    edf = getattr(fit, "edf", None)
+    if edf is not None:
+        nu = np.asarray(edf, dtype=np.float64)
+    else:
+        m = np.maximum(np.rint(tau * float(data.sample_rate_hz)), 1).astype(np.int64)
+        eq = default_edf()
+        nu = np.array([eq(int(a), int(mi), int(data.n_samples)) for a, mi in zip(slope_alpha(tau, meas), m)])
     delta = float(getattr(fit, "delta", 0.0) or 0.0)
     half = 0.5 * nu
     bias, var = psi(half) - np.log(half), polygamma(1, half)
@@ -107,10 +113,15 @@ def assess(fit: Any, channel: ChannelNoise, *, delta_tol: float = DELTA_TOL) -> 
     hi = meas * nu / chi2_dist.ppf(0.025, nu)
     inside = (model >= lo) & (model <= hi)
     r = np.log(np.where(ok, model, np.nan)) - (np.log(meas) - bias)
-    band = _Z_POINT * np.sqrt(var + delta_tol**2)
-    miss = ~ok | (np.abs(r) > band)
     sigma = getattr(fit, "sigma", None)
     cov = np.asarray(sigma) if sigma is not None else np.diag(var)
+    # innovations: one-step prediction errors of the residual in increasing tau (Cholesky of the
+    # covariance widened by the tolerance), iid N(0, 1) if the model explains the curve
+    k = tau.size
+    z_point = float(norm.isf(_ALPHA_POINT / (2 * max(k, 1))))
+    L = np.linalg.cholesky(cov + delta_tol**2 * np.eye(k))
+    e = np.linalg.solve(L, np.where(ok, r, 0.0))
+    miss = ~ok | (np.abs(e) > z_point)
     # curvature of the residual: concavity the fitted model (whose nuisance terms may bend it)
     # does not follow
     concave = concave_taus(tau, np.where(ok, -r, 0.0), cov)

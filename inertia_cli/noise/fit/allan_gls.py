@@ -50,9 +50,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq, minimize, nnls
 from scipy.special import polygamma, psi
+from scipy.stats import chi2 as chi2_dist
 
 from ...errors import FitError, InsufficientDataError, UsageError
-from .common import FIT_TERMS, TERM_ALPHA, EdfFunc, avar_basis, check_gauss_markov, default_edf, gauss_markov_avar
+from .common import (FIT_TERMS, TERM_ALPHA, EdfFunc, avar_basis, check_gauss_markov, default_edf, gauss_markov_avar,
+                     slope_alpha)
 from .observability import why_unseen
 from .result import AvarFit, ChannelData
 from .spectral import PSD_TERMS, AvarProblem
@@ -61,12 +63,17 @@ __all__ = ["fit_avar", "estimate", "point_estimate", "LRT_DETECT", "DCHI2_CI68",
 
 #: 5 % point of the boundary law 1/2 chi2_0 + 1/2 chi2_1 (= the 90 % point of chi2_1).
 LRT_DETECT = 2.705543454095404
+#: chi^2 gain that switches to the low-pass-filter nuisance instead of Q (a structural choice,
+#: so stricter than a term's detection: p = 0.14 % under the boundary law).
+LRT_FILTER = 9.0
 #: Delta chi^2 of a two-sided 68.27 % profile interval.
 DCHI2_CI68 = 1.0
 #: Delta chi^2 of a one-sided 95 % profile bound (= the 90 % point of chi2_1).
 DCHI2_UB95 = 2.705543454095404
 #: rho is shrunk towards the identity above this condition number (research note s. 2.2).
 _COND_MAX = 1e4
+#: significance level of the chi^2 test that calls for the discrepancy floor delta.
+CHI2_REJECT = 0.01
 #: largest delta (relative AVAR) searched by Paule-Mandel.
 _DELTA_MAX = 10.0
 
@@ -160,16 +167,20 @@ class _Gls:
             x[neg] = 0.0
         return x
 
-    def solve(self, A: NDArray[np.float64], x0: NDArray[np.float64] | None = None,
-              offset: NDArray[np.float64] | float = 0.0, max_iter: int = 100) -> tuple[NDArray[np.float64], float, int]:
-        """Gauss-Newton from the best of the NNLS start and ``x0``. Returns (theta, chi2, iterations)."""
+    def solve(self, A: NDArray[np.float64], x0: NDArray[np.float64] | Sequence[NDArray[np.float64]] | None = None,
+              offset: NDArray[np.float64] | float = 0.0, max_iter: int = 200) -> tuple[NDArray[np.float64], float, int]:
+        """Gauss-Newton from the best of the NNLS start and the given start(s). Each step solves
+        the linearised problem exactly (NNLS), so its direction descends; the step is halved
+        until the Armijo condition holds. Stops when the linearised decrease is negligible.
+        Returns (theta, chi2, iterations)."""
         self.n_solves += 1
         off = np.asarray(offset, dtype=np.float64)
         if A.shape[1] == 0:
             return np.zeros(0), self.chi2_of(np.broadcast_to(off, self.y.shape).astype(np.float64)), 0
         starts = [self.start(A, off)]
         if x0 is not None:
-            starts.append(np.maximum(np.asarray(x0, dtype=np.float64), 0.0))
+            given = [x0] if isinstance(x0, np.ndarray) else list(x0)
+            starts += [np.maximum(np.asarray(v, dtype=np.float64), 0.0) for v in given]
         best = None
         for xs in starts:
             f = self.chi2_of(A @ xs + off)
@@ -188,22 +199,25 @@ class _Gls:
         for it in range(1, max_iter + 1):
             mod = A @ x + off
             c = self.y - np.log(mod) + 1.0 - off / mod
-            xn = self._nnls(self.W @ (A / mod[:, None]), self.W @ c)
+            Z = self.W @ (A / mod[:, None])
+            wc = self.W @ c
+            xn = self._nnls(Z, wc)
+            rl = wc - Z @ xn
+            pred = f - float(rl @ rl)  # decrease of the linearised objective (>= 0)
+            if pred <= 1e-12 * max(1.0, f):
+                break
             step = xn - x
-            t, improved = 1.0, False
-            while t > 1e-7:
+            t, accepted = 1.0, False
+            while t > 1e-8:
                 xt = np.maximum(x + t * step, 0.0)
                 ft = self.chi2_of(A @ xt + off)
-                if ft < f:
-                    improved = True
+                if ft <= f - 1e-4 * t * pred:
+                    accepted = True
                     break
                 t *= 0.5
-            if not improved:
+            if not accepted:
                 break
-            gain = f - ft
             x, f = xt, ft
-            if gain <= 1e-10 * max(1.0, f):
-                break
         return x, f, it
 
     def fisher_cov(self, A: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -219,17 +233,6 @@ class _Gls:
 # -----------------------------------------------------------------------------------------
 # covariance of the log points
 # -----------------------------------------------------------------------------------------
-
-
-def _slope_alpha(tau: NDArray[np.float64], avar: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Noise exponent alpha at each tau from the measured curve: alpha = -2 mu - 1 with mu the
-    local log-log slope of the ADEV (central differences over the neighbours, one-sided at the
-    ends), rounded and clipped to [-2, 2]. mu = -1 cannot tell alpha = +1 from +2: +2 is taken.
-    """
-    if tau.size < 2:
-        return np.zeros(tau.size, dtype=np.int64)
-    mu = np.gradient(0.5 * np.log(avar), np.log(tau))
-    return np.clip(np.rint(-2.0 * mu - 1.0), -2, 2).astype(np.int64)
 
 
 def _log_moments(nu: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -257,6 +260,24 @@ def _model_alpha(prob: AvarProblem, design: _Design, x: NDArray[np.float64], tau
     dom = np.argmax(comp[:, keep], axis=1)
     al = np.array(alphas)[dom, np.arange(prob.tau.size)].astype(np.int64)
     return al, [names[i] for i in dom]
+
+
+def _finite_record_correlation(rho: NDArray[np.float64], m: NDArray[np.int64], n: int) -> NDArray[np.float64]:
+    """Damp the large-record correlation where the record holds few independent differences.
+
+    The asymptotic rho (:meth:`~.spectral.AvarProblem.correlation`) assumes m << n. At the
+    longest taus of an octave grid, r = (n + 1 - 2m)/m (terms per averaging length) is 0-3
+    and the measured correlation of ln AVAR with its neighbour is lower: for white noise and
+    random walk alike, Monte Carlo (600 records of 8192 and 72000 samples) gives 0.6 / 0.7 of
+    the asymptotic value at r < 0.3 and 0.85-0.9 at r ~ 2.4. rho_ij is multiplied by
+    sqrt(w_i w_j), w(r) = 1 - 0.6 exp(-r/2), which reproduces those within the Monte Carlo
+    error (tests/noise/test_fit.py).
+    """
+    r = (n + 1 - 2 * np.asarray(m, dtype=np.float64)) / np.asarray(m, dtype=np.float64)
+    w = 1.0 - 0.6 * np.exp(-np.maximum(r, 0.0) / 2.0)
+    out = rho * np.sqrt(np.outer(w, w))
+    np.fill_diagonal(out, 1.0)
+    return out
 
 
 def _psd_x(design: _Design, x: NDArray[np.float64], tau_c: Sequence[float]) -> tuple[list[str], NDArray[np.float64]]:
@@ -342,7 +363,7 @@ def _prepare(ch: _Channel, allow_filter: bool) -> tuple[_Fit, bool]:
     """Pass 1 (alpha from the data, diagonal), pass 2 (nu and rho from the pass-1 model), and
     the choice between a Q term and the low-pass filter nuisance. Freezes ch.gls's covariance.
     Returns the pass-2 full fit and whether the filter nuisance is used."""
-    alpha1 = _slope_alpha(ch.tau, ch.avar)
+    alpha1 = slope_alpha(ch.tau, ch.avar)
     nu1 = ch.prob.edf(alpha1)
     y1, var1 = ch.log_points(nu1)
     ch.gls = _Gls(y1, np.diag(var1))
@@ -359,6 +380,7 @@ def _prepare(ch: _Channel, allow_filter: bool) -> tuple[_Fit, bool]:
         nu = nu * ch.prob.mixture_edf_factor(names, xs, dominant)
     y, var = ch.log_points(nu)
     rho = ch.prob.correlation(names, xs, p1.tau_c) if ch.correlated else np.eye(ch.tau.size)
+    rho = _finite_record_correlation(rho, ch.m, ch.n)
     if ch.tau.size > 1 and np.linalg.cond(rho) > _COND_MAX:
         rho = 0.9 * rho + 0.1 * np.eye(ch.tau.size)
         ch.notes.append("the correlation between taus was shrunk 10 % towards the identity (condition > 1e4)")
@@ -372,7 +394,7 @@ def _prepare(ch: _Channel, allow_filter: bool) -> tuple[_Fit, bool]:
     if allow_filter and "Q" in ch.terms:
         withf = ch.fit_gm(True, p1.tau_c or None)
         jf = withf.design.names.index("filter")
-        if withf.x[jf] > 0 and full.chi2 - withf.chi2 > LRT_DETECT:
+        if withf.x[jf] > 0 and full.chi2 - withf.chi2 > LRT_FILTER:
             use_filter = True
             full = withf
     return full, use_filter
@@ -383,10 +405,12 @@ def _dof(ch: _Channel, f: _Fit) -> int:
 
 
 def _paule_mandel(ch: _Channel, full: _Fit) -> tuple[float, _Fit]:
-    """delta with chi^2_min(Sigma + delta^2 I) = dof (0 if chi^2 <= dof); refits at delta."""
+    """delta with chi^2_min(Sigma + delta^2 I) = dof, refitted at delta; 0 unless the chi^2 test
+    rejects the model at :data:`CHI2_REJECT` (scatter the statistical covariance explains
+    needs no floor, and a floor there would drown the precise short-tau points)."""
     assert ch.gls is not None
     dof = _dof(ch, full)
-    if dof <= 0 or full.chi2 <= dof:
+    if dof <= 0 or chi2_dist.sf(full.chi2, dof) >= CHI2_REJECT:
         return 0.0, full
     eye = np.eye(ch.tau.size)
     state = {"fit": full}
@@ -411,7 +435,7 @@ def _profile(ch: _Channel, full: _Fit, j: int, theta: float, warm: NDArray[np.fl
     assert ch.gls is not None
     A = full.design.A
     others = [i for i in range(A.shape[1]) if i != j]
-    x, f, _ = ch.gls.solve(A[:, others], warm[others], offset=theta * A[:, j])
+    x, f, _ = ch.gls.solve(A[:, others], [warm[others], full.x[others]], offset=theta * A[:, j])
     out = np.empty(A.shape[1])
     out[others] = x
     out[j] = theta
@@ -554,8 +578,9 @@ def point_estimate(
     kind: str | None = "gyro",
     correlated: bool = True,
 ) -> dict[str, float]:
-    """The full-model estimate theta (squared coefficients, by column name) of :func:`fit_avar`
-    without its selection, bounds and intervals: covariance passes, discrepancy floor, fit.
+    """The estimate theta (squared coefficients of the detected terms and the nuisance columns,
+    by column name) of :func:`fit_avar` without its bounds and intervals: covariance passes,
+    discrepancy floor, selection, fit.
     For resampling (:func:`~.bootstrap.bootstrap_intervals`)."""
     tau = np.asarray(tau_s, dtype=np.float64)
     m_arr = np.asarray(m, dtype=np.int64)
@@ -564,31 +589,24 @@ def point_estimate(
                   AvarProblem(tau, y, m_arr, n_samples, default_edf(), kind, correlated), correlated, True)
     full, _ = _prepare(ch, True)
     _, full = _paule_mandel(ch, full)
-    return {nm: float(v) for nm, v in zip(full.design.names, full.x)}
+    _, _, red, _ = _select(ch, full)
+    return {nm: float(v) for nm, v in zip(red.design.names, red.x)}
 
 
 def _finish(ch: _Channel, full: _Fit, use_filter: bool, delta: float, chi2_0: float) -> AvarFit:
     assert ch.gls is not None
     names = full.design.names
-    A = full.design.A
-    x = full.x
-    model = A @ x
-    cov = ch.gls.fisher_cov(A, x)
+    lrt, detected, red, notes = _select(ch, full)
+    names_r = red.design.names
+    x = red.x
+    model = red.design.A @ x
+    cov = ch.gls.fisher_cov(red.design.A, x)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    lrt: dict[str, float] = {}
-    for j, nm in enumerate(names):
-        if x[j] <= 0:
-            lrt[nm] = 0.0
-            continue
-        f0, _ = _profile(ch, full, j, 0.0, x)
-        lrt[nm] = max(f0 - full.chi2, 0.0)
 
     value: dict[str, float] = {}
     ci68: dict[str, tuple[float, float] | None] = {}
     status: dict[str, str] = {}
     message: dict[str, str | None] = {}
-    kept: list[str] = []
-    bounds: dict[str, NDArray[np.float64]] = {}
     for name in FIT_TERMS:
         if name not in ch.terms:
             value[name], ci68[name], status[name] = 0.0, None, "absent"
@@ -600,26 +618,47 @@ def _finish(ch: _Channel, full: _Fit, use_filter: bool, delta: float, chi2_0: fl
                              "low-pass filter, fitted as a negative 1/tau^2 nuisance), which a quantization term "
                              "of either sign would trade against; quantization needs the PSD's f^2 rise")
             continue
-        j = names.index(name)
-        th = float(x[j])
-        if lrt[name] > LRT_DETECT:
-            lo, _ = _profile_limit(ch, full, j, DCHI2_CI68, sd[j], upper=False)
-            hi, _ = _profile_limit(ch, full, j, DCHI2_CI68, sd[j], upper=True)
-            value[name] = math.sqrt(th)
+        if name in detected:
+            j = names_r.index(name)
+            lo, _ = _profile_limit(ch, red, j, DCHI2_CI68, sd[j], upper=False)
+            hi, _ = _profile_limit(ch, red, j, DCHI2_CI68, sd[j], upper=True)
+            value[name] = math.sqrt(float(x[j]))
             ci68[name] = (math.sqrt(max(lo, 0.0)), math.sqrt(hi))
             status[name], message[name] = "fitted", None
-            kept.append(name)
             continue
-        ub, vec = _profile_limit(ch, full, j, DCHI2_UB95, sd[j], upper=True)
-        hi68, _ = _profile_limit(ch, full, j, DCHI2_CI68, sd[j], upper=True)
+        # undetected: profile bound in the model of the detected terms plus this one
+        wk = _refit(ch, full, [nm for nm in names if nm in red.design.names or nm == name], red)
+        j = wk.design.names.index(name)
+        s_k = math.sqrt(max(float(ch.gls.fisher_cov(wk.design.A, np.maximum(wk.x, 1e-300))[j, j]), 0.0))
+        ub, vec = _profile_limit(ch, wk, j, DCHI2_UB95, s_k, upper=True)
+        hi68, _ = _profile_limit(ch, wk, j, DCHI2_CI68, s_k, upper=True)
         if not math.isfinite(ub):
             raise FitError(f"term {name}: the data put no finite upper bound on it")
-        bounds[name] = vec
         value[name] = math.sqrt(ub)
         ci68[name] = (0.0, math.sqrt(min(hi68, ub)))
         status[name] = "upper-bound"
-        message[name] = why_unseen(name, ch.kind, ub, ch.tau, _rest_model(ch, full, vec, j), ch.nu, lrt[name])
+        message[name] = why_unseen(name, ch.kind, ub, ch.tau, _rest_model(ch, wk, vec, j), ch.nu, lrt[name])
 
+    bounded = [nm for nm in FIT_TERMS if status.get(nm) == "upper-bound"]
+    bounds_info: dict[str, dict[str, float]] = {nm: {"alone": value[nm]} for nm in bounded}
+    lam = _joint_bound_scale(ch, red, {nm: value[nm] ** 2 for nm in bounded}) if len(bounded) > 1 else 1.0
+    if lam < 1.0:
+        for nm in bounded:
+            value[nm] = math.sqrt(lam) * bounds_info[nm]["alone"]
+            ci68[nm] = (0.0, min(ci68[nm][1], value[nm]))  # type: ignore[index]
+            others = ", ".join(o for o in bounded if o != nm)
+            message[nm] = (f"{message[nm]}; joint 95 % bound with {others}: each at {100 * lam:.3g} % of its own "
+                           f"bound (theta), so that the model with all of them at their bounds stays within "
+                           f"Delta chi^2 = 2.71 of the best fit (alone: {bounds_info[nm]['alone']:.4g})")
+    for nm in bounded:
+        bounds_info[nm]["joint"] = value[nm]
+    if bounded:
+        notes.append(f"upper bounds are profile bounds (Delta chi^2 = 2.71, the detected terms refitted)"
+                     + (f"; {', '.join(bounded)} scaled together to {100 * lam:.3g} % (in theta) so that they "
+                        "hold jointly" if lam < 1.0 else ""))
+
+    names = names_r
+    full = red
     gm_out = []
     for k, tc in enumerate(full.tau_c):
         j = names.index(f"gm{k}")
@@ -668,9 +707,8 @@ def _finish(ch: _Channel, full: _Fit, use_filter: bool, delta: float, chi2_0: fl
                      "absolute moment of the rate autocovariance): a nuisance, never reported as Q, and "
                      "left out of the model used for synthesis and prediction"),
         }
-    notes = list(ch.notes)
     dof = _dof(ch, full)
-    red = full.chi2 / dof if dof > 0 else math.nan
+    kept = [nm for nm in FIT_TERMS if nm in detected]
     kept_idx = [names.index(k) for k in kept]
     theta = x[kept_idx].copy()
     theta_cov = cov[np.ix_(kept_idx, kept_idx)].copy()
@@ -678,11 +716,64 @@ def _finish(ch: _Channel, full: _Fit, use_filter: bool, delta: float, chi2_0: fl
         terms=ch.terms, value=value, ci68=ci68, status=status, message=message,
         gauss_markov=tuple(gm_out), kept=tuple(kept), theta=theta, theta_cov=theta_cov,
         tau_s=ch.tau, avar=ch.avar, model_avar=model, edf=ch.nu, alpha=ch.alpha,
-        chi2=full.chi2, dof=dof, reduced_chi2=red, n_iter=full.n_iter, converged=True,
-        notes=tuple(notes), delta=delta, chi2_no_delta=chi2_0, lrt=lrt, lines=tuple(lines_out),
+        chi2=full.chi2, dof=dof, reduced_chi2=full.chi2 / dof if dof > 0 else math.nan, n_iter=full.n_iter,
+        converged=True,
+        notes=tuple(notes), delta=delta, chi2_no_delta=chi2_0, lrt=lrt, lines=tuple(lines_out), bounds=bounds_info,
         short_tau_filter=filt, columns=tuple(names), theta_all=x.copy(),
-        design=A.copy(), sigma=ch.sigma0.copy(), y_log=ch.gls.y.copy(),
+        design=full.design.A.copy(), sigma=ch.sigma0.copy(), y_log=ch.gls.y.copy(),
     )
+
+
+def _select(ch: _Channel, full: _Fit) -> tuple[dict[str, float], list[str], _Fit, list[str]]:
+    """Likelihood ratio of every column against the full model (one frozen covariance), the
+    detected IEEE terms, and the model of the detected terms plus the nuisance, line and GM
+    columns, fitted once. Returns (lrt, detected, reduced fit, notes)."""
+    names = full.design.names
+    lrt: dict[str, float] = {}
+    for j, nm in enumerate(names):
+        if full.x[j] <= 0:
+            lrt[nm] = 0.0
+            continue
+        f0, _ = _profile(ch, full, j, 0.0, full.x)
+        lrt[nm] = max(f0 - full.chi2, 0.0)
+    ieee = [nm for nm in names if nm in FIT_TERMS]
+    detected = [nm for nm in ieee if lrt[nm] > LRT_DETECT]
+    notes = list(ch.notes)
+    if ieee and not detected:
+        best = max(ieee, key=lambda nm: lrt[nm])
+        detected = [best]
+        notes.append(f"no term is detected (every likelihood ratio < 2.71); {best} is kept as the fitted term")
+    keep = [nm for nm in names if nm not in FIT_TERMS or nm in detected]
+    return lrt, detected, _refit(ch, full, keep), notes
+
+
+def _joint_bound_scale(ch: _Channel, red: _Fit, theta_ub: dict[str, float]) -> float:
+    """Largest lam in (0, 1] such that the model with every bounded term at lam * its own
+    profile bound (theta) and the detected columns refitted is within Delta chi^2 = 2.71 of the
+    best fit ``red``: the bounds then hold together, as synth and predict use them."""
+    assert ch.gls is not None
+    cols = _columns(ch.tau, ch.m, ch.fs, list(theta_ub), (), (), False)
+    off_unit = cols.A @ np.array([theta_ub[nm] for nm in cols.names])
+    target = red.chi2 + DCHI2_UB95
+
+    def excess(lam: float) -> float:
+        _, f, _ = ch.gls.solve(red.design.A, [red.x], offset=lam * off_unit)  # type: ignore[union-attr]
+        return f - target
+
+    if excess(1.0) <= 0:
+        return 1.0
+    return float(brentq(excess, 1e-9, 1.0, xtol=1e-4, rtol=1e-4))
+
+
+def _refit(ch: _Channel, full: _Fit, keep: Sequence[str], warm: _Fit | None = None) -> _Fit:
+    """The model of the columns ``keep`` (GM correlation times as in ``full``) under the frozen
+    covariance, warm-started from ``warm`` (default ``full``)."""
+    src = warm or full
+    d = full.design.sub([nm for nm in full.design.names if nm in keep])
+    x0 = np.array([src.x[src.design.names.index(nm)] if nm in src.design.names else 0.0 for nm in d.names])
+    f = ch.fit(d, x0)
+    f.tau_c = full.tau_c
+    return f
 
 
 def _rest_model(ch: _Channel, full: _Fit, vec: NDArray[np.float64], j: int):  # type: ignore[no-untyped-def]

@@ -22,6 +22,7 @@ __all__ = [
     "design_matrix",
     "check_gauss_markov",
     "default_edf",
+    "slope_alpha",
 ]
 
 #: Term names in model order.
@@ -77,3 +78,14 @@ def default_edf() -> EdfFunc:
     from ..edf import equivalent_dof
 
     return equivalent_dof  # type: ignore[return-value]
+
+
+def slope_alpha(tau: NDArray[np.float64], avar: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Noise exponent alpha at each tau from the measured curve: alpha = -2 mu - 1 with mu the
+    local log-log slope of the ADEV (central differences over the neighbours, one-sided at the
+    ends), rounded and clipped to [-2, 2]. mu = -1 cannot tell alpha = +1 from +2: +2 is taken.
+    """
+    if tau.size < 2:
+        return np.zeros(tau.size, dtype=np.int64)
+    mu = np.gradient(0.5 * np.log(avar), np.log(tau))
+    return np.clip(np.rint(-2.0 * mu - 1.0), -2, 2).astype(np.int64)

@@ -164,7 +164,7 @@ def fit_noise_model(
         if d.excluded:
             extra["taus_excluded"] = [dict(e) for e in d.excluded]
         channel = fit.to_channel(d.kind, extra)
-        adequacy = assess(fit, channel)
+        adequacy = assess(fit, channel, d)
         if adequacy["verdict"] == "poor":
             warnings.warn(f"{d.name}: the noise model is a poor fit of the measured Allan deviation: "
                           f"{adequacy['reason']}", InertiaWarning, stacklevel=2)

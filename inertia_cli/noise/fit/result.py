@@ -115,7 +115,8 @@ class AvarFit(ChannelFit):
     ``theta_all`` / ``design`` every column of the model (IEEE terms, ``filter`` nuisance,
     ``line<k>``, ``gm<k>``), ``sigma`` the frozen covariance of the log points ``y_log``
     (before the discrepancy floor ``delta``: the fit used sigma + delta^2 I). ``lrt`` is each
-    column's likelihood-ratio statistic, ``edf`` / ``alpha`` the degrees of freedom and noise
+    column's likelihood-ratio statistic, ``bounds`` each upper-bound term's profile bound alone
+    and jointly with the other bounded terms (the reported value), ``edf`` / ``alpha`` the degrees of freedom and noise
     exponent at each tau, ``chi2`` / ``dof`` at delta and ``chi2_no_delta`` without it.
     """
 
@@ -133,6 +134,7 @@ class AvarFit(ChannelFit):
     delta: float = 0.0
     chi2_no_delta: float = math.nan
     lrt: dict[str, float] = field(default_factory=dict)
+    bounds: dict[str, dict[str, float]] = field(default_factory=dict)
     lines: tuple[dict[str, Any], ...] = ()
     short_tau_filter: dict[str, Any] | None = None
     excluded: tuple[dict[str, Any], ...] = ()
@@ -154,6 +156,7 @@ class AvarFit(ChannelFit):
             "chi2_no_delta": self.chi2_no_delta,
             "delta_avar": self.delta,
             "lrt": dict(self.lrt),
+            "upper_bounds": {k: dict(v) for k, v in self.bounds.items()},
             "n_iter": self.n_iter,
             "converged": self.converged,
             "taus_used": [float(t) for t in self.tau_s],
