@@ -64,13 +64,15 @@ _KIND_CHANNELS = {"gyro": ("gyro_x", "gyro_y", "gyro_z"), "accel": ("accel_x", "
 def analyse_recording(recording: Any, *, method: str = "weighted", rng: np.random.Generator) -> tuple[Any, Any]:
     """Allan deviation (octave taus, overlapping) and the fitted noise model of a recording.
 
+    The model is fitted from the recording itself, so that it carries the spectral lines and
+    the Allan/PSD cross-check (``docs/psd-fit.md``) into the results and the report.
     Returns ``(AllanResult, NoiseModel)``.
     """
     from ..noise.allan import compute_allan
     from ..noise.fit import fit_noise_model
 
     allan = compute_allan(recording)
-    model = fit_noise_model(allan, method=method, rng=rng)
+    model = fit_noise_model(recording, method=method, rng=rng)
     return allan, model
 
 

@@ -4,7 +4,9 @@ Per channel, left: measured overlapping Allan deviation with its 68 % CI bars (E
 fitted model's dominant noise), the fitted total (detected terms only) and each term's curve
 (upper-bound terms dotted, at their bound). Right: the measured two-sided PSD (Welch, :func:`inertia_cli.noise.psd.welch_psd`, computed by
 ``fit_recording``) against the PSD the fitted
-model (detected terms) implies (docs/conventions.md). Values in SI, as in the JSON.
+model (detected terms) implies (docs/conventions.md), the spectral lines found (shaded band,
+marker with frequency and peak amplitude; ``docs/psd-fit.md``) and, for ``--method psd``, the
+log-binned PSD that was fitted with the fit. Values in SI, as in the JSON.
 Written with matplotlib's Agg backend through :func:`inertia_cli.io.output.atomic_output`.
 """
 
@@ -82,6 +84,25 @@ def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> 
         ax.loglog(f, s, color="0.4", lw=0.8, label="measured (Welch, two-sided)")
         ax.loglog(f, ch.psd_two_sided(f, sample_rate_hz=model.sample_rate_hz), color="k", lw=1.6,
                   label="model-implied")
+        info = full.fit or {}
+        bins = info.get("psd_bins") if info.get("method") == "psd" else None
+        if bins:
+            ax.loglog(bins["f_hz"], bins["psd"], "o", ms=2.5, color="tab:blue", label="log-binned PSD (fitted)")
+            ax.loglog(bins["f_hz"], bins["model"], "-", color="tab:blue", lw=1, label="PSD fit")
+        labelled: list[float] = []
+        for k, ln in enumerate(full.lines or ()):
+            # spectral lines: a marker at the peak, labelled with frequency and peak amplitude
+            sel = (f >= ln.f_lo_hz) & (f <= ln.f_hi_hz)
+            top = float(np.max(s[sel])) if np.any(sel) else float(np.interp(ln.frequency_hz, f, s))
+            ax.axvspan(ln.f_lo_hz, ln.f_hi_hz, color="tab:red", alpha=0.15, lw=0)
+            ax.plot([ln.frequency_hz], [top * 1.6], "v", color="tab:red", ms=5,
+                    label="spectral line / hump" if k == 0 else None)
+            # label the strongest lines (they come strongest first), not two within 20 % in f
+            if len(labelled) < 4 and all(abs(np.log(ln.frequency_hz / g)) > 0.18 for g in labelled):
+                labelled.append(ln.frequency_hz)
+                ax.annotate(f"{ln.frequency_hz:.3g} Hz {ln.kind}\n{ln.amplitude:.2g} {al.unit}",
+                            (ln.frequency_hz, top * 1.6), textcoords="offset points", xytext=(3, 4), fontsize=6,
+                            color="tab:red")
         ax.set_xlabel("f [Hz]")
         ax.set_ylabel(f"PSD [({al.unit})^2/Hz]")
         ax.grid(True, which="both", alpha=0.3)

@@ -139,14 +139,35 @@ def _coefficient_table(model: Mapping[str, Any] | None) -> str:
             ci = t.get("ci68")
             ci_si = f"[{_num(ci[0])}, {_num(ci[1])}]" if ci else "&ndash;"
             ci_d = f"[{_num(ci[0] / f)}, {_num(ci[1] / f)}]" if ci and None not in ci else "&ndash;"
+            cc = (ch.get("cross_check") or {}).get(term)
+            check = "&ndash;"
+            if cc:
+                bound = "&lt; " if cc.get("psd_status") == "upper-bound" else ""
+                ratio = f" (&times;{_num(cc['ratio'], '.3g')})" if cc.get("ratio") is not None else ""
+                check = (f"{bound}{_num(cc['psd'] / f)}{ratio} "
+                         + ("agree" if cc.get("agree", True) else '<span class="status fail">DISAGREE</span>'))
             rows.append([_e(name), _e(term), f'<span class="num">{_num(t["value"])}</span>', ci_si,
                          _e(si_units.get(term, "")), _num(t["value"] / f), ci_d, _e(label),
-                         _e(t.get("status")), _e(t.get("message") or "")])
-            classes.append("marginal" if t.get("status") == "upper-bound" else "")
-    head = ["channel", "term", "value (SI)", "68 % CI (SI)", "SI unit", "value", "68 % CI", "unit", "status", "note"]
+                         _e(t.get("status")), check, _e(t.get("message") or "")])
+            classes.append("fail" if cc and not cc.get("agree", True)
+                           else "marginal" if t.get("status") == "upper-bound" else "")
+    head = ["channel", "term", "value (SI)", "68 % CI (SI)", "SI unit", "value", "68 % CI", "unit", "status",
+            "PSD fit (display unit, &times; Allan)", "note"]
     fit_rows = [[_e(n), _num((c.get("fit") or {}).get("reduced_chi2"))] for n, c in model["channels"].items()]
-    return (_table(head, rows, classes)
-            + _table(["channel", "reduced chi-square"], fit_rows))
+    out = _table(head, rows, classes) + _table(["channel", "reduced chi-square"], fit_rows)
+    line_rows = []
+    for name, ch in model["channels"].items():
+        label, f = display_unit(ch["kind"], "gm_sigma")
+        for ln in ch.get("lines") or []:
+            line_rows.append([_e(name), _num(ln["frequency_hz"], ".4g"), _e(ln.get("kind", "")),
+                              f"{_num(ln['amplitude'] / f)} {_e(label)}", f"{_num(ln['amplitude'])} (SI)",
+                              f"{_num(ln.get('f_lo_hz'), '.4g')}&ndash;{_num(ln.get('f_hi_hz'), '.4g')} Hz",
+                              _num(ln.get("p_value"), ".2g")])
+    if any(ch.get("lines") is not None for ch in model["channels"].values()):
+        out += "<h4>Spectral lines (PSD; peak amplitude of the equivalent sinusoid, rms = amplitude / &radic;2)</h4>"
+        out += (_table(["channel", "frequency [Hz]", "kind", "peak amplitude", "peak amplitude", "band",
+                        "p-value"], line_rows) if line_rows else '<p class="note">None found.</p>')
+    return out
 
 
 def _checks_table(checks: Sequence[Mapping[str, Any]]) -> str:

@@ -11,7 +11,7 @@ from typing import Any
 
 from ..units import to_display
 
-__all__ = ["render_fit", "format_term", "adequacy_line"]
+__all__ = ["render_fit", "format_term", "cross_check_line", "line_rows", "adequacy_line"]
 
 def _g(v: float) -> str:
     return f"{v:.4g}"
@@ -42,6 +42,44 @@ def adequacy_line(name: str, a: Any) -> str:
     return f"{name}: model adequate ({ev})"
 
 
+def cross_check_line(name: str, cc: Any) -> str:
+    """One line: do the Allan and PSD fits agree (verdict first), and on what."""
+    bad = [t for t, v in cc.items() if not v.get("agree", True)]
+    if bad:
+        parts = []
+        for t in bad:
+            v = cc[t]
+            z = v.get("z")
+            parts.append(f"{t} (PSD/Allan {_g(v['ratio']) if v.get('ratio') is not None else '-'}"
+                         + (f", z = {z:+.1f}" if z is not None else "") + ")")
+        return (f"{name}: Allan and PSD fits DISAGREE on {', '.join(parts)}: a misfit (structure the terms "
+                "lack) or a non-stationary record")
+    return f"{name}: Allan and PSD fits agree ({', '.join(cc)}; |z| <= 3)"
+
+
+def _cc_cells(kind: str, name: str, cc: Any) -> str:
+    v = cc.get(name) if cc else None
+    if v is None:
+        return ""
+    val, _ = to_display(kind, name, v["psd"])
+    value = f"< {_g(val)}" if v.get("psd_status") == "upper-bound" else _g(val)
+    ratio = _g(v["ratio"]) if v.get("ratio") is not None else "-"
+    return f"  {value:>12} {ratio:>7}  {'ok' if v.get('agree', True) else 'DISAGREE'}"
+
+
+def line_rows(kind: str, lines_: Any) -> list[str]:
+    """One row per spectral line: frequency, kind, peak amplitude (and rms) in display units."""
+    out = []
+    for ln in lines_:
+        a, unit = to_display(kind, "gm_sigma", ln.amplitude)
+        r, _ = to_display(kind, "gm_sigma", ln.rms)
+        band = f"{ln.f_lo_hz:.4g}-{ln.f_hi_hz:.4g} Hz"
+        p = "p < 1e-12" if ln.p_value < 1e-12 else f"p = {ln.p_value:.2g}"
+        out.append(f"{'':<9}   {ln.frequency_hz:9.4g} Hz {ln.kind:<5} peak amplitude {_g(a)} {unit} (rms {_g(r)}), "
+                   f"{band}, peak {_g(ln.snr)}x the background, {p}")
+    return out
+
+
 def render_fit(model: Any) -> str:
     """Coefficient table per channel with CIs, statuses, goodness of fit and footnotes."""
     lines: list[str] = []
@@ -54,12 +92,16 @@ def render_fit(model: Any) -> str:
         lines.append(f"source: {model.source}")
     lines.append("values in display units; '< x' is a 95 % upper bound; CI = 68 % interval; JSON (--json) is SI")
     lines.append("")
-    header = f"{'channel':<9} {'term':<4} {'value':>12}  {'68 % CI':<25} {'unit':<15} status"
+    header = f"{'channel':<9} {'term':<4} {'value':>12}  {'68 % CI':<25} {'unit':<15} {'status':<16}"
+    if any(ch.cross_check for ch in model.channels.values()):
+        header += f"  {'PSD fit':>12} {'PSD/AV':>7}  check"
     notes: list[str] = []
     for name, ch in model.channels.items():
         if ch.adequacy:
             lines.append(adequacy_line(name, ch.adequacy))
-        lines.append(header)
+        if ch.cross_check:
+            lines.append(cross_check_line(name, ch.cross_check))
+        lines.append(header.rstrip())
         for term in ("Q", "N", "B", "K", "R"):
             t = ch.terms[term]
             value, ci, unit, status = format_term(ch.kind, term, t)
@@ -67,7 +109,8 @@ def render_fit(model: Any) -> str:
             if t.message and t.status != "absent":
                 notes.append(f"{name} {term}: {t.message}")
                 mark = f" [{len(notes)}]"
-            lines.append(f"{name:<9} {term:<4} {value:>12}  {ci:<25} {unit:<15} {status}{mark}")
+            lines.append((f"{name:<9} {term:<4} {value:>12}  {ci:<25} {unit:<15} {status + mark:<16}"
+                          + _cc_cells(ch.kind, term, ch.cross_check)).rstrip())
         for k, g in enumerate(ch.gauss_markov, start=1):
             s, su = to_display(ch.kind, "gm_sigma", g.sigma)
             ci = ""
@@ -79,6 +122,20 @@ def render_fit(model: Any) -> str:
             if g.message:
                 notes.append(f"{name} GM{k}: {g.message}")
         fit = ch.fit or {}
+        if ch.lines is not None:
+            alpha = fit.get("line_alpha")
+            far = f", family-wise false-alarm rate {100 * alpha:.3g} %" if alpha else ""
+            lines.append(f"{'':<9} spectral lines in the PSD: {len(ch.lines) or 'none'}{far}"
+                         + (" (kind: line = coherent, hump = narrow-band noise)" if ch.lines else ""))
+            lines += line_rows(ch.kind, ch.lines)
+        if fit.get("method") == "psd":
+            lines.append(
+                f"{'':<9} fit: log-PSD regression on {len((fit.get('psd_bins') or {}).get('f_hz', []))} bins, "
+                f"{_g(fit.get('f_min_hz', float('nan')))}-{_g(fit.get('f_max_hz', float('nan')))} Hz "
+                f"({fit.get('dof', '?')} dof), reduced chi^2 = {_g(fit.get('reduced_chi2') or float('nan'))}"
+            )
+            for note in fit.get("notes", []):
+                notes.append(f"{name}: {note}")
         if fit.get("method") == "weighted":
             delta = fit.get("delta_avar") or 0.0
             lines.append(

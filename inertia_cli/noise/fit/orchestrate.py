@@ -190,6 +190,8 @@ def fit_noise_model(
             fit = readoffs.estimate(d, terms=terms)
         if d.name in means:
             extra["mean"] = means[d.name]
+        if d.name in spectra and line_alpha is not None:
+            extra["line_alpha"] = line_alpha
         if d.excluded:
             extra["taus_excluded"] = [dict(e) for e in d.excluded]
         channel = fit.to_channel(d.kind, extra)
@@ -198,7 +200,7 @@ def fit_noise_model(
             warnings.warn(f"{d.name}: the noise model is a poor fit of the measured Allan deviation: "
                           f"{adequacy['reason']}", InertiaWarning, stacklevel=2)
         more: dict[str, Any] = {"adequacy": adequacy}
-        if d.name in spectra and spectra[d.name].lines is not None and line_alpha is not None:
+        if d.name in spectra and line_alpha is not None:
             more["lines"] = tuple(spectra[d.name].lines)
         if method == "weighted" and cross_check and psd_result is not None:
             more["cross_check"] = compare(channel, psd_result.to_channel(d.kind))
