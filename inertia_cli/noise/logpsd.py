@@ -3,8 +3,11 @@
 Estimator (``docs/psd-fit.md`` section 2). An octave pyramid of Welch estimates with one
 segment length L at every level:
 
-* level 0 is the recording at fs; level j+1 is level j averaged over pairs of samples
-  (fs_{j+1} = fs_j / 2), so level j is the average of the rate over intervals of 2^j / fs;
+* level 0 is the recording at fs; level j+1 is level j low-pass filtered and decimated by 2
+  (fs_{j+1} = fs_j / 2) with a 23-tap Kaiser half-band filter (:data:`DECIMATION_TAPS`: flat to
+  2.4e-4 in power up to fs_j/8, >= 81 dB down above 3 fs_j/8), so nothing from the upper half
+  of a level's band (a sensor's anti-alias roll-off, a hump near Nyquist) aliases into the
+  band the next level uses;
 * every level is cut into half-overlapping Hann segments of L samples (:class:`WelchStream`);
 * level 0 contributes the ordinates in [fs/8, fs/2), level j >= 1 those in [fs_j/8, fs_j/4)
   (one octave; the octave above is the previous level's), and the deepest level that holds a
@@ -12,16 +15,18 @@ segment length L at every level:
   4/T). Each frequency is covered once, and every ordinate's segment spans about 8 to 16
   periods of it.
 * :meth:`LogPsd.binned` averages the ordinates of each level in log-spaced bins
-  (``bins_per_octave``), leaving out given frequency ranges (spectral lines) and their
-  aliases, and returns each bin's mean, its equivalent chi-square dof and the correlation of
-  neighbouring bins (:mod:`~inertia_cli.noise.welch_stream`).
+  (``bins_per_octave``), leaving out given frequency ranges (spectral lines), and returns
+  each bin's mean, its equivalent chi-square dof and the correlation of neighbouring bins
+  (:mod:`~inertia_cli.noise.welch_stream`).
 
-Because level j is an exact interval average, the expected ordinate of every IEEE term is
-known in closed form at every level (:func:`term_ordinates`): E[P_k] = -sum_l A_w(l) D(l)
-cos(2 pi k l / L) / (fs_j sum w^2), A_w the window autocorrelation and D the structure function
-of the sample-averaged process (valid at k >= 2, where the Hann window's DFT vanishes, so the
-mean removal does not matter and the random walk's infinite variance does not enter). This is
-the same process model as the synthesizer (``docs/noise-model.md`` section 4.1).
+Expected ordinates (:func:`term_ordinates`): E[P_k] = -sum_l A_w(l) D(l) cos(2 pi k l / L) /
+(fs_j sum w^2), A_w the window autocorrelation and D the structure function of the level's
+process (valid at k >= 2, where the periodic Hann window's DFT vanishes, so the mean does not
+matter and the random walk's infinite variance does not enter). At level 0 the process is the
+recording, modelled as the interval average of the continuous terms over each sample (the
+synthesizer's process, ``docs/noise-model.md`` section 4.1; exact discrete spectra); at level
+j its spectrum is that base spectrum times the decimation cascade's |H_j|^2 (no aliasing),
+and D follows from it numerically (:func:`_level_structure`, cached per level).
 
 The accumulator :class:`MultiscalePsd` takes the recording in chunks (``update(chunk)``,
 ``finish()``): memory is a few segments per level, whatever the record length.
@@ -170,14 +175,10 @@ class LogPsd:
         bins_per_octave : int
             Bin edges at ratio 2^(1/bins_per_octave) (a bin holds at least one ordinate).
         exclude : sequence of (f_lo_hz, f_hi_hz, power)
-            Frequency ranges to leave out (spectral lines and humps found at the base rate),
-            each with its power [unit^2] at positive frequencies (Omega0^2 / 4 for a
-            sinusoid). At level j the range is widened by 2.5 ordinates (the Hann main lobe).
-            Its aliases |f - m fs_j| (the pair-averaging cascade folds everything above
-            fs_j / 2) are left out too wherever the power that reaches them, attenuated by the
-            cascade's |H_M|^2 <= 1 / (M sin(pi f / fs))^2, exceeds 1 % of the level's PSD
-            there (an image wider than the band folds over it: its power is then averaged
-            over its width).
+            Frequency ranges to leave out (spectral lines and humps), with their power
+            [unit^2] (informational). At level j the range is widened by 2.5 ordinates (the
+            Hann main lobe); there are no aliases to leave out (the decimation filter is
+            81 dB down where they would come from).
         f_max_hz : float, optional
             Use ordinates below this frequency only.
         min_dof : float
@@ -195,15 +196,10 @@ class LogPsd:
             if f_max_hz is not None:
                 keep &= f < f_max_hz
             df = fsj / L
-            M = 2**lv.level
-            psd_all = lv.psd[channel]
-            for f_lo, f_hi, power in exclude:
-                for fa_lo, fa_hi, gain in _images(f_lo, f_hi, fsj, fs0, M):
-                    kc = min(max(int(round(0.5 * (fa_lo + fa_hi) / df)), 2), L // 2 - 1)
-                    bg = float(np.median(psd_all[max(2, kc - 8):kc + 9]))
-                    density = power * gain / max(fa_hi - fa_lo, 1.5 * df)
-                    if fa_lo == f_lo and fa_hi == f_hi or density > 0.01 * bg:
-                        keep &= ~((f >= fa_lo - 2.5 * df) & (f <= fa_hi + 2.5 * df))
+            for f_lo, f_hi, _power in exclude:
+                # the decimation filter removes what lies above a level's band: a line is
+                # left out where it is, widened by the Hann main lobe
+                keep &= ~((f >= f_lo - 2.5 * df) & (f <= f_hi + 2.5 * df))
             if not keep.any():
                 continue
             # log bins: edges at f_ref * 2^(i / bins_per_octave)
@@ -257,25 +253,81 @@ class LogPsd:
         )
 
 
-def _images(f_lo: float, f_hi: float, fsj: float, fs0: float, M: int) -> list[tuple[float, float, float]]:
-    """Where a base-rate band [f_lo, f_hi] appears at a level of rate fsj = fs0 / M:
-    (lo, hi, gain) per alias folded into [0, fsj/2], gain the bound on the pair-averaging
-    cascade's |H_M(f/fs0)|^2 = sin^2(pi M u) / (M^2 sin^2(pi u)) over the band."""
-    if M == 1:
-        return [(f_lo, f_hi, 1.0)]
-    u_lo = max(f_lo / fs0, 1e-12)
-    gain = 1.0 if u_lo * M < 0.5 else min(1.0, 1.0 / (M**2 * math.sin(math.pi * min(u_lo, 0.5)) ** 2))
-    out = []
-    m_lo = int(math.floor(f_lo / fsj)) - 1
-    m_hi = int(math.ceil(f_hi / fsj)) + 1
-    for m in range(m_lo, m_hi + 1):
-        a, b = f_lo - m * fsj, f_hi - m * fsj
-        lo, hi = min(abs(a), abs(b)), max(abs(a), abs(b))
-        if a < 0 < b:
-            lo = 0.0
-        if lo <= fsj / 2:
-            out.append((lo, min(hi, fsj / 2), 1.0 if m == 0 else gain))
-    return out
+#: Decimation filter of the pyramid: 23-tap Kaiser (beta 8) half-band low-pass, unit DC gain.
+DECIMATION_TAPS = 23
+
+
+@lru_cache(maxsize=1)
+def decimation_filter() -> NDArray[np.float64]:
+    """Taps of the half-band decimation filter (:data:`DECIMATION_TAPS`, Kaiser beta = 8)."""
+    from scipy.signal import firwin
+
+    h = firwin(DECIMATION_TAPS, 0.5, window=("kaiser", 8.0))
+    h = h / h.sum()
+    h.setflags(write=False)
+    return h
+
+
+def _decimation_gain(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """|H(v)|^2 of :func:`decimation_filter` at v cycles per input sample (the filter is
+    symmetric: |H| = |h_c + 2 sum_k h_{c+k} cos(2 pi k v)|)."""
+    h = decimation_filter()
+    c = h.size // 2
+    amp = np.full(np.shape(v), h[c])
+    for k in range(1, c + 1):
+        if h[c + k] != 0.0:
+            amp = amp + 2.0 * h[c + k] * np.cos(2.0 * np.pi * k * v)
+    return amp * amp
+
+
+_G_LEVEL = 1 << 13  # grid of the level structure functions (1e-6 from a 4x finer one)
+
+
+@lru_cache(maxsize=64)
+def _cascade_gain(level: int) -> NDArray[np.float64]:
+    """prod_{m=1..level} |H(v / 2^m)|^2 on the midpoint grid of :func:`_level_structure`."""
+    v = (np.arange(_G_LEVEL) + 0.5) / (2.0 * _G_LEVEL)
+    g = np.ones(_G_LEVEL) if level == 0 else _cascade_gain(level - 1) * _decimation_gain(v / 2.0**level)
+    g.setflags(write=False)
+    return g
+
+
+class _Decimator:
+    """Stream filter-and-decimate by 2 of rows (C, n): polyphase ``lfilter`` with carried state.
+
+    y_m = sum_k h_k x_{2m-k}; the first (taps - 1)/2 outputs (zero history) are dropped.
+    """
+
+    def __init__(self) -> None:
+        h = decimation_filter()
+        self._he = np.array(h[0::2])
+        self._ho = np.concatenate([[0.0], h[1::2]])
+        self._ze: NDArray[np.float64] | None = None
+        self._zo: NDArray[np.float64] | None = None
+        self._odd: NDArray[np.float64] | None = None  # an unpaired last sample
+        self._skip = (DECIMATION_TAPS - 1) // 2
+
+    def __call__(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        from scipy.signal import lfilter
+
+        if self._odd is not None and self._odd.shape[1]:
+            x = np.concatenate([self._odd, x], axis=1)
+        n2 = x.shape[1] // 2
+        self._odd = x[:, 2 * n2:].copy()
+        if n2 == 0:
+            return x[:, :0]
+        xe, xo = x[:, 0:2 * n2:2], x[:, 1:2 * n2:2]
+        if self._ze is None:
+            self._ze = np.zeros((x.shape[0], self._he.size - 1))
+            self._zo = np.zeros((x.shape[0], self._ho.size - 1))
+        ye, self._ze = lfilter(self._he, 1.0, xe, axis=1, zi=self._ze)
+        yo, self._zo = lfilter(self._ho, 1.0, xo, axis=1, zi=self._zo)
+        y = ye + yo
+        if self._skip:
+            drop = min(self._skip, y.shape[1])
+            self._skip -= drop
+            y = y[:, drop:]
+        return y
 
 
 class MultiscalePsd:
@@ -296,7 +348,7 @@ class MultiscalePsd:
         self.L = L
         self._streams: list[WelchStream] = []
         self._sums: list[NDArray[np.float64] | None] = []
-        self._carry: list[NDArray[np.float64] | None] = []
+        self._carry: list[_Decimator] = []
         self.n_samples = 0
 
     def _sink(self, j: int):  # type: ignore[no-untyped-def]
@@ -308,19 +360,14 @@ class MultiscalePsd:
         return add
 
     def _push(self, j: int, x: NDArray[np.float64]) -> None:
-        """Feed rows (C, n) to level j and its pair averages to the levels below."""
+        """Feed rows (C, n) to level j and its filtered, decimated stream to the levels below."""
         while x.shape[1]:
             if j == len(self._streams):
                 self._streams.append(WelchStream(self.L, self.fs / 2**j, self._sink(j)))
                 self._sums.append(None)
-                self._carry.append(None)
+                self._carry.append(_Decimator())  # type: ignore[arg-type]
             self._streams[j].update_rows(x)
-            c = self._carry[j]
-            if c is not None and c.shape[1]:
-                x = np.concatenate([c, x], axis=1)
-            n2 = x.shape[1] // 2
-            self._carry[j] = x[:, 2 * n2:].copy()
-            x = 0.5 * (x[:, 0:2 * n2:2] + x[:, 1:2 * n2:2])
+            x = self._carry[j](x)  # type: ignore[misc]
             j += 1
 
     def update(self, chunk: NDArray[np.float64]) -> None:
@@ -408,16 +455,63 @@ def _unit_ordinates(L: int) -> dict[str, NDArray[np.float64]]:
     return out
 
 
-def term_ordinates(name: str, L: int, sample_rate_hz: float) -> NDArray[np.float64]:
+@lru_cache(maxsize=256)
+def _level_structure(L: int, level: int, name: str) -> NDArray[np.float64]:
+    """D(l) / (coefficient^2 x fs scale), l = 0..L-1, of pyramid level j >= 1.
+
+    The level's spectrum per cycle/sample is fs_j S_0(u0 = v / 2^j) |H_j(v)|^2, S_0 the base
+    two-sided PSD [unit^2/Hz] of the interval-averaged term (N: 1; Q: 4 fs sin^2(pi u0); K:
+    (1 + 2 cos^2(pi u0)) / (12 fs^2 sin^2(pi u0)); B: the aliased averaged flicker / fs) and
+    |H_j|^2 the product of the decimation filter's gain over the j stages. With fs = 1 here
+    (:func:`term_ordinates` applies the scale): D(l) = 2 int (1 - cos 2 pi v l) S dv, midpoint
+    rule on 2^13 points (32 per period of the fastest cosine; 1e-6 from 2^15), the cosine sum
+    as one DCT-II.
+    """
+    from scipy.fft import dct
+
+    from .spectra import averaged_flicker_discrete_psd
+
+    G = _G_LEVEL
+    v = (np.arange(G) + 0.5) / (2.0 * G)
+    M = 2.0**level
+    u0 = v / M
+    if name == "N":
+        S = np.ones(G)
+    elif name == "Q":
+        S = 4.0 * np.sin(np.pi * u0) ** 2
+    elif name == "K":
+        S = (1.0 + 2.0 * np.cos(np.pi * u0) ** 2) / (12.0 * np.sin(np.pi * u0) ** 2)
+    else:
+        S = averaged_flicker_discrete_psd(u0)
+    # stage i filters level i-1, where v is at v / 2^(level-i+1): the product over m = 1..level
+    g = S * _cascade_gain(level)
+    c = dct(g, type=2)[:L] / 2.0
+    D = 4.0 * (0.5 / G) * (g.sum() - c)
+    D[0] = 0.0
+    return D
+
+
+@lru_cache(maxsize=256)
+def _level_ordinates(L: int, level: int, name: str) -> NDArray[np.float64]:
+    if level == 0:
+        return _unit_ordinates(L)[name]
+    w = hann(L)
+    A = np.correlate(w, w, mode="full")[L - 1:]
+    e = -np.fft.rfft(A * _level_structure(L, level, name)).real / float(np.dot(w, w))
+    e.setflags(write=False)
+    return e
+
+
+def term_ordinates(name: str, L: int, sample_rate_hz: float, level: int = 0) -> NDArray[np.float64]:
     """Expected two-sided Welch ordinate [unit^2/Hz per unit coefficient^2], k = 0..L/2.
 
-    For the sample-averaged process at rate fs_j (module docstring); valid at k >= 2.
-    N: 1 (white, N^2); Q: fs_j x; B: 1/fs_j x; K: 1/fs_j^2 x the unit-interval ordinates.
+    ``sample_rate_hz`` is the rate of the level (fs_j = fs / 2^level). Level 0: the
+    interval-averaged process at fs (module docstring); level j: its filtered, decimated
+    version. N: 1 (white, N^2); Q: fs x; B: 1/fs x; K: 1/fs^2 x the unit-rate ordinates, fs
+    the base rate. Valid at k >= 2.
     """
-    e = _unit_ordinates(L)[name]
-    fs = float(sample_rate_hz)
-    # D scales with the sample interval: white per-sample variance N^2 fs, quantization Q^2 fs^2,
-    # random walk K^2 / fs, flicker B^2; the ordinate carries a further 1 / fs
+    fs = float(sample_rate_hz) * 2.0**level  # the base rate
+    e = _level_ordinates(L, int(level), name)
     scale = {"N": 1.0, "Q": fs, "B": 1.0 / fs, "K": 1.0 / fs**2}[name]
     return np.asarray(e * scale)
 

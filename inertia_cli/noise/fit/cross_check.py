@@ -38,7 +38,8 @@ def _log_halfwidth(value: float, ci: tuple[float, float] | None) -> float:
 
 
 def cross_check(avar: ChannelNoise, psd: ChannelNoise) -> dict[str, Any]:
-    """``{term: {"avar", "psd", "ratio", "agree", "z", "avar_status", "psd_status"}}``.
+    """``{term: {"avar", "psd", "ratio", "agree", "z", "avar_status", "psd_status", "avar_ci68",
+    "psd_ci68"}}``.
 
     ``avar`` / ``psd`` are the two fits of one channel; terms ``absent`` in either are left
     out. ``ratio`` = psd / avar (values, i.e. bounds for ``upper-bound`` terms; null when the
@@ -71,6 +72,8 @@ def cross_check(avar: ChannelNoise, psd: ChannelNoise) -> dict[str, Any]:
             "z": z,
             "avar_status": a.status,
             "psd_status": p.status,
+            "avar_ci68": list(a.ci68) if a.ci68 is not None else None,
+            "psd_ci68": list(p.ci68) if p.ci68 is not None else None,
         }
     return out
 

@@ -121,13 +121,13 @@ def _design(b: BinnedPsd, terms: Sequence[str]) -> NDArray[np.float64]:
     L = b.segment_samples
     rates = b.level_rate_hz()
     A = np.empty((b.n_bins, len(terms)))
-    cache: dict[tuple[str, float], NDArray[np.float64]] = {}
+    cache: dict[tuple[str, int], NDArray[np.float64]] = {}
     for i in range(b.n_bins):
-        fsj = float(rates[i])
+        fsj, lv = float(rates[i]), int(b.level[i])
         for j, t in enumerate(terms):
-            key = (t, fsj)
+            key = (t, lv)
             if key not in cache:
-                cache[key] = ramp_ordinates(L, fsj) if t == "R" else term_ordinates(t, L, fsj)
+                cache[key] = ramp_ordinates(L, fsj) if t == "R" else term_ordinates(t, L, fsj, lv)
             A[i, j] = cache[key][b.ordinates[i]].mean()
     return A
 
@@ -171,7 +171,7 @@ class _LogProblem:
         self.offset = offset
         # column scales: theta_j = s_j x_j with each column reaching the data somewhere
         with np.errstate(divide="ignore"):
-            ratio = A / b.psd[:, None]
+            ratio = np.abs(A) / b.psd[:, None]
         self.scale = 1.0 / np.maximum(ratio.max(axis=0), 1e-300)
 
     def white(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -219,9 +219,12 @@ class _LogProblem:
             return float(r @ r)
 
         c = cost(x)
-        if not math.isfinite(c):
-            x = x + 1e-3
+        if not math.isfinite(c):  # a start with E <= 0 (a negative column too large): drop those
+            neg = np.min(As, axis=0) < 0
+            x = np.where(neg, 0.0, x) + np.where(neg, 0.0, 1e-3)
             c = cost(x)
+            if not math.isfinite(c):  # no admissible model with this fixed value
+                return x * s, math.inf
         for _ in range(max_iter):
             e = base + As @ x
             r = self.y - np.log(e)
@@ -274,6 +277,7 @@ class PsdFit(ChannelFit):
     spectral_lines: tuple[SpectralLine, ...] = ()
     edf: NDArray[np.float64] | None = None
     sample_rate_hz: float = math.nan
+    filter_theta: float = 0.0
 
     @property
     def reduced_chi2(self) -> float:
@@ -296,6 +300,7 @@ class PsdFit(ChannelFit):
                          "model": self.model_psd.tolist()},
             "slope": self.slope,
             "slope_se": self.slope_se,
+            "filter_nuisance": self.filter_theta or None,
             "taus_used": [float(t) for t in self.tau_s],
             "avar_measured": [float(v) for v in self.avar],
             "avar_model": [float(v) for v in self.model_avar] if self.model_avar is not None else None,
@@ -348,28 +353,9 @@ def _profile_root(prob: _LogProblem, col: int, others: list[int], chi2_min: floa
     return lower, upper
 
 
-def fit_binned_psd(
-    bins: BinnedPsd,
-    *,
-    kind: str = "gyro",
-    terms: Sequence[str] = _SPECTRAL,
-    ramp: float = 0.0,
-    f_min_hz: float | None = None,
-    trimmed: bool = False,
-) -> tuple[dict[str, Any], NDArray[np.float64], float, int, float]:
-    """Log-PSD regression of Q, N, B, K on binned data (module docstring).
-
-    ``ramp`` [unit/s] adds the known Welch contribution of a rate ramp. Returns
-    ``(terms_dict, model_psd, chi2, dof, phi)`` with ``terms_dict[name] = (value, ci68,
-    status, message)`` for the spectral terms asked for.
-    """
-    names = [t for t in _SPECTRAL if t in terms]
-    if not names:
-        raise UsageError("terms: the PSD fit needs at least one of Q, N, B, K")
-    A = _design(bins, names)
-    offset = np.zeros(bins.n_bins)
-    if ramp:
-        offset = ramp**2 * _design(bins, ["R"])[:, 0]
+def _fit_columns(bins: BinnedPsd, A: NDArray[np.float64], names: list[str], offset: NDArray[np.float64],
+                 kind: str, f_min: float, trimmed: bool) -> dict[str, Any]:
+    """Selection, intervals and bounds of one set of columns (see :func:`fit_binned_psd`)."""
     prob = _LogProblem(bins, A, offset)
     n_b = bins.n_bins
     if n_b <= len(names):
@@ -396,13 +382,14 @@ def fit_binned_psd(
     full_theta = np.zeros(len(names))
     full_theta[kept] = th_kept
     # Fisher-type scale per column for the profile search: 1 / sqrt(J'C^-1 J)_jj
-    e = prob.model(full_theta, all_cols)
+    e = np.maximum(prob.model(full_theta, all_cols), 1e-300)
     Jw = prob.white(A / e[:, None])
     info_diag = np.maximum(np.einsum("ij,ij->j", Jw, Jw), 1e-300)
-    f_min = float(bins.f_lo_hz.min()) if f_min_hz is None else f_min_hz
     f_max = float(bins.f_hi_hz.max())
     out: dict[str, Any] = {}
     for j, name in enumerate(names):
+        if name == "F":
+            continue
         sc = 1.0 / math.sqrt(info_diag[j])
         if j in kept:
             others = [i for i in kept if i != j]
@@ -419,8 +406,62 @@ def fit_binned_psd(
             _, hi68 = _profile_root(prob, j, others, c_j, DCHI2_CI68 * phi, tj, sc, start)
             out[name] = (math.sqrt(ub), (0.0, math.sqrt(min(hi68, ub))), "upper-bound",
                          _why(name, kind, f_min, f_max, trimmed))
-    model = prob.model(th_kept, kept)
-    return out, model, c_kept, n_b - len(kept), phi
+    theta = {names[i]: float(th_kept[n]) for n, i in enumerate(kept)}
+    return {"terms": out, "model": prob.model(th_kept, kept), "chi2": c_kept, "dof": n_b - len(kept),
+            "phi": phi, "chi2_full": c_full, "theta": theta}
+
+
+def fit_binned_psd(
+    bins: BinnedPsd,
+    *,
+    kind: str = "gyro",
+    terms: Sequence[str] = _SPECTRAL,
+    ramp: float = 0.0,
+    f_min_hz: float | None = None,
+    trimmed: bool = False,
+) -> tuple[dict[str, Any], NDArray[np.float64], float, int, float]:
+    """Log-PSD regression of Q, N, B, K on binned data (module docstring).
+
+    ``ramp`` [unit/s] adds the known Welch contribution of a rate ramp. Returns
+    ``(terms_dict, model_psd, chi2, dof, phi)`` with ``terms_dict[name] = (value, ci68,
+    status, message)`` for the spectral terms asked for, and ``terms_dict["filter"]`` the
+    low-pass nuisance (``None`` when the data rise, or stay flat, towards Nyquist).
+
+    The quantization column is signed: white angle noise is an MA(1) of the rate with lag-1
+    correlation -1/2, and a sensor's short low-pass filter an MA(1)-like one with a positive
+    lag-1 correlation. At every pyramid level both change the PSD by the same shape
+    (1 - cos 2 pi u_j) / M (the boundary term of the 2^j-sample averages), so the fit is made
+    twice, with the column and with it negated, and the better one kept: a rise is Q, a fall
+    a ``filter`` nuisance (never reported as Q; research note s. 5.2).
+    """
+    names = [t for t in _SPECTRAL if t in terms]
+    if not names:
+        raise UsageError("terms: the PSD fit needs at least one of Q, N, B, K")
+    A = _design(bins, names)
+    offset = np.zeros(bins.n_bins)
+    if ramp:
+        offset = ramp**2 * _design(bins, ["R"])[:, 0]
+    f_min = float(bins.f_lo_hz.min()) if f_min_hz is None else f_min_hz
+    res = _fit_columns(bins, A, names, offset, kind, f_min, trimmed)
+    res["terms"]["filter"] = None
+    if "Q" in names:
+        iq = names.index("Q")
+        A_f = A.copy()
+        A_f[:, iq] = -A[:, iq]
+        names_f = ["F" if t == "Q" else t for t in names]
+        res_f = _fit_columns(bins, A_f, names_f, offset, kind, f_min, trimmed)
+        if res_f["theta"].get("F", 0.0) > 0 and res_f["chi2"] < res["chi2"]:
+            q = res["terms"]["Q"]
+            fs0 = bins.sample_rate_hz
+            n2 = res_f["theta"].get("N", 0.0)
+            # PSD at Nyquist relative to the white level: 1 - 4 theta_F fs / N^2 at the base rate
+            deficit = 4.0 * res_f["theta"]["F"] * fs0 / n2 if n2 > 0 else math.nan
+            res_f["terms"]["Q"] = (q[0], q[1], "upper-bound",
+                                   "not detected: the PSD falls towards Nyquist (a low-pass filter in the sensor, "
+                                   "fitted as a nuisance term, not as Q); value = 95 % profile upper bound")
+            res_f["terms"]["filter"] = {"theta": res_f["theta"]["F"], "nyquist_deficit": deficit}
+            res = res_f
+    return res["terms"], res["model"], res["chi2"], res["dof"], res["phi"]
 
 
 def _top_octave_deficit(bins: BinnedPsd, res_below: dict[str, Any], f_top: float) -> tuple[float, float]:
@@ -431,9 +472,13 @@ def _top_octave_deficit(bins: BinnedPsd, res_below: dict[str, Any], f_top: float
     sel = (bins.f_hi_hz >= f_top / 2) & (bins.f_hi_hz < f_top)
     if not sel.any():
         return 0.0, math.inf
-    names = [t for t in res_below if res_below[t][2] == "fitted"]
+    names = [t for t in _SPECTRAL if t in res_below and res_below[t][2] == "fitted"]
     top = bins.select(sel)
     pred = _design(top, names) @ np.array([res_below[t][0] ** 2 for t in names])
+    filt = res_below.get("filter")
+    if filt is not None:
+        pred = pred - filt["theta"] * _design(top, ["Q"])[:, 0]
+    pred = np.maximum(pred, 1e-300)
     nu = top.dof
     r = np.log(top.psd / pred) - (psi(nu / 2) - np.log(nu / 2))
     w = 1.0 / polygamma(1, nu / 2)
@@ -504,6 +549,10 @@ def fit_channel_spectrum(
             res["R"] = (r_abs + 1.645 * se_slope, (0.0, r_abs + se_slope), "upper-bound",
                         f"no significant rate trend: least-squares slope {spec.slope:.3g} +- {se_slope:.3g} per s "
                         f"(|z| < {_Z_RAMP}); a ramp has no PSD, so R comes from the slope of the rate against time")
+    filt = res.pop("filter", None)
+    if filt is not None:
+        notes.append(f"the PSD falls towards Nyquist like a short low-pass filter ({100 * filt['nyquist_deficit']:.3g} % "
+                     "below the white level at Nyquist): fitted as a nuisance term (not Q)")
     value, ci68, status, message = {}, {}, {}, {}
     for t in FIT_TERMS:
         if t in res:
@@ -522,6 +571,8 @@ def fit_channel_spectrum(
         m = np.rint(tau * fs)
         for ln in spec.lines:
             model_avar = model_avar + ln.amplitude**2 * sinusoid_avar(m, fs, ln.frequency_hz)
+        if filt is not None:  # the low-pass nuisance: a negative quantization-shaped term, -3 theta / tau^2
+            model_avar = np.maximum(model_avar - 3.0 * filt["theta"] / tau**2, 1e-300)
         # EDF of each measured point for the adequacy check: Greenhall's, for the noise that
         # dominates the PSD model there
         edf_func = default_edf()
@@ -530,6 +581,7 @@ def fit_channel_spectrum(
     return PsdFit(
         terms=tuple(t for t in FIT_TERMS if t in terms), value=value, ci68=ci68, status=status, message=message,
         tau_s=tau, avar=av, model_avar=model_avar, edf=edf, notes=tuple(notes), chi2=c2, dof=dof, phi=phi,
+        filter_theta=filt["theta"] if filt is not None else 0.0,
         f_min_hz=f_min, f_max_hz=float(bins.f_hi_hz.max()), bins=bins, model_psd=model, slope=spec.slope,
         slope_se=se_slope, mean=spec.mean, spectral_lines=tuple(spec.lines), sample_rate_hz=fs,
     )
