@@ -257,7 +257,7 @@ def synth_cmd(
 def fit_cmd(
     input: Annotated[Path, typer.Argument(help="Static recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
     output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Write the model JSON (inertia.noise-model/1).")] = None,
-    method: Annotated[str, typer.Option("--method", help="weighted (joint EDF-weighted fit) or ieee-points (classic read-offs).")] = "weighted",
+    method: Annotated[str, typer.Option("--method", help="weighted (Allan fit, cross-checked with the PSD fit), psd (PSD slopes) or ieee-points (classic read-offs).")] = "weighted",
     gauss_markov: Annotated[int, typer.Option("--gauss-markov", help="Add 0, 1 or 2 first-order Gauss-Markov terms.")] = 0,
     terms: Annotated[str, typer.Option("--terms", help="IEEE terms to fit, e.g. N,B,K (the others are absent).")] = "Q,N,B,K,R",
     channels: Annotated[Optional[str], typer.Option("--channels", help="Channels to fit, e.g. gyro_x,gyro_y.")] = None,

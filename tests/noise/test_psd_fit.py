@@ -306,15 +306,28 @@ def test_psd_intervals_coverage_and_cross_check_false_alarms() -> None:
     assert disagree <= 3, disagree
 
 
+def _real_data_dir():  # type: ignore[no-untyped-def]
+    """../shared/data/real beside the repository, else /work/shared/data/real; None if absent."""
+    from pathlib import Path
+
+    for base in (Path(__file__).resolve().parents[2].parent / "shared", Path("/work/shared")):
+        if (base / "data" / "real").is_dir():
+            return base / "data" / "real"
+    return None
+
+
 @pytest.mark.slow
-def test_adis16405_psd_n_within_15_percent_of_allan_and_lines(shared_dir) -> None:
+def test_adis16405_psd_n_within_15_percent_of_allan_and_lines() -> None:
     """ADIS16405 units 2 and 3: N from the PSD within 15 % of N from the Allan fit on every
     channel; the gyro_z hump near 20 Hz and an accelerometer line near 0.55 Hz on every
     accelerometer axis (research note s. 5.1: 0.565 Hz on unit 2)."""
     from inertia_cli.io import read_recording
 
+    real = _real_data_dir()
+    if real is None:
+        pytest.skip("the shared real-data folder is not available")
     for unit in (2, 3):
-        path = shared_dir / "data" / "real" / f"adis16405_imu{unit}.csv.gz"
+        path = real / f"adis16405_imu{unit}.csv.gz"
         if not path.exists():
             pytest.skip(f"{path} is not available")
         rec = read_recording(path, columns="gyro_x=gx_deg_s,gyro_y=gy_deg_s,gyro_z=gz_deg_s,accel_x=ax_g,"
