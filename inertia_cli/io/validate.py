@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..constants import G0_M_S2
+from ..constants import G0_M_S2, OMEGA_IE_RAD_S
 from ..errors import InertiaWarning, InputDataError, InsufficientDataError, UnitError
 from ..model import ACCEL_CHANNELS, GYRO_CHANNELS, Gap, channel_kind
-from ..units import ACCEL_INPUT_UNITS, GYRO_INPUT_UNITS
+from ..units import ACCEL_INPUT_UNITS, DEG_RTH_TO_RAD_RTS, DEG_TO_RAD, GYRO_INPUT_UNITS
 from .columns import UnitSpec
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "ChannelStats",
     "CheckResult",
     "StreamChecker",
+    "gyro_unit_problem",
 ]
 
 #: Fewest samples a recording may have: below this no analysis of the tool is meaningful
@@ -51,6 +52,12 @@ PARTIAL_ACCEL_MAX_G: float = 1.0 + ACCEL_G_RTOL
 #: Plausible RMS level of the gyro rate vector at rest [rad/s] (Earth rate 7.3e-5 rad/s,
 #: navigation-grade noise from ~1e-7 rad/s, MEMS biases up to ~1 rad/s).
 GYRO_LEVEL_RANGE_RAD_S: tuple[float, float] = (1e-8, 1.0)
+#: No gyro axis at rest reads more than this mean [rad/s] (5 deg/s): Earth rate is 0.004 deg/s,
+#: uncalibrated MEMS biases reach about 1 deg/s. deg/s data read as rad/s read 57 times higher.
+GYRO_MEAN_MAX_RAD_S: float = 5.0 * DEG_TO_RAD
+#: White rate noise std / sqrt(fs) above this [rad/s/sqrt(Hz)] (60 deg/sqrt(h), 1 deg/s/sqrt(Hz);
+#: the noisiest MEMS gyros are near 3 deg/sqrt(h)) is not a real gyro grade.
+GYRO_DENSITY_MAX_RAD_S_RTHZ: float = 60.0 * DEG_RTH_TO_RAD_RTS
 # Sums of squares use einsum, not np.dot: BLAS dot spawns threads, which on a loaded machine
 # costs ten times the arithmetic.
 #: The number of offending rows quoted in an error message.
@@ -363,32 +370,85 @@ class StreamChecker:
         names = [n for n in GYRO_CHANNELS if n in self.stats]
         if not names:
             return
-        level = math.sqrt(sum(self.stats[n].mean ** 2 + self.stats[n].std ** 2 for n in names))
-        lo, hi = GYRO_LEVEL_RANGE_RAD_S
-        if lo <= level <= hi:
-            return
-        spec = self._declared(names)
-        hint = ""
-        if spec is not None and level > 0:
-            raw = level / spec.factor / (self.fs if spec.is_increment else 1.0)
-            best: tuple[float, str, bool] | None = None
-            for cand, (f, inc) in GYRO_INPUT_UNITS.items():
-                lv = raw * f * (self.fs if inc else 1.0)
-                if cand == spec.name or not (lo <= lv <= hi):
-                    continue
-                # closest to the Earth-rate scale; switching rate <-> increment costs a decade
-                score = abs(math.log10(lv) - math.log10(1e-4)) + (1.0 if inc != spec.is_increment else 0.0)
-                if best is None or score < best[0]:
-                    best = (score, cand, inc)
-            if best is not None:
-                hint = f"; it looks like {_unit_words(best[1], best[2])} (--gyro-unit {best[1]})"
-        declared = spec.name if spec else "the declared units"
-        warnings.warn(
-            f"{self.source}: gyro rate level (RMS of {', '.join(names)}) is {level:.3g} rad/s when read as "
-            f"{declared}, implausible for a sensor at rest (expected {lo:g} to {hi:g} rad/s){hint}",
-            InertiaWarning,
-            stacklevel=3,
+        problem = gyro_unit_problem(
+            {n: self.stats[n].mean for n in names}, {n: self.stats[n].std for n in names},
+            self.fs, self._declared(names),
         )
+        if problem is not None:
+            warnings.warn(f"{self.source}: {problem}", InertiaWarning, stacklevel=3)
+
+
+def _gyro_rule_broken(means: Sequence[float], stds: Sequence[float], fs: float) -> str | None:
+    """Which plausibility rule of a gyro at rest the values [rad/s] break: level, mean, noise or None."""
+    level = math.sqrt(sum(m * m + s * s for m, s in zip(means, stds)))
+    lo, hi = GYRO_LEVEL_RANGE_RAD_S
+    if not lo <= level <= hi:
+        return "level"
+    if max(abs(m) for m in means) > GYRO_MEAN_MAX_RAD_S:
+        return "mean"
+    if max(stds) / math.sqrt(fs) > GYRO_DENSITY_MAX_RAD_S_RTHZ:
+        return "noise"
+    return None
+
+
+def _gyro_unit_hint(means: Sequence[float], stds: Sequence[float], fs: float, spec: UnitSpec) -> str:
+    """Name the unit that makes the gyro values plausible (empty if none does).
+
+    Rate units are preferred to increments (or increments, when increments were declared);
+    among the plausible ones, the unit whose mean vector matches Earth rate (within a factor of
+    2), else the one closest in scale to the declared unit (deg/s vs rad/s is the usual slip).
+    """
+    declared = spec.factor * (fs if spec.is_increment else 1.0)
+    cands: list[tuple[float, str, bool, float]] = []
+    for cand, (f, inc) in GYRO_INPUT_UNITS.items():
+        c = f * (fs if inc else 1.0) / declared
+        if cand == spec.name or _gyro_rule_broken([c * m for m in means], [c * s for s in stds], fs):
+            continue
+        earth = abs(math.log(max(c * math.sqrt(sum(m * m for m in means)), 1e-300) / OMEGA_IE_RAD_S))
+        key = (0.0 if inc == spec.is_increment else 1.0) * 100 + (0.0 if earth <= math.log(2.0) else 10.0)
+        cands.append((key + abs(math.log10(c)), cand, inc, c))
+    if not cands:
+        return ""
+    _, cand, inc, _ = min(cands)
+    return f"; the values look like {_unit_words(cand, inc)}, not {_unit_words(spec.name, spec.is_increment)} (--gyro-unit {cand})"
+
+
+def gyro_unit_problem(
+    means_rad_s: Mapping[str, float], stds_rad_s: Mapping[str, float], sample_rate_hz: float,
+    spec: UnitSpec | None,
+) -> str | None:
+    """What is implausible about gyro channels read at rest, with the likely unit; None if nothing.
+
+    Three rules (thresholds in ``docs/data-format.md``, "Validation"): the RMS level
+    sqrt(sum(mean^2 + std^2)) within :data:`GYRO_LEVEL_RANGE_RAD_S`; no axis mean beyond
+    :data:`GYRO_MEAN_MAX_RAD_S` (bias plus Earth rate); white noise ``std / sqrt(fs)`` at most
+    :data:`GYRO_DENSITY_MAX_RAD_S_RTHZ` (an absurd grade beyond it). ``spec`` is the declared
+    unit of all channels (None when they differ: no hint then). Used by the reader's checks and
+    by the recording health screen (:mod:`inertia_cli.health`).
+    """
+    names = list(means_rad_s)
+    means = [float(means_rad_s[n]) for n in names]
+    stds = [float(stds_rad_s[n]) for n in names]
+    rule = _gyro_rule_broken(means, stds, float(sample_rate_hz))
+    if rule is None:
+        return None
+    hint = _gyro_unit_hint(means, stds, float(sample_rate_hz), spec) if spec is not None else ""
+    declared = spec.name if spec else "the declared units"
+    if rule == "level":
+        level = math.sqrt(sum(m * m + s * s for m, s in zip(means, stds)))
+        lo, hi = GYRO_LEVEL_RANGE_RAD_S
+        return (f"gyro rate level (RMS of {', '.join(names)}) is {level:.3g} rad/s when read as {declared}, "
+                f"implausible for a sensor at rest (expected {lo:g} to {hi:g} rad/s){hint}")
+    if rule == "mean":
+        i = max(range(len(names)), key=lambda k: abs(means[k]))
+        return (f"{names[i]} mean is {means[i]:.3g} rad/s = {means[i] / DEG_TO_RAD:.3g} deg/s when read as {declared}, "
+                f"far beyond any plausible bias plus Earth rate at rest (expected at most "
+                f"{GYRO_MEAN_MAX_RAD_S / DEG_TO_RAD:g} deg/s){hint}")
+    i = max(range(len(names)), key=lambda k: stds[k])
+    dens = stds[i] / math.sqrt(sample_rate_hz)
+    return (f"{names[i]} white noise is {dens:.3g} rad/s/sqrt(Hz) = {dens / DEG_RTH_TO_RAD_RTS:.3g} deg/sqrt(h) "
+            f"when read as {declared}, an absurd grade for a gyro (expected at most "
+            f"{GYRO_DENSITY_MAX_RAD_S_RTHZ / DEG_RTH_TO_RAD_RTS:g} deg/sqrt(h)){hint}")
 
 
 def _si(name: str) -> str:

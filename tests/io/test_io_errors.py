@@ -193,11 +193,11 @@ def test_gyro_unit_plausibility_warnings(cli, write_csv) -> None:  # type: ignor
     cols = static_table()
     header = ["time_s"] + [f"gyro_{a}" for a in "xyz"] + [f"accel_{a}[g]" for a in "xyz"]
     r = cli("info", _edit(write_csv, cols, header), "--gyro-unit", "rad/s")  # really deg/h
-    assert r.exit_code == 0 and "implausible for a sensor at rest" in r.stderr and "looks like deg/h" in r.stderr
+    assert r.exit_code == 0 and "implausible for a sensor at rest" in r.stderr and "look like deg/h" in r.stderr
     for ax in "xyz":
         cols[f"gyro_{ax}"] = cols[f"gyro_{ax}"] * 4.84813681109536e-06  # really rad/s
     r = cli("info", _edit(write_csv, cols, header, name="b.csv"), "--gyro-unit", "deg/h")
-    assert r.exit_code == 0 and "looks like rad/s" in r.stderr
+    assert r.exit_code == 0 and "look like rad/s" in r.stderr
 
 
 def test_rate_required_without_time_column(cli, fixtures_dir) -> None:  # type: ignore[no-untyped-def]
