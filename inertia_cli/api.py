@@ -45,20 +45,32 @@ def info(
     datasets: Mapping[str, str] | str | None = None,
     allow_gaps: bool = False,
     quiet: bool = True,
+    health: bool = True,
 ) -> RecordingSummary:
     """Read and validate a recording without keeping it; return its summary (``inertia info``).
 
     The reading options are those of :func:`inertia_cli.io.read_recording`; memory use is one
-    chunk, whatever the file size.
+    chunk, whatever the file size. With ``health`` the recording health screen
+    (:mod:`inertia_cli.health`, ``docs/health.md``) runs on the same chunks and its result is
+    the summary's ``health``.
     """
     from .io.summary import summarize
 
     with _stream(path, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz,
                  datasets=datasets, allow_gaps=allow_gaps, quiet=quiet) as st:
-        for _ in st:
-            pass
+        screen = _health_screen(st) if health else None
+        for t, vals in st:
+            if screen is not None:
+                screen.update(t, vals)
         res = st.finish()
-    return summarize(path, st.format, res, st.meta)
+    return summarize(path, st.format, res, st.meta, screen.finish() if screen is not None else None)
+
+
+def _health_screen(stream: Any) -> Any:
+    from .health import HealthScreen
+
+    return HealthScreen(stream.channels, stream.sample_rate_hz, declared_units=stream.units,
+                        source=str(stream.meta.source or stream.path))
 
 
 def ingest(
@@ -73,12 +85,14 @@ def ingest(
     allow_gaps: bool = False,
     force: bool = False,
     quiet: bool = True,
+    health: bool = True,
 ) -> IngestResult:
     """Convert a recording to the canonical HDF5 layout (or CSV, by suffix), streaming.
 
     The input is parsed, converted to SI and validated chunk by chunk while it is written to a
     temporary file beside ``output``; the file appears only if every check passed (``inertia
-    ingest``). ``output`` must not exist unless ``force``.
+    ingest``). ``output`` must not exist unless ``force``. ``health`` runs the health screen
+    on the way (as :func:`info`); its findings do not stop the ingest.
     """
     from .io.output import check_writable
     from .io.summary import summarize
@@ -88,11 +102,15 @@ def ingest(
     check_writable(output, force=force)
     with _stream(path, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz,
                  datasets=datasets, allow_gaps=allow_gaps, quiet=quiet) as st:
+        screen = _health_screen(st) if health else None
         with open_recording_writer(output, st.channels, st.sample_rate_hz, meta=st.meta, force=force) as w:
             for t, vals in st:
                 w.append(t, vals)
+                if screen is not None:
+                    screen.update(t, vals)
             res = st.finish()
-    return IngestResult(Path(output), summarize(path, st.format, res, st.meta))
+    return IngestResult(Path(output), summarize(path, st.format, res, st.meta,
+                                                screen.finish() if screen is not None else None))
 
 
 # =========================================================================================
@@ -300,8 +318,14 @@ def fit(
     datasets: Mapping[str, str] | str | None = None,
     allow_gaps: bool = False,
     quiet: bool = True,
+    outliers: str = "keep",
 ) -> Any:
     """IEEE Std 952 noise-model fit of a recording (``inertia fit``).
+
+    The recording health screen runs first (:func:`inertia_cli.health.screen_for_fit`, a
+    warning when its verdict is not ok); ``outliers="remove"`` replaces the flagged samples by
+    linear interpolation before the fit. Each channel's ``fit["outliers"]`` records
+    ``{"policy", "found", "removed"}``.
 
     ``ci="bootstrap"`` takes the 68 % intervals from a parametric bootstrap of ``n_boot``
     synthesized records (random stream from ``seed``; a fresh seed is drawn and recorded in
@@ -313,10 +337,12 @@ def fit(
     also the ADEV with CIs and the PSD the plot shows). See
     :func:`inertia_cli.noise.fit.fit_noise_model` for the method.
     """
+    from .health import check_outlier_policy, screen_for_fit
     from .model import Recording as _Recording
     from .noise.fit import check_fit_options, fit_recording
 
     check_fit_options(method=method, gauss_markov=gauss_markov, terms=terms, ci=ci, n_boot=n_boot)  # before reading
+    check_outlier_policy(outliers)
     if isinstance(recording, _Recording):
         rec, source = recording, recording.meta.source if recording.meta is not None else None
     else:
@@ -325,6 +351,7 @@ def fit(
         rec = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
                              rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
         source = str(recording)
+    rec, _, outlier_records = screen_for_fit(rec, outliers, source=source)
     rng = None
     if ci == "bootstrap":
         import numpy as np
@@ -333,9 +360,11 @@ def fit(
         rng = np.random.default_rng(seed)
     run = fit_recording(rec, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
                         diagnostics=diagnostics, source=source, ci=ci, n_boot=n_boot, rng=rng)
-    if rng is not None:
-        for ch in run.model.channels.values():
-            ch.fit["seed"] = seed  # type: ignore[index]
+    for name, ch in run.model.channels.items():
+        if ch.fit is not None:
+            ch.fit["outliers"] = outlier_records.get(name)
+            if rng is not None:
+                ch.fit["seed"] = seed
     return run
 
 
@@ -421,6 +450,7 @@ def qualify(
     command: str | None = None,
     progress: Any = None,
     read_options: dict[str, Any] | None = None,
+    outliers: str = "keep",
 ) -> dict[str, Any]:
     """Qualify a lot of recordings against a spec; return the ``inertia.qualify/1`` summary.
 
@@ -430,13 +460,16 @@ def qualify(
     """
     import numpy as np
 
+    from .health import check_outlier_policy
     from .lot.qualify import qualify_lot
     from .lot.spec import QualificationSpec, load_spec
 
+    check_outlier_policy(outliers)
     spec_obj = spec if isinstance(spec, QualificationSpec) else load_spec(spec)
     lot_seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
     return qualify_lot(inputs, spec_obj, seed=lot_seed, workers=workers, scheduler=scheduler,
-                       keep_curves=keep_curves, command=command, progress=progress, read_options=read_options)
+                       keep_curves=keep_curves, command=command, progress=progress, read_options=read_options,
+                       outliers=outliers)
 
 
 def load_results(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
@@ -482,6 +515,7 @@ def predict(
     read_options: dict[str, Any] | None = None,
     command: str | None = None,
     progress: Any = None,
+    outliers: str = "keep",
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
 
@@ -491,10 +525,13 @@ def predict(
     ``predict.json`` (schema ``inertia.predict/1``), the plots and ``report.html`` into
     ``outdir`` atomically (``docs/lot.md``). ``unseen`` and ``draws`` are those of
     :func:`~inertia_cli.lot.predict.predict_alignment`; ``read_options`` are passed to
-    :func:`~inertia_cli.io.read_recording`; ``progress`` (``advance(k)``) counts simulated runs. Returns the ``inertia.predict/1`` document.
+    :func:`~inertia_cli.io.read_recording`; ``progress`` (``advance(k)``) counts simulated runs.
+    The recording health screen runs before the fit, as in :func:`fit` (``outliers``); its
+    result is the sensor's ``health``. Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
+    from .health import check_outlier_policy, health_dict, screen_for_fit
     from .io import read_recording
     from .io.output import atomic_output_dir, check_output_dir
     from .lot.predict import analyse_recording, job_streams, predict_alignment
@@ -503,18 +540,24 @@ def predict(
     from .report.json import dumps_json
 
     inputs = [x for x in (recording, scenario) if isinstance(x, (str, os.PathLike))]
+    check_outlier_policy(outliers)
     check_output_dir(outdir, force=force, inputs=inputs)
     seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
     rec = read_recording(recording, quiet=True, **(read_options or {}))
+    rec_fit, health, outlier_records = screen_for_fit(rec, outliers, source=os.fspath(recording))
     fit_rng, align_seed = job_streams(seed)
-    allan, model = analyse_recording(rec, rng=fit_rng)
+    allan, model = analyse_recording(rec_fit, rng=fit_rng)
+    for name, ch in model.channels.items():
+        if ch.fit is not None:
+            ch.fit["outliers"] = outlier_records.get(name)
     pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
                              unseen=unseen, progress=progress, **({} if draws is None else {"draws": draws}))
 
     sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
               "sha256": file_sha256(recording), "seed": seed, "status": None, "checks": [],
-              "recording": recording_summary(rec), "model": model.to_dict(), "allan": allan.to_dict(),
-              "alignment": pred.alignment, "transients": pred.transients, "notes": pred.notes}
+              "recording": recording_summary(rec), "health": health_dict(health), "model": model.to_dict(),
+              "allan": allan.to_dict(), "alignment": pred.alignment, "transients": pred.transients,
+              "notes": pred.notes}
     doc = {"schema": "inertia.predict/1", "tool": {"name": "inertia", "version": _version()},
            "command": command, "seed": seed, "runs": runs, "unseen": unseen,
            "scenario": os.fspath(scenario) if scenario is not None else None,

@@ -87,6 +87,7 @@ DatasetOpt = Annotated[
     typer.Option("--dataset", help="HDF5 dataset for a channel, e.g. gyro_x=/data/gx (repeatable)."),
 ]
 AllowGapsOpt = Annotated[bool, typer.Option("--allow-gaps", help="Keep sampling gaps (marked) instead of refusing.")]
+OutliersOpt = Annotated[str, typer.Option("--outliers", help="Samples the health screen flags as outliers: keep (default, with a warning) or remove (linear interpolation) before the fit.")]
 
 
 def _joined(values: Optional[list[str]]) -> Optional[str]:
@@ -273,6 +274,7 @@ def fit_cmd(
     rate: RateOpt = None,
     dataset: DatasetOpt = None,
     allow_gaps: AllowGapsOpt = False,
+    outliers: OutliersOpt = "keep",
     force: ForceOpt = False,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -287,6 +289,9 @@ def fit_cmd(
     from .report.text import render_fit
 
     # pre-flight: every output must be writable before the data are read and fitted
+    from .health import check_outlier_policy
+
+    check_outlier_policy(outliers)
     if (export is None) != (export_file is None):
         raise UsageError("--export and --export-file go together (e.g. --export kalibr --export-file imu.yaml)")
     if export is not None:
@@ -305,7 +310,7 @@ def fit_cmd(
     run = fit(input, method=method, gauss_markov=gauss_markov, terms=[t.strip() for t in terms.split(",") if t.strip()],
               channels=[c.strip() for c in channels.split(",")] if channels else None, diagnostics=plot is not None,
               ci=ci, n_boot=n_boot, seed=seed, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
-              datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
+              datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet, outliers=outliers)
     if output is not None:
         save_noise_model(run.model, output, force=force)
     if plot is not None:
@@ -479,6 +484,7 @@ def predict_cmd(
     rate: RateOpt = None,
     dataset: DatasetOpt = None,
     allow_gaps: AllowGapsOpt = False,
+    outliers: OutliersOpt = "keep",
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
@@ -491,12 +497,15 @@ def predict_cmd(
     from .errors import UsageError
     from .report.progress import Progress
 
+    from .health import check_outlier_policy
+
     if unseen not in ("bound", "zero"):
         raise UsageError(f"--unseen must be 'bound' or 'zero', got {unseen!r}")
+    check_outlier_policy(outliers)
     read = _read_options(columns, gyro_unit, accel_unit, rate, dataset)
     with Progress(None, "predict: Monte Carlo runs", quiet=quiet) as bar:
         doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force, unseen=unseen,
-                          draws=draws,
+                          draws=draws, outliers=outliers,
                           read_options={**read, "allow_gaps": allow_gaps}, command=_command_line(), progress=bar)
     _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
@@ -518,6 +527,7 @@ def qualify_cmd(
     accel_unit: AccelUnitOpt = None,
     rate: RateOpt = None,
     dataset: DatasetOpt = None,
+    outliers: OutliersOpt = "keep",
     quiet: QuietOpt = False,
     force: ForceOpt = False,
 ) -> int:
@@ -529,12 +539,16 @@ def qualify_cmd(
     from .report.lot_text import qualify_text
     from .report.progress import Progress
 
+    from .health import check_outlier_policy
+
+    check_outlier_policy(outliers)
     outs = [p for p in (junit, None if json_file in (None, "-") else Path(json_file), report) if p is not None]
     for p in outs:
         check_writable(p, force=force)
     with Progress(None, "qualify", quiet=quiet) as bar:
         summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler, command=_command_line(),
-                              progress=bar, read_options=_read_options(columns, gyro_unit, accel_unit, rate, dataset))
+                              progress=bar, read_options=_read_options(columns, gyro_unit, accel_unit, rate, dataset),
+                              outliers=outliers)
     if junit is not None:
         atomic_write_text(junit, junit_xml(summary), force=force)
     if json_file is not None and json_file != "-":

@@ -37,6 +37,7 @@ __all__ = [
     "Run",
     "StationarityTest",
     "Step",
+    "outlier_threshold",
     "remove_outliers",
     "screen_recording",
 ]
@@ -55,13 +56,16 @@ BLOCK_SAMPLES: int = 256
 #: sub-frames' scales.
 FRAME_BLOCKS: int = 128
 FRAME_SAMPLES: int = BLOCK_SAMPLES * FRAME_BLOCKS
-#: The noise scale is also taken over sub-frames of this many samples; a sample is judged
-#: against the larger of its sub-frame's and its frame's scale (a noise level that changes
-#: within a frame then makes no false outliers).
-SUBFRAME_SAMPLES: int = BLOCK_SAMPLES
-#: Robust z above which a sample is kept as an outlier candidate (the final threshold, chosen
-#: at the end from the channel length, is higher for any channel of more than ~2,000 samples).
-CANDIDATE_Z: float = 3.5
+#: A block's median is taken over every MEDIAN_STRIDE-th of its samples; the frame's MAD over
+#: the deviations of the samples half-way between those (1/8 of the frame).
+MEDIAN_STRIDE: int = 4
+#: A block's noise level (from its squared differences) relative to the frame's is trusted up to
+#: this factor: a sample in a noisier block is judged against a larger sigma, but a burst of
+#: spikes cannot raise its own threshold more than this.
+MAX_BLOCK_LEVEL: float = 3.0
+#: The lowest outlier threshold (robust z), for the shortest records; candidates are kept above
+#: the threshold of the samples seen so far (the final one, from the channel's length, is higher).
+CANDIDATE_Z: float = 4.0
 #: Samples beyond this robust z are replaced by their block median in the block sums that the
 #: step and stationarity tests use (5 sigma: 6e-7 of Gaussian samples, no effect on them).
 CLEAN_Z: float = 5.0
@@ -76,6 +80,9 @@ MAX_BLOCKS: int = 1 << 16
 #: Steps: the longest window tested is record / STEP_MIN_WINDOWS (enough windows to know the
 #: Allan variance at that scale).
 STEP_MIN_WINDOWS: int = 64
+#: Steps: a step must also stand at least this many standard deviations above the noise at its
+#: scale ("far above"; real records resolve smaller ones that do not matter for a fit).
+STEP_MIN_Z: float = 6.0
 #: Stationarity: the record is cut into this many segments, each in two halves.
 N_SEGMENTS: int = 8
 #: Stationarity: a tau is tested when each half segment holds this many tau-long clusters.
@@ -339,13 +346,16 @@ class _Channel:
         self.name = name
         self.blocks = _Blocks()
         self.cand_idx: list[NDArray[np.int64]] = []
-        self.cand_z: list[NDArray[np.float32]] = []
+        self.cand_z: list[NDArray[np.float32]] = []  # deviation / the frame's sigma
+        self.cand_lev: list[NDArray[np.float32]] = []  # the block's noise level relative to the frame's
         self.cand_t: list[NDArray[np.float64]] = []
         self.cand_v: list[NDArray[np.float64]] = []
         self.n_cand = 0
         self.cand_floor = CANDIDATE_Z
         self.scale_sum = 0.0  # sum over frames of noise scale * frame length (for the average)
         self.prev_clean: float | None = None
+        self.lsb = 0.0
+        self.quantized = False
         self.prev_raw: float | None = None
         self.prev_t = math.nan
         self.sum_clean = 0.0
@@ -362,102 +372,94 @@ class _Channel:
 
     # --- one frame ---------------------------------------------------------------------
     def frame(self, x: NDArray[np.float64], t: NDArray[np.float64], i0: int) -> None:
-        """Screen samples ``x`` (times ``t``, first sample index ``i0``): a whole frame, or the tail."""
+        """Screen samples ``x`` (times ``t``, first sample index ``i0``): a whole frame, or the tail.
+
+        Per block of BLOCK_SAMPLES the local median (of every MEDIAN_STRIDE-th sample); the
+        frame's robust sigma (1.4826 MAD of the deviations of other samples from their block
+        median, so that the median's own error is part of it); each block's relative noise level
+        from its sum of squared differences. A sample is judged against the frame's sigma times
+        its block's level (between 1 and MAX_BLOCK_LEVEL): a noise level that changes within a
+        frame makes no false outliers, and a burst of spikes cannot hide itself. Only blocks whose
+        extremes pass the candidate threshold are looked at sample by sample.
+        """
         n = x.size
         if self.shift is None:
             self.shift = float(x[0])
-        self.vmin = min(self.vmin, float(x.min()))
-        self.vmax = max(self.vmax, float(x.max()))
-        ref = float(x[0])
-        y = (x - ref).astype(np.float32)
-        n_full = n // BLOCK_SAMPLES
-        med = np.empty(max(n_full, 1), dtype=np.float32)
-        if n_full == 0:  # a record shorter than one block
-            med[0] = np.median(y)
-            dev = y - med[0]
-            blk_of = np.zeros(n, dtype=np.int64)
-        else:
-            b = y[: n_full * BLOCK_SAMPLES].reshape(n_full, BLOCK_SAMPLES)
-            med[:] = np.partition(b, BLOCK_SAMPLES // 2, axis=1)[:, BLOCK_SAMPLES // 2]
-            rem = n - n_full * BLOCK_SAMPLES
-            if rem:  # the tail: its last block takes the remainder
-                med[-1] = np.median(y[(n_full - 1) * BLOCK_SAMPLES:])
-            dev = np.empty(n, dtype=np.float32)
-            np.subtract(b, med[:, None], out=dev[: n_full * BLOCK_SAMPLES].reshape(n_full, BLOCK_SAMPLES))
-            if rem:
-                dev[n_full * BLOCK_SAMPLES:] = y[n_full * BLOCK_SAMPLES:] - med[-1]
-            blk_of = None
-        adev = np.abs(dev)
-        lsb = _lsb(y[: min(n, BLOCK_SAMPLES)])
-        quantized = lsb > 0 and _on_grid(y[: min(n, BLOCK_SAMPLES)], lsb)
-        # the noise scale of each sub-frame, and of the frame (the median of those); a sample is
-        # judged against the larger of its sub-frame's and the frame's
-        n_sub = max(1, n // SUBFRAME_SAMPLES)
-        edges = [k * SUBFRAME_SAMPLES for k in range(n_sub)] + [n]
-        if n == n_sub * SUBFRAME_SAMPLES:
-            sub_scale = _sigma_mad(adev.reshape(n_sub, SUBFRAME_SAMPLES), lsb if quantized else 0.0)
-        else:
-            sub_scale = np.concatenate([_sigma_mad(adev[a:b].reshape(1, -1), lsb if quantized else 0.0)
-                                        for a, b in zip(edges[:-1], edges[1:])])
-        scale_f = float(np.median(sub_scale))
-        sub_scale = np.maximum(sub_scale, scale_f)
+            self.lsb = _lsb(x[: min(n, FRAME_SAMPLES)])
+            self.quantized = self.lsb > 0 and _on_grid(x[: min(n, BLOCK_SAMPLES)], self.lsb)
+        nb = n // BLOCK_SAMPLES
+        m = nb * BLOCK_SAMPLES
+        blocks = x[:m].reshape(nb, BLOCK_SAMPLES) if nb else x[None, :]
+        sub = blocks[:, ::MEDIAN_STRIDE]
+        med = np.partition(sub, sub.shape[1] // 2, axis=1)[:, sub.shape[1] // 2]
+        other = np.abs(blocks[:, MEDIAN_STRIDE // 2:: 2 * MEDIAN_STRIDE] - med[:, None]).ravel()
+        scale_f = _sigma_mad(other, self.lsb if self.quantized else 0.0)
         self.scale_sum += scale_f * n
-        if scale_f > 0.0:
-            thr = np.maximum(self.cand_floor * sub_scale, MIN_OUTLIER_LSB * lsb)
-            if n == n_sub * SUBFRAME_SAMPLES:
-                idx = np.flatnonzero(adev.reshape(n_sub, SUBFRAME_SAMPLES) > thr[:, None])
-            else:
-                idx = np.concatenate([a + np.flatnonzero(adev[a:b] > thr[k])
-                                      for k, (a, b) in enumerate(zip(edges[:-1], edges[1:]))])
-            scale_of = sub_scale[np.minimum(idx // SUBFRAME_SAMPLES, n_sub - 1)]
-        else:
-            idx = np.empty(0, dtype=np.int64)
+        dx = np.empty(n, dtype=np.float64)
+        np.subtract(x[1:], x[:-1], out=dx[1:])
+        dx[0] = 0.0 if self.prev_clean is None else x[0] - self.prev_clean
+        d2 = np.einsum("ij,ij->i", dx[:m].reshape(nb, BLOCK_SAMPLES), dx[:m].reshape(nb, BLOCK_SAMPLES)) if nb else None
+        xmax, xmin = float(x.max()), float(x.min())
+        self.vmin, self.vmax = min(self.vmin, xmin), max(self.vmax, xmax)
         xc = x
-        if idx.size:
-            z = (dev[idx] / scale_of).astype(np.float32)
-            self._add_candidates(idx + i0, z, t[idx], x[idx])
-            clean = idx[np.abs(z) > CLEAN_Z]
-            if clean.size:
-                xc = x.copy()
-                bi = np.minimum(clean // BLOCK_SAMPLES, med.size - 1) if blk_of is None else blk_of[clean]
-                xc[clean] = ref + med[bi].astype(np.float64)
+        # the final threshold grows with the channel's length, which is at least i0 + n: samples
+        # below the threshold for that length can never be outliers
+        floor = max(self.cand_floor, outlier_threshold(i0 + n))
+        thr = max(floor * scale_f, MIN_OUTLIER_LSB * self.lsb)
+        if scale_f > 0.0 and (xmax - float(med.min()) > thr or float(med.max()) - xmin > thr):
+            idx, blk, z = _candidates(x, blocks, med, thr, scale_f, m)
+            if idx.size:
+                lev = _block_levels(dx, d2, idx, blk, nb, m)
+                self._add_candidates(idx + i0, z, lev, t[idx], x[idx], floor)
+                clean = np.abs(z) > CLEAN_Z * lev
+                if clean.any():
+                    xc = x.copy()
+                    ic = idx[clean]
+                    xc[ic] = med[blk[clean]]
+                    lo, hi = max(int(ic.min()), 1), min(int(ic.max()) + 2, n)
+                    dx[lo:hi] = np.diff(xc[lo - 1:hi])
+                    if ic.min() == 0:
+                        dx[0] = 0.0 if self.prev_clean is None else xc[0] - self.prev_clean
+                    if d2 is not None:
+                        for k in np.unique(np.minimum(np.concatenate((ic, ic + 1)) // BLOCK_SAMPLES, nb - 1)):
+                            seg = dx[k * BLOCK_SAMPLES:(k + 1) * BLOCK_SAMPLES]
+                            d2[k] = float(seg @ seg)
+        self.prev_clean = float(xc[-1])
         self._runs(x, t, i0)
-        self._block_sums(xc, t, i0, n_full)
+        self._block_sums(xc, t, i0, nb, d2)
 
-    def _add_candidates(self, idx: NDArray[np.int64], z: NDArray[np.float32], t: NDArray[np.float64],
-                        v: NDArray[np.float64]) -> None:
-        keep = np.abs(z) > self.cand_floor
+    def _add_candidates(self, idx: NDArray[np.int64], z: NDArray[np.float64], lev: NDArray[np.float64],
+                        t: NDArray[np.float64], v: NDArray[np.float64], floor: float) -> None:
+        keep = np.abs(z) > floor * lev
         self.cand_idx.append(idx[keep])
-        self.cand_z.append(z[keep])
+        self.cand_z.append(z[keep].astype(np.float32))
+        self.cand_lev.append(lev[keep].astype(np.float32))
         self.cand_t.append(t[keep])
         self.cand_v.append(v[keep])
         self.n_cand += int(keep.sum())
         if self.n_cand > MAX_CANDIDATES:  # raise the floor: keep the larger half
-            za = np.abs(np.concatenate(self.cand_z))
+            za = np.abs(np.concatenate(self.cand_z)) / np.concatenate(self.cand_lev)
             self.cand_floor = float(np.median(za))
             sel = za > self.cand_floor
             self.cand_idx = [np.concatenate(self.cand_idx)[sel]]
             self.cand_z = [np.concatenate(self.cand_z)[sel]]
+            self.cand_lev = [np.concatenate(self.cand_lev)[sel]]
             self.cand_t = [np.concatenate(self.cand_t)[sel]]
             self.cand_v = [np.concatenate(self.cand_v)[sel]]
             self.n_cand = int(sel.sum())
 
-    def _block_sums(self, xc: NDArray[np.float64], t: NDArray[np.float64], i0: int, n_full: int) -> None:
+    def _block_sums(self, xc: NDArray[np.float64], t: NDArray[np.float64], i0: int, n_full: int,
+                    d2: NDArray[np.float64] | None) -> None:
         n = xc.size
-        dx = np.empty(n, dtype=np.float64)
-        np.subtract(xc[1:], xc[:-1], out=dx[1:])
-        dx[0] = 0.0 if self.prev_clean is None else xc[0] - self.prev_clean
-        self.prev_clean = float(xc[-1])
         assert self.shift is not None
         m = n_full * BLOCK_SAMPLES
         self.sum_clean += float(xc[m:].sum()) - (n - m) * self.shift
-        if n_full == 0:
+        if n_full == 0 or d2 is None:
             return
         rows = np.empty((n_full, 5))
         rows[:, 0] = xc[:m].reshape(n_full, BLOCK_SAMPLES).sum(axis=1)
         self.sum_clean += float(rows[:, 0].sum()) - m * self.shift
-        d2 = dx[:m].reshape(n_full, BLOCK_SAMPLES)
-        rows[:, 1] = np.einsum("ij,ij->i", d2, d2)
+        rows[:, 1] = d2
         rows[:, 2] = BLOCK_SAMPLES
         if i0 == 0:
             rows[0, 2] -= 1  # the first sample has no predecessor
@@ -528,10 +530,11 @@ class _Channel:
         if self.open_len:
             self._close_run()
         unit = SI_UNIT[channel_kind(self.name)]
-        k = max(normal_isf(ALPHA / (2.0 * n)), CANDIDATE_Z)
+        k = outlier_threshold(n)
         idx = np.concatenate(self.cand_idx) if self.cand_idx else np.empty(0, dtype=np.int64)
         z = np.concatenate(self.cand_z) if self.cand_z else np.empty(0, dtype=np.float32)
-        sel = np.abs(z) > max(k, self.cand_floor)
+        lev = np.concatenate(self.cand_lev) if self.cand_lev else np.empty(0, dtype=np.float32)
+        sel = np.abs(z) > max(k, self.cand_floor) * lev
         order = np.argsort(-np.abs(z[sel]), kind="stable")[:N_LISTED]
         ts = np.concatenate(self.cand_t)[sel] if self.cand_t else np.empty(0)
         vs = np.concatenate(self.cand_v)[sel] if self.cand_v else np.empty(0)
@@ -590,37 +593,84 @@ class _Channel:
         return tuple(out), need + 1
 
 
-def _sigma_mad(adev: NDArray[np.float32], lsb: float) -> NDArray[np.float64]:
-    """Robust sigma (1.4826 MAD) of each row of absolute deviations from the local median.
+def _candidates(x: NDArray[np.float64], blocks: NDArray[np.float64], med: NDArray[np.float64], thr: float,
+                scale: float, m: int) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Samples farther than ``thr`` from their block median: (index in the frame, block, z)."""
+    sus = np.flatnonzero((blocks.max(axis=1) - med > thr) | (med - blocks.min(axis=1) > thr))
+    dev = blocks[sus] - med[sus, None]
+    r, c = np.nonzero(np.abs(dev) > thr)
+    blk = sus[r]
+    idx = blk * blocks.shape[1] + c
+    z = dev[r, c] / scale
+    tail = x[m:] if m else x[:0]
+    if tail.size:  # the tail after the last whole block: that block's median
+        dt = tail - med[-1]
+        ct = np.flatnonzero(np.abs(dt) > thr)
+        blk = np.concatenate((blk, np.full(ct.size, med.size - 1)))
+        idx = np.concatenate((idx, m + ct))
+        z = np.concatenate((z, dt[ct] / scale))
+    return idx, blk, z
+
+
+def _block_levels(dx: NDArray[np.float64], d2: NDArray[np.float64] | None, idx: NDArray[np.int64],
+                  blk: NDArray[np.int64], nb: int, m: int) -> NDArray[np.float64]:
+    """Noise level of each candidate's block relative to the frame, between 1 and MAX_BLOCK_LEVEL.
+
+    From the block's squared first differences without those that touch a candidate (so a
+    spike does not raise its own threshold), over the median block's.
+    """
+    lev = np.ones(idx.size)
+    if d2 is None or nb < 2:
+        return lev
+    typical = float(np.partition(d2, nb // 2)[nb // 2]) / BLOCK_SAMPLES
+    if typical <= 0:
+        return lev
+    touched = np.unique(np.concatenate((idx, idx + 1)))
+    touched = touched[touched < m]
+    tb = touched // BLOCK_SAMPLES
+    minus = np.bincount(tb, weights=dx[touched] ** 2, minlength=nb)
+    count = BLOCK_SAMPLES - np.bincount(tb, minlength=nb)
+    inside = blk < nb
+    b = np.minimum(blk, nb - 1)
+    rel = (d2[b] - minus[b]) / np.maximum(count[b], 1) / typical
+    lev[inside] = np.sqrt(np.clip(rel[inside], 1.0, MAX_BLOCK_LEVEL ** 2))
+    return lev
+
+
+def outlier_threshold(n_samples: int) -> float:
+    """Family-wise robust-z threshold of a channel of ``n_samples``: Phi^-1(1 - ALPHA / (2 n)),
+    at least CANDIDATE_Z (a Bonferroni bound over the samples; 5.8 for 10^6 samples)."""
+    return max(normal_isf(ALPHA / (2.0 * max(n_samples, 1))), CANDIDATE_Z)
+
+
+def _sigma_mad(adev: NDArray[np.float64], lsb: float) -> float:
+    """Robust sigma (1.4826 MAD) from absolute deviations from a local median.
 
     For quantized data (``lsb`` > 0) the median is interpolated within its quantization level
     (the samples at a level stand for a uniform spread over it); otherwise the MAD of
     quantized data is biased by up to LSB / 2. A zero MAD (more than half the samples at their
     block median: coarse quantization) falls back to the mean absolute deviation.
     """
-    rows, m = adev.shape
-    half = m // 2
-    mad = np.partition(adev, half, axis=1)[:, half].astype(np.float64)
-    if lsb > 0:
-        tol = 1e-3 * lsb  # deviations of one level differ by float32 rounding only
-        at = np.count_nonzero(np.abs(adev - mad[:, None].astype(np.float32)) <= tol, axis=1)
-        below = np.count_nonzero(adev < (mad - tol)[:, None].astype(np.float32), axis=1)
-        ok = (at > 1) & (mad > 0)
-        mad = np.where(ok, mad + lsb * ((half + 0.5 - below) / np.maximum(at, 1) - 0.5), mad)
-    scale = _MAD_TO_SIGMA * mad
-    zero = scale <= 0
-    if zero.any():
-        scale[zero] = _MEAN_ABS_TO_SIGMA * adev[zero].mean(axis=1)
-    return scale
+    half = adev.size // 2
+    mad = float(np.partition(adev, half)[half])
+    if lsb > 0 and mad > 0:
+        tol = 1e-3 * lsb  # deviations of one level differ by rounding only
+        at = int(np.count_nonzero(np.abs(adev - mad) <= tol))
+        if at > 1:
+            below = int(np.count_nonzero(adev < mad - tol))
+            mad += lsb * ((half + 0.5 - below) / at - 0.5)
+    if mad > 0:
+        return _MAD_TO_SIGMA * mad
+    return _MEAN_ABS_TO_SIGMA * float(adev.mean())
 
 
-def _on_grid(y: NDArray[np.float32], lsb: float) -> bool:
+def _on_grid(y: NDArray[np.float64], lsb: float) -> bool:
     """True when the samples sit on a grid of step ``lsb`` (quantized data)."""
     r = (y - y[0]) / lsb
     return bool(np.all(np.abs(r - np.round(r)) < 1e-3))
 
 
-def _lsb(y: NDArray[np.float32]) -> float:
+def _lsb(y: NDArray[np.float64]) -> float:
     """The smallest non-zero difference between consecutive samples: the quantization step of
     quantized data (tiny for unquantized data)."""
     d = np.abs(np.diff(y))
@@ -746,8 +796,8 @@ def _detect_steps(y: NDArray[np.float64], a1: NDArray[np.float64], t_blk: NDArra
     white-noise level (from ``a1``, the per-block Allan variance at one sample) so that a noise
     level that changes does not make steps. The threshold is the Student t quantile (the
     variance is estimated from M / (2L) - 1 independent differences) at ALPHA / (2 K), K the
-    number of positions over all windows (Bonferroni). Detections within a window of a larger
-    one are the same step.
+    number of positions over all windows (Bonferroni), and at least STEP_MIN_Z. Detections
+    within a window of a larger one are the same step.
     """
     m = y.size
     scales = []
@@ -767,7 +817,7 @@ def _detect_steps(y: NDArray[np.float64], a1: NDArray[np.float64], t_blk: NDArra
         d = s[L:] - s[:-L]  # boundary at block k + L
         q = (ca[2 * L:] - ca[: -2 * L]) / (2 * L) / a_glob if a_glob > 0 else np.ones_like(d)
         u = d / np.sqrt(np.maximum(q, 1e-12))
-        crit = t_isf(ALPHA / (2.0 * n_pos), m / (2.0 * L) - 1.0)
+        crit = max(t_isf(ALPHA / (2.0 * n_pos), m / (2.0 * L) - 1.0), STEP_MIN_Z)
         keep = np.ones(u.size, dtype=bool)
         v = 0.0
         for _ in range(4):  # leave out the positions near detections, until that settles
@@ -944,3 +994,70 @@ def health_dict(health: RecordingHealth) -> dict[str, Any]:
 
 
 __all__ += ["health_dict"]
+
+
+# =========================================================================================
+# what the commands do with the result: --outliers keep|remove, the warning, the records
+# =========================================================================================
+
+OutlierPolicy = Literal["keep", "remove"]
+OUTLIER_POLICIES: tuple[str, ...] = ("keep", "remove")
+__all__ += ["OUTLIER_POLICIES", "check_outlier_policy", "declared_units_of", "screen_for_fit"]
+
+
+def check_outlier_policy(policy: str, *, option: str = "--outliers") -> OutlierPolicy:
+    """``keep`` or ``remove``; anything else is a UsageError naming the option."""
+    from .errors import UsageError
+
+    if policy not in OUTLIER_POLICIES:
+        raise UsageError(f"{option} {policy!r}: expected one of {', '.join(OUTLIER_POLICIES)}")
+    return policy  # type: ignore[return-value]
+
+
+def declared_units_of(recording: Recording) -> dict[str, Any]:
+    """The input units of a recording's channels (``meta.input_units``) as resolved UnitSpecs,
+    for the gyro unit hint; channels whose unit name does not resolve are left out."""
+    from .errors import InertiaError
+    from .io.columns import resolve_unit
+
+    out: dict[str, Any] = {}
+    for name in recording.channel_names:
+        unit = recording.meta.input_units.get(name)
+        if unit is None:
+            continue
+        try:
+            out[name] = resolve_unit(name, str(unit), where="input_units")
+        except InertiaError:
+            continue
+    return out
+
+
+def screen_for_fit(recording: Recording, policy: str = "keep", *, source: str | None = None
+                   ) -> tuple[Recording, RecordingHealth, dict[str, dict[str, Any]]]:
+    """Screen a recording before a fit and apply the outlier policy.
+
+    Warns (:class:`~inertia_cli.errors.InertiaWarning`) when the verdict is not ok, and says
+    what happened to the outliers. Returns the recording to fit (outliers replaced by linear
+    interpolation with ``policy="remove"``), the health result, and per channel the record
+    ``{"policy", "found", "removed"}`` that goes into the model's ``fit["outliers"]``.
+    """
+    import warnings
+
+    from .errors import InertiaWarning
+
+    pol = check_outlier_policy(policy)
+    health = screen_recording(recording, declared_units=declared_units_of(recording))
+    found = {n: c.outliers for n, c in health.channels.items()}
+    rec, removed = recording, {n: 0 for n in found}
+    if pol == "remove" and sum(found.values()):
+        rec, removed = remove_outliers(recording, health)
+    if health.verdict != "ok":
+        where = source or recording.meta.source or "recording"
+        n_out = sum(found.values())
+        what = ""
+        if n_out:
+            what = (f" ({n_out} outlier(s) replaced by linear interpolation before the fit)" if pol == "remove" else
+                    f" ({n_out} outlier(s) kept in the fit; --outliers remove replaces them by interpolation)")
+        warnings.warn(f"{where}: {health.summary()}{what}", InertiaWarning, stacklevel=2)
+    records = {n: {"policy": pol, "found": found[n], "removed": removed[n]} for n in found}
+    return rec, health, records

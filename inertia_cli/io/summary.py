@@ -48,10 +48,15 @@ class RecordingSummary:
     jitter_max_s: float
     channels: dict[str, ChannelSummary]
     meta: RecordingMeta = field(default_factory=RecordingMeta)
+    health: Any = None  # inertia_cli.health.RecordingHealth, or None when the screen did not run
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form, schema ``inertia.recording-summary/1``."""
-        return {
+        """JSON form, schema ``inertia.recording-summary/1`` (``health`` keys: ``docs/health.md``)."""
+        chans: dict[str, Any] = {n: dict(vars(c)) for n, c in self.channels.items()}
+        if self.health is not None:
+            for n, c in chans.items():
+                c["health"] = self.health.channels[n].to_dict()
+        out = {
             "schema": "inertia.recording-summary/1",
             "path": self.path,
             "format": self.format,
@@ -67,7 +72,7 @@ class RecordingSummary:
             ],
             "jitter_rms_s": self.jitter_rms_s,
             "jitter_max_s": self.jitter_max_s,
-            "channels": {n: vars(c) for n, c in self.channels.items()},
+            "channels": chans,
             "meta": {
                 "sensor_id": self.meta.sensor_id,
                 "lot": self.meta.lot,
@@ -77,6 +82,9 @@ class RecordingSummary:
                 "attributes": dict(self.meta.attributes),
             },
         }
+        if self.health is not None:
+            out["health"] = self.health.to_dict()
+        return out
 
 
 @dataclass(frozen=True)
@@ -91,8 +99,8 @@ class IngestResult:
         return {"schema": "inertia.ingest/1", "output": str(self.output), "summary": self.summary.to_dict()}
 
 
-def summarize(path: str | Path, fmt: str, res: CheckResult, meta: RecordingMeta) -> RecordingSummary:
-    """Build the summary from the streaming checks' statistics."""
+def summarize(path: str | Path, fmt: str, res: CheckResult, meta: RecordingMeta, health: Any = None) -> RecordingSummary:
+    """Build the summary from the streaming checks' statistics (and the health screen's result)."""
     chans = {}
     for name, st in res.channels.items():
         chans[name] = ChannelSummary(
@@ -117,4 +125,5 @@ def summarize(path: str | Path, fmt: str, res: CheckResult, meta: RecordingMeta)
         jitter_max_s=res.jitter_max_s,
         channels=chans,
         meta=meta,
+        health=health,
     )

@@ -151,6 +151,7 @@ class SensorJob:
     spec: QualificationSpec
     keep_curves: bool = True
     read_options: tuple[tuple[str, Any], ...] = ()
+    outliers: str = "keep"  # the outlier policy before the fit (inertia_cli.health)
 
 
 def _sensor_id_from_path(path: str) -> str:
@@ -204,6 +205,37 @@ def _quality_checks(rec: Any, spec: QualificationSpec) -> list[CheckResult]:
         out.append(CheckResult("quality.channels", "fail" if missing else "pass",
                                f"missing channel(s): {', '.join(missing)}" if missing
                                else f"all required channels present ({', '.join(q.required_channels)})"))
+    return out
+
+
+def _health_checks(health: Any, spec: QualificationSpec) -> list[CheckResult]:
+    """The spec's [health] limits, per channel (ids ``health.<channel>.<limit>``)."""
+    h = spec.health
+    out: list[CheckResult] = []
+    for ch, c in health.channels.items():
+        if h.max_outlier_rate is not None:
+            ok = c.outlier_rate <= h.max_outlier_rate
+            out.append(CheckResult(f"health.{ch}.outlier_rate", "pass" if ok else "fail",
+                                   f"{ch}: {c.outliers} outlier(s), rate {c.outlier_rate:.3g} "
+                                   f"{'<=' if ok else '>'} {h.max_outlier_rate:.3g}",
+                                   c.outlier_rate, h.max_outlier_rate, "fraction"))
+        if h.max_steps is not None:
+            n = len(c.steps)
+            ok = n <= h.max_steps
+            out.append(CheckResult(f"health.{ch}.steps", "pass" if ok else "fail",
+                                   f"{ch}: {n} bias step(s) {'<=' if ok else '>'} {h.max_steps}"
+                                   + (f" (largest {max(abs(s.z) for s in c.steps):.3g} sd)" if n else ""),
+                                   float(n), float(h.max_steps), "steps"))
+        if h.require_stationary:
+            if not c.stationarity:
+                out.append(CheckResult(f"health.{ch}.stationary", "marginal",
+                                       f"{ch}: the record is too short for the stationarity test"))
+            else:
+                worst = max(c.stationarity, key=lambda s: s.spread)
+                out.append(CheckResult(f"health.{ch}.stationary", "pass" if c.stationary else "fail",
+                                       f"{ch}: {'stationary' if c.stationary else 'not stationary'} (largest segment "
+                                       f"ADEV ratio {worst.adev_ratio:.3g} at tau = {worst.tau_s:.3g} s, "
+                                       f"p = {worst.p_value:.2g})"))
     return out
 
 
@@ -268,7 +300,7 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
     """
     spec = job.spec
     entry: dict[str, Any] = {"id": _sensor_id_from_path(job.path), "file": job.path, "sha256": job.sha256,
-                             "seed": job.seed, "status": "error", "checks": [], "recording": None,
+                             "seed": job.seed, "status": "error", "checks": [], "recording": None, "health": None,
                              "model": None, "allan": None, "alignment": None, "transients": None, "notes": []}
     checks: list[CheckResult] = []
     with warnings.catch_warnings(record=True) as caught:
@@ -287,11 +319,23 @@ def qualify_sensor(job: SensorJob) -> dict[str, Any]:
             checks.append(CheckResult("read", "pass", f"{rec.n_samples} samples at {rec.sample_rate_hz:.6g} Hz, "
                                       f"{rec.duration_s:.6g} s, channels {', '.join(rec.channel_names)}"))
             checks += _quality_checks(rec, spec)
+            from ..health import health_dict, screen_for_fit
+
+            rec_fit, outlier_records = rec, {}
+            try:
+                rec_fit, health, outlier_records = screen_for_fit(rec, job.outliers, source=job.path)
+                entry["health"] = health_dict(health)
+                checks += _health_checks(health, spec)
+            except Exception as exc:  # noqa: BLE001 - a failed screen is an error check, not a lost lot
+                checks.append(CheckResult("health", "error", _error_text(exc)))
             fit_rng, align_seed = job_streams(job.seed)
             model = None
             fit_error = None
             try:
-                allan, model = analyse_recording(rec, method=spec.fit_method, rng=fit_rng)
+                allan, model = analyse_recording(rec_fit, method=spec.fit_method, rng=fit_rng)
+                for name, chn in model.channels.items():
+                    if chn.fit is not None:
+                        chn.fit["outliers"] = outlier_records.get(name)
                 entry["model"] = model.to_dict()
                 if job.keep_curves:
                     entry["allan"] = allan.to_dict()
@@ -422,6 +466,7 @@ def qualify_lot(
     command: str | None = None,
     progress: Any = None,
     read_options: dict[str, Any] | None = None,
+    outliers: str = "keep",
 ) -> dict[str, Any]:
     """Qualify every recording found in ``inputs`` against ``spec``; return ``inertia.qualify/1``.
 
@@ -447,6 +492,9 @@ def qualify_lot(
     read_options
         Keyword arguments of :func:`inertia_cli.io.read_recording` for every file (``columns``,
         ``gyro_unit``, ``accel_unit``, ``rate_hz``, ``datasets``); gaps are always kept.
+    outliers
+        ``keep`` or ``remove``: what the fit does with the samples the health screen flags
+        (:func:`inertia_cli.health.screen_for_fit`).
     """
     paths = discover_inputs(inputs)
     jobs = []
@@ -456,7 +504,7 @@ def qualify_lot(
         except OSError:
             digest = "0" * 64  # unreadable: the job reports the read error
         jobs.append(SensorJob(os.fspath(p), digest, sensor_seed(seed, digest), spec, keep_curves,
-                              tuple(sorted((read_options or {}).items()))))
+                              tuple(sorted((read_options or {}).items())), outliers))
 
     if progress is not None and getattr(progress, "total", 0) is None:
         progress.total = len(jobs)

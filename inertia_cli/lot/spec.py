@@ -69,7 +69,8 @@ def display_unit(kind: str, term: str) -> tuple[str, float]:
 _COEF_KEY = re.compile(r"^([QNBKR])_max_([a-z0-9_]+)$")
 _ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(median_s|p95_s|std_deg|mean_abs_deg|censored_fraction)_max$")
 
-_TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit")
+_TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit", "health")
+_HEALTH_KEYS = ("max_outlier_rate", "max_steps", "require_stationary")
 _QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required_channels", "max_reduced_chi2")
 _ALIGNMENT_KEYS = ("runs", "draws", "scenario", "unseen") + ALIGNERS
 _LOT_KEYS = ("outlier_threshold",)
@@ -134,6 +135,23 @@ class QualitySpec:
 
 
 @dataclass(frozen=True)
+class HealthSpec:
+    """Limits on the recording health screen (``docs/health.md``), per channel; all optional.
+
+    ``max_outlier_rate``: flagged samples / samples at most this (0 ... 1); ``max_steps``: at
+    most this many bias steps; ``require_stationary``: no segment test flagged.
+    """
+
+    max_outlier_rate: float | None = None
+    max_steps: int | None = None
+    require_stationary: bool = False
+
+    @property
+    def any(self) -> bool:
+        return self.max_outlier_rate is not None or self.max_steps is not None or self.require_stationary
+
+
+@dataclass(frozen=True)
 class QualificationSpec:
     """A parsed qualification spec. Build it with :func:`load_spec` or :func:`parse_spec`."""
 
@@ -150,6 +168,7 @@ class QualificationSpec:
     outlier_threshold: float = 3.5
     fit_method: str = "weighted"
     source: str | None = None
+    health: HealthSpec = field(default_factory=HealthSpec)
 
     @property
     def needs_alignment(self) -> bool:
@@ -198,6 +217,8 @@ class QualificationSpec:
             },
             "lot": {"outlier_threshold": self.outlier_threshold},
             "fit": {"method": self.fit_method},
+            "health": {"max_outlier_rate": self.health.max_outlier_rate, "max_steps": self.health.max_steps,
+                       "require_stationary": self.health.require_stationary},
         }
 
 
@@ -398,6 +419,22 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         if fit_method not in _FIT_METHODS:
             raise InputDataError(f"{src}: fit.method must be one of {', '.join(_FIT_METHODS)}, got {fit_method!r}")
 
+    health = HealthSpec()
+    if "health" in data:
+        h = _table(data["health"], "health", src)
+        for key in h:
+            if key not in _HEALTH_KEYS:
+                raise _unknown("health.", key, _HEALTH_KEYS, src)
+        rate = None
+        if "max_outlier_rate" in h:
+            rate = _number(h["max_outlier_rate"], "health.max_outlier_rate", src, positive=False)
+            if not 0 <= rate <= 1:
+                raise InputDataError(f"{src}: health.max_outlier_rate must be a fraction 0 ... 1, got {rate!r}")
+        steps = h.get("max_steps")
+        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 0):
+            raise InputDataError(f"{src}: health.max_steps must be a non-negative integer, got {steps!r}")
+        health = HealthSpec(rate, steps, _bool(h.get("require_stationary", False), "health.require_stationary", src))
+
     return QualificationSpec(
         name=name,
         judge=judge,
@@ -412,6 +449,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         outlier_threshold=outlier,
         fit_method=fit_method,
         source=source,
+        health=health,
     )
 
 

@@ -4,7 +4,7 @@ The page needs no network: styles are inline, every figure is a base64 PNG in a 
 It renders documents of schema ``inertia.qualify/1`` (a lot) and ``inertia.predict/1`` (one
 sensor's prediction); see ``docs/lot.md``. Per sensor: the Allan deviation with its CI and the
 fitted model, the coefficient table in SI and display units with 68 % CIs, the checks, the
-alignment budget and transients, data-quality notes. Per lot: the summary table, pass/fail and
+alignment budget and transients, recording health, data-quality notes. Per lot: the summary table, pass/fail and
 the distribution of each coefficient across the lot. Every document's command, tool version,
 seed and input SHA-256 are stated so the report can be regenerated. Renders only.
 """
@@ -232,6 +232,28 @@ def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
     return png_bytes(fig)
 
 
+def _health_section(health: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> str:
+    """The recording health screen: verdict, findings, per-channel counts and outlier handling."""
+    if not health:
+        return ""
+    verdict = str(health.get("verdict"))
+    css = {"ok": "pass", "warning": "marginal", "bad": "fail"}.get(verdict, "")
+    head = f'<h3>Recording health &mdash; <span class="status {css}">{_e(verdict)}</span></h3>'
+    findings = health.get("findings") or []
+    lst = ("<ul>" + "".join(f"<li>[{_e(f.get('severity'))}] {_e(f.get('message'))}</li>" for f in findings) + "</ul>"
+           if findings else '<p class="note">No outliers, steps, non-stationarity, stuck runs or unit problems found.</p>')
+    chans = (model or {}).get("channels", {})
+    rows = []
+    for ch, c in (health.get("channels") or {}).items():
+        rec = ((chans.get(ch) or {}).get("fit") or {}).get("outliers") or {}
+        handled = f"{rec.get('removed', 0)} removed" if rec.get("policy") == "remove" else "kept"
+        stat = ("yes" if c.get("stationary") else "no") if c.get("stationarity_tested") else "untested"
+        rows.append([_e(ch), _e(c.get("outliers")), _e(handled if rec else "-"), _e(c.get("steps")), _e(stat),
+                     _e(c.get("stuck_runs", 0) + c.get("clipped_runs", 0))])
+    table = _table(["channel", "outliers", "in the fit", "steps", "stationary", "stuck/clipped runs"], rows) if rows else ""
+    return head + lst + table
+
+
 def _sensor_section(s: Mapping[str, Any], anchor: str) -> str:
     parts = [f'<section class="sensor" id="{_e(anchor)}"><h2>Sensor {_e(s["id"])}'
              + (f' &mdash; <span class="status {_e(s.get("status"))}">{_e(s.get("status"))}</span>'
@@ -246,6 +268,7 @@ def _sensor_section(s: Mapping[str, Any], anchor: str) -> str:
                  ["gaps", _e(len(rec.get("gaps", [])))]]
     parts.append(_table(["", ""], info))
     parts.append(_checks_table(s.get("checks", [])))
+    parts.append(_health_section(s.get("health"), s.get("model")))
     parts.append("<h3>Allan deviation and fitted model</h3>" + _allan_plot(s.get("allan"), s.get("model")))
     parts.append("<h3>Noise coefficients</h3>" + _coefficient_table(s.get("model")))
     if s.get("alignment"):

@@ -22,6 +22,11 @@ def _display(name: str, mean: float, std: float) -> tuple[str, str]:
 def render_summary(s: RecordingSummary, *, title: str | None = None) -> str:
     """Multi-line text summary of ``s``."""
     lines = [title or f"inertia info: {s.path} ({s.format})"]
+    h = s.health
+    if h is not None:
+        n = len(h.findings)
+        lines.append(f"  health       {h.verdict}" + (f" ({n} finding{'s' if n != 1 else ''}, below)" if n else
+                                                      " (no outliers, steps, non-stationarity, stuck runs or unit problems)"))
     lines.append(f"  samples      {s.n_samples}")
     lines.append(f"  sample rate  {s.sample_rate_hz:.9g} Hz")
     lines.append(f"  duration     {s.duration_s:.6g} s ({s.duration_s / 3600:.4g} h), starting at t = {s.t0_s:.6g} s")
@@ -37,12 +42,21 @@ def render_summary(s: RecordingSummary, *, title: str | None = None) -> str:
     ids = [f"{k} {v}" for k, v in (("id", s.meta.sensor_id), ("lot", s.meta.lot), ("serial", s.meta.serial)) if v]
     if ids:
         lines.append(f"  sensor       {', '.join(ids)}")
-    rows = [("channel", "input unit", "mean", "std")]
+    rows = [("channel", "input unit", "mean", "std") + (("outliers", "steps", "stationary") if h is not None else ())]
     for name, c in s.channels.items():
-        rows.append((name, c.input_unit, *_display(name, c.mean, c.std)))
-    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+        row: tuple[str, ...] = (name, c.input_unit, *_display(name, c.mean, c.std))
+        if h is not None:
+            ch = h.channels[name]
+            stat = ("yes" if ch.stationary else "no") if ch.stationarity else "untested"
+            row += (str(ch.outliers), str(len(ch.steps)), stat)
+        rows.append(row)
+    ncol = len(rows[0])
+    widths = [max(len(r[i]) for r in rows) for i in range(ncol)]
     for r in rows:
         lines.append("  " + "  ".join(cell.ljust(w) if i < 2 else cell.rjust(w) for i, (cell, w) in enumerate(zip(r, widths))).rstrip())
+    if h is not None and h.findings:
+        lines.append(f"  health findings ({h.verdict}):")
+        lines.extend(f"    [{f.severity}] {f.message}" for f in h.findings)
     return "\n".join(lines) + "\n"
 
 

@@ -77,6 +77,11 @@ def render_fit(model: Any) -> str:
                              f"seed {fit.get('seed')}")
             for note in fit.get("notes", []):
                 notes.append(f"{name}: {note}")
+        out = fit.get("outliers") or {}
+        if out.get("found"):
+            done = (f"{out.get('removed')} replaced by linear interpolation" if out.get("policy") == "remove"
+                    else "kept (--outliers remove replaces them)")
+            lines.append(f"{'':<9} outliers (health screen): {out['found']} found, {done}")
         lines.append("")
     if notes:
         lines.append("notes:")
