@@ -9,11 +9,15 @@ of :class:`inertia_cli.errors.ExitCode` by :func:`main`.
 
 from __future__ import annotations
 
+import functools
+import inspect
 import sys
 import traceback
 import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Any, Optional
 
 import typer
 
@@ -66,7 +70,7 @@ def _echo(text: str) -> None:
 
 
 # =========================================================================================
-# ingest / info (issue 2)
+# shared by the commands: reading options, output set, small parsers
 # =========================================================================================
 
 ColumnsOpt = Annotated[
@@ -93,40 +97,107 @@ def _joined(values: Optional[list[str]]) -> Optional[str]:
     return ",".join(values) if values else None
 
 
+@dataclass(frozen=True)
+class ReadOptions:
+    """The reading options of a command (``--columns --gyro-unit --accel-unit --rate --dataset
+    --allow-gaps``, docs/data-format.md), as keyword arguments of :func:`inertia_cli.io.read_recording`."""
+
+    columns: Optional[str] = None
+    gyro_unit: Optional[str] = None
+    accel_unit: Optional[str] = None
+    rate_hz: Optional[float] = None
+    datasets: Optional[str] = None
+    allow_gaps: bool = False
+
+    def kwargs(self) -> dict[str, Any]:
+        """The options given (``None`` and a false ``allow_gaps`` left out: the readers' defaults)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) not in (None, False)}
+
+
+# (parameter name, type with its typer option, default): the order they appear in --help
+_READ_PARAMS: tuple[tuple[str, Any, Any], ...] = (
+    ("columns", ColumnsOpt, None), ("gyro_unit", GyroUnitOpt, None), ("accel_unit", AccelUnitOpt, None),
+    ("rate", RateOpt, None), ("dataset", DatasetOpt, None), ("allow_gaps", AllowGapsOpt, False),
+)
+_COMMON_TAIL = ("force", "json_", "json_out", "quiet")  # the reading options go just before these
+
+
+def _reading(*, allow_gaps: bool = True) -> Callable[[Callable[..., int]], Callable[..., int]]:
+    """Give a command the shared reading options; it receives them as ``read: ReadOptions``.
+
+    ``allow_gaps=False`` leaves out ``--allow-gaps`` (``qualify`` keeps gaps for its checks).
+    """
+
+    def deco(func: Callable[..., int]) -> Callable[..., int]:
+        sig = inspect.signature(func, eval_str=True)
+        own = [p for p in sig.parameters.values() if p.name != "read"]
+        at = next((i for i, p in enumerate(own) if p.name in _COMMON_TAIL), len(own))
+        added = [inspect.Parameter(name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=ann)
+                 for name, ann, default in _READ_PARAMS if allow_gaps or name != "allow_gaps"]
+
+        @functools.wraps(func)
+        def command(**kwargs: Any) -> int:
+            read = ReadOptions(columns=_joined(kwargs.pop("columns")), gyro_unit=kwargs.pop("gyro_unit"),
+                               accel_unit=kwargs.pop("accel_unit"), rate_hz=kwargs.pop("rate"),
+                               datasets=_joined(kwargs.pop("dataset")), allow_gaps=kwargs.pop("allow_gaps", False))
+            return func(read=read, **kwargs)
+
+        command.__signature__ = sig.replace(parameters=own[:at] + added + own[at:])  # type: ignore[attr-defined]
+        return command
+
+    return deco
+
+
+def _outputs(force: bool, *inputs: Any) -> Any:
+    """The command's :class:`~inertia_cli.io.output.OutputSet` (declare outputs on it, then ``with``)."""
+    from .io.output import OutputSet
+
+    return OutputSet(force=force, inputs=[Path(p) for p in inputs if isinstance(p, (str, Path))])
+
+
+def _names(text: Optional[str], *, drop_empty: bool = False) -> Optional[list[str]]:
+    """``gyro_x,gyro_y`` -> ``["gyro_x", "gyro_y"]`` (``None`` passes through)."""
+    if text is None:
+        return None
+    names = [c.strip() for c in text.split(",")]
+    return [c for c in names if c] if drop_empty else names
+
+
+_NO_READ = ReadOptions()
+
+
+# =========================================================================================
+# ingest / info (issue 2)
+# =========================================================================================
+
+
 @app.command("ingest")
+@_reading()
 def ingest_cmd(
     input: Annotated[Path, typer.Argument(help="Recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Output file (.h5 canonical layout, or .csv).")],
-    columns: ColumnsOpt = None,
-    gyro_unit: GyroUnitOpt = None,
-    accel_unit: AccelUnitOpt = None,
-    rate: RateOpt = None,
-    dataset: DatasetOpt = None,
-    allow_gaps: AllowGapsOpt = False,
+    read: ReadOptions = _NO_READ,
     force: ForceOpt = False,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> int:
     """Validate a recording and convert it to the canonical HDF5 layout (SI units); print a summary."""
     from .api import ingest
+    from .io.writer import output_format
     from .report.json import dumps_json
     from .report.recording_text import render_ingest
 
-    res = ingest(input, output, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit,
-                 rate_hz=rate, datasets=_joined(dataset), allow_gaps=allow_gaps, force=force, quiet=quiet)
+    with _outputs(force, input).file("-o/--output", output, check=output_format):
+        res = ingest(input, output, **read.kwargs(), force=force, quiet=quiet)
     _echo(dumps_json(res) if json_ else render_ingest(res))
     return 0
 
 
 @app.command("info")
+@_reading()
 def info_cmd(
     input: Annotated[Path, typer.Argument(help="Recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
-    columns: ColumnsOpt = None,
-    gyro_unit: GyroUnitOpt = None,
-    accel_unit: AccelUnitOpt = None,
-    rate: RateOpt = None,
-    dataset: DatasetOpt = None,
-    allow_gaps: AllowGapsOpt = False,
+    read: ReadOptions = _NO_READ,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> int:
@@ -135,8 +206,7 @@ def info_cmd(
     from .report.json import dumps_json
     from .report.recording_text import render_summary
 
-    res = info(input, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit,
-               rate_hz=rate, datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
+    res = info(input, **read.kwargs(), quiet=quiet)
     _echo(dumps_json(res) if json_ else render_summary(res))
     return 0
 
@@ -147,6 +217,7 @@ def info_cmd(
 
 
 @app.command("allan")
+@_reading()
 def allan_cmd(
     input: Annotated[Path, typer.Argument(help="Recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
     taus: Annotated[str, typer.Option("--taus", help="octave, decade, log:N (N per decade), all (O(N^2)), or taus in s: 0.1,1,10.")] = "octave",
@@ -158,43 +229,31 @@ def allan_cmd(
     channels: Annotated[Optional[str], typer.Option("--channels", help="Channels, e.g. gyro_x,gyro_y (default all).")] = None,
     noise_model: Annotated[Optional[Path], typer.Option("--noise-model", help="Noise-model JSON giving the noise type per tau for the CIs.")] = None,
     display_units: Annotated[bool, typer.Option("--display-units", help="Table and plot in deg/h, ug or mg (never JSON/CSV).")] = False,
-    columns: ColumnsOpt = None,
-    gyro_unit: GyroUnitOpt = None,
-    accel_unit: AccelUnitOpt = None,
-    rate: RateOpt = None,
-    dataset: DatasetOpt = None,
-    allow_gaps: AllowGapsOpt = False,
+    read: ReadOptions = _NO_READ,
     force: ForceOpt = False,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> int:
     """Allan / Hadamard / modified deviation of every channel with confidence intervals."""
     from .api import allan, psd
-    from .io.output import atomic_write_text, check_plot_path, check_writable
+    from .io import read_recording
+    from .io.output import atomic_write_text
     from .noise.taus import parse_tau_spec
     from .report.allan_text import allan_csv, psd_csv, render_allan
     from .report.json import dumps_json
 
-    for p in (output, psd_out):
-        if p is not None:
-            check_writable(p, force=force)
-    if plot is not None:  # before any work: a bad suffix is a usage error (exit 2)
-        check_plot_path(plot, force=force)
-    chans = [c.strip() for c in channels.split(",") if c.strip()] if channels else None
-    reading = dict(columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
-                   datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
-    from .io import read_recording
+    chans = _names(channels, drop_empty=True)
+    with _outputs(force, input, noise_model).file("-o/--output", output).file("--psd", psd_out).plot("--plot", plot):
+        rec = read_recording(input, **read.kwargs(), quiet=quiet)
+        res = allan(rec, taus=parse_tau_spec(taus), estimator=estimator, ci_level=ci, channels=chans, noise_model=noise_model)
+        if output is not None:
+            atomic_write_text(output, allan_csv(res), force=force)
+        if psd_out is not None:
+            atomic_write_text(psd_out, psd_csv(psd(rec, channels=chans)), force=force)
+        if plot is not None:
+            from .report.allan_plot import plot_allan
 
-    rec = read_recording(input, **reading)  # type: ignore[arg-type]
-    res = allan(rec, taus=parse_tau_spec(taus), estimator=estimator, ci_level=ci, channels=chans, noise_model=noise_model)
-    if output is not None:
-        atomic_write_text(output, allan_csv(res), force=force)
-    if psd_out is not None:
-        atomic_write_text(psd_out, psd_csv(psd(rec, channels=chans)), force=force)
-    if plot is not None:
-        from .report.allan_plot import plot_allan
-
-        plot_allan(res, plot, display_units=display_units, force=force, title=str(input.name))
+            plot_allan(res, plot, display_units=display_units, force=force, title=str(input.name))
     _echo(dumps_json(res) if json_ else render_allan(res, display_units=display_units))
     return 0
 
@@ -239,13 +298,15 @@ def synth_cmd(
 ) -> int:
     """Synthesize a static recording whose noise has a model's exact Allan variance (or a paper colour)."""
     from .api import synth
+    from .io.writer import output_format
     from .report.json import dumps_json
     from .report.synth_text import render_synth
     from .units import DEG_TO_RAD
 
-    res = synth(model, duration_s=duration, sample_rate_hz=rate, output=output, seed=seed,
-                lat_rad=lat_deg * DEG_TO_RAD, noise_only=noise_only, color=color, level=_parse_level(level),
-                channels=[c.strip() for c in channels.split(",")] if channels else None, force=force, quiet=quiet)
+    with _outputs(force, model).file("-o/--output", output, check=output_format):
+        res = synth(model, duration_s=duration, sample_rate_hz=rate, output=output, seed=seed,
+                    lat_rad=lat_deg * DEG_TO_RAD, noise_only=noise_only, color=color, level=_parse_level(level),
+                    channels=_names(channels), force=force, quiet=quiet)
     _echo(dumps_json(res) if json_ else render_synth(res))
     return 0
 
@@ -254,6 +315,7 @@ def synth_cmd(
 
 
 @app.command("fit")
+@_reading()
 def fit_cmd(
     input: Annotated[Path, typer.Argument(help="Static recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
     output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Write the model JSON (inertia.noise-model/1).")] = None,
@@ -267,12 +329,7 @@ def fit_cmd(
     ci: Annotated[str, typer.Option("--ci", help="68 % intervals from the fit covariance, or a parametric bootstrap.")] = "covariance",
     n_boot: Annotated[int, typer.Option("--n-boot", help="Bootstrap replicates (--ci bootstrap).")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Bootstrap seed (default: fresh, recorded in the JSON).")] = None,
-    columns: ColumnsOpt = None,
-    gyro_unit: GyroUnitOpt = None,
-    accel_unit: AccelUnitOpt = None,
-    rate: RateOpt = None,
-    dataset: DatasetOpt = None,
-    allow_gaps: AllowGapsOpt = False,
+    read: ReadOptions = _NO_READ,
     force: ForceOpt = False,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -280,40 +337,27 @@ def fit_cmd(
     """Fit the IEEE 952 noise model (Q N B K R, with 68 % CIs and statuses) of a static recording."""
     from .api import export as export_model, fit
     from .errors import UsageError
-    from .io.output import check_plot_path, check_writable
     from .noise.export import check_export_format
     from .noise.model import save_noise_model
     from .report.json import dumps_json
     from .report.text import render_fit
 
-    # pre-flight: every output must be writable before the data are read and fitted
     if (export is None) != (export_file is None):
         raise UsageError("--export and --export-file go together (e.g. --export kalibr --export-file imu.yaml)")
-    if export is not None:
-        check_export_format(export)
-    outs = {"-o/--output": output, "--plot": plot, "--export-file": export_file}
-    given = [(k, p.resolve()) for k, p in outs.items() if p is not None]
-    for i, (k, p) in enumerate(given):
-        for k2, p2 in given[i + 1:]:
-            if p == p2:
-                raise UsageError(f"{k} and {k2} name the same file {p}; give each output its own file")
-    for p in (output, export_file):
-        if p is not None:
-            check_writable(p, force=force)
-    if plot is not None:
-        check_plot_path(plot, force=force)
-    run = fit(input, method=method, gauss_markov=gauss_markov, terms=[t.strip() for t in terms.split(",") if t.strip()],
-              channels=[c.strip() for c in channels.split(",")] if channels else None, diagnostics=plot is not None,
-              ci=ci, n_boot=n_boot, seed=seed, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
-              datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
-    if output is not None:
-        save_noise_model(run.model, output, force=force)
-    if plot is not None:
-        from .report.fit_plot import plot_fit
+    outs = (_outputs(force, input).file("-o/--output", output).plot("--plot", plot)
+            .file("--export-file", export_file, check=lambda _: check_export_format(export)))  # type: ignore[arg-type]
+    with outs:
+        run = fit(input, method=method, gauss_markov=gauss_markov, terms=_names(terms, drop_empty=True),
+                  channels=_names(channels), diagnostics=plot is not None, ci=ci, n_boot=n_boot, seed=seed,
+                  **read.kwargs(), quiet=quiet)
+        if output is not None:
+            save_noise_model(run.model, output, force=force)
+        if plot is not None:
+            from .report.fit_plot import plot_fit
 
-        plot_fit(run, plot, force=force)
-    if export is not None and export_file is not None:
-        export_model(run.model, export, export_file, force=force)
+            plot_fit(run, plot, force=force)
+        if export is not None and export_file is not None:
+            export_model(run.model, export, export_file, force=force)
     _echo(dumps_json(run) if json_ else render_fit(run.model))
     return 0
 
@@ -366,16 +410,13 @@ def align_cmd(
     """Simulate platform-INS initial alignment (two-stage and optimization aligners) on a static pad."""
     from .api import align
     from .ins.scenario import check_cli_values
-    from .io.output import atomic_write_text, check_plot_path, check_writable
+    from .io.output import atomic_write_text
     from .report.align_report import alignment_text
     from .report.json import dumps_json
     from .report.progress import Progress
     from .units import DEG_TO_RAD, DPH_TO_RAD_S
 
-    if output is not None:
-        check_writable(output, force=force)
-    if plot is not None:
-        check_plot_path(plot, force=force)
+    outs = _outputs(force, scenario, noise_model).file("-o/--output", output).plot("--plot", plot).check()
     ini = _triple(initial_deg, "--initial-deg")
     gb, ab = _triple(gyro_bias_deg_h, "--gyro-bias-deg-h"), _triple(accel_bias_m_s2, "--accel-bias-m-s2")
     si = dict(lat_rad=None if lat_deg is None else lat_deg * DEG_TO_RAD,
@@ -388,22 +429,21 @@ def align_cmd(
         "--tolerance-deg": ("tolerance_rad", si["tolerance_rad"]), "--t-max-s": ("t_max_s", t_max_s),
         "--sample-rate-hz": ("sample_rate_hz", sample_rate_hz), "--runs": ("runs", runs), "--seed": ("seed", seed),
     })
-    with Progress(runs, "align", quiet=quiet) as prog:
+    with outs, Progress(runs, "align", quiet=quiet) as prog:
         res = align(
             scenario, noise_model_path=noise_model, progress=prog, aligner=aligner, optimizer=optimizer,
             priority=priority, noise_color=noise_color, noise_level=noise_level, **si, t_max_s=t_max_s,
             sample_rate_hz=sample_rate_hz, runs=runs, seed=seed,
             gyro_bias_rad_s=None if gb is None else [v * DPH_TO_RAD_S for v in gb], accel_bias_m_s2=ab,
         )
-    d = res.to_dict()
-    text = dumps_json(d)
-    if output is not None:
-        atomic_write_text(output, text, force=force)
-    if plot is not None:
-        from .report.align_plot import plot_transients
+        text = dumps_json(res.to_dict())
+        if output is not None:
+            atomic_write_text(output, text, force=force)
+        if plot is not None:
+            from .report.align_plot import plot_transients
 
-        plot_transients(res, plot, force=force)
-    _echo(text if json_ else alignment_text(d))
+            plot_transients(res, plot, force=force)
+    _echo(text if json_ else alignment_text(res.to_dict()))
     return 0
 
 
@@ -422,18 +462,15 @@ def reproduce_paper_cmd(
 ) -> int:
     """The paper's set-up (no noise and five colours) through both aligners: Tables 2 and 3 beside the paper's."""
     from .api import reproduce_paper
-    from .io.output import check_output_dir
     from .ins.reproduce import write_reproduction
+    from .ins.scenario import check_cli_values
     from .report.json import dumps_json
     from .report.progress import Progress
 
-    from .ins.scenario import check_cli_values
-
     check_cli_values({"--runs": ("runs", runs), "--seed": ("seed", seed)})
-    check_output_dir(output, force=force)  # refuse before hours of simulation, not after
-    with Progress(6 * runs, "reproduce", quiet=quiet) as prog:
+    with _outputs(force).folder("-o/--output", output), Progress(6 * runs, "reproduce", quiet=quiet) as prog:
         rep = reproduce_paper(runs=runs, seed=seed, progress=prog)
-    files = write_reproduction(rep, output, force=force)
+        files = write_reproduction(rep, output, force=force)
     if json_:
         _echo(dumps_json({"schema": "inertia.paper-reproduction/1", "table2": rep.table2(), "table3": rep.table3(),
                           "checks": rep.checks(), "files": [str(f) for f in files]}))
@@ -456,15 +493,8 @@ def _command_line() -> str:
     return " ".join(["inertia"] + [shlex.quote(a) for a in sys.argv[1:]])
 
 
-def _read_options(columns: Optional[list[str]], gyro_unit: Optional[str], accel_unit: Optional[str],
-                  rate: Optional[float], dataset: Optional[list[str]]) -> dict[str, object]:
-    """Reader options given on the command line (the ingest section's options), for read_recording."""
-    given = {"columns": _joined(columns), "gyro_unit": gyro_unit, "accel_unit": accel_unit, "rate_hz": rate,
-             "datasets": _joined(dataset)}
-    return {k: v for k, v in given.items() if v is not None}
-
-
 @app.command("predict")
+@_reading()
 def predict_cmd(
     recording: Annotated[Path, typer.Argument(help="A static recording (CSV, CSV.gz or HDF5).")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Output folder (model.json, alignment.json, plots, report.html).")],
@@ -473,37 +503,31 @@ def predict_cmd(
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
     unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
     draws: Annotated[Optional[int], typer.Option("--draws", min=1, help="Coefficient draws from the fit's CIs (default: one per run; K: K models, each shared by a group of runs).")] = None,
-    columns: ColumnsOpt = None,
-    gyro_unit: GyroUnitOpt = None,
-    accel_unit: AccelUnitOpt = None,
-    rate: RateOpt = None,
-    dataset: DatasetOpt = None,
-    allow_gaps: AllowGapsOpt = False,
+    read: ReadOptions = _NO_READ,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
 ) -> int:
     """Predict the alignment budget of a sensor from its recording (fit + both aligners)."""
     from . import api
+    from .errors import UsageError
     from .report.json import dumps_json
     from .report.lot_text import budget_text
-
-    from .errors import UsageError
     from .report.progress import Progress
 
     if unseen not in ("bound", "zero"):
         raise UsageError(f"--unseen must be 'bound' or 'zero', got {unseen!r}")
-    read = _read_options(columns, gyro_unit, accel_unit, rate, dataset)
-    with Progress(None, "predict: Monte Carlo runs", quiet=quiet) as bar:
+    with _outputs(force, recording, scenario).folder("-o/--output", output), \
+            Progress(None, "predict: Monte Carlo runs", quiet=quiet) as bar:
         doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force, unseen=unseen,
-                          draws=draws,
-                          read_options={**read, "allow_gaps": allow_gaps}, command=_command_line(), progress=bar)
+                          draws=draws, read_options=read.kwargs(), command=_command_line(), progress=bar)
     _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
     return 0
 
 
 @app.command("qualify")
+@_reading(allow_gaps=False)
 def qualify_cmd(
     inputs: Annotated[list[str], typer.Argument(help="Recordings: files, folders (searched for readable recordings) or globs.")],
     spec: Annotated[Path, typer.Option("--spec", help="Qualification spec (TOML, docs/lot.md).")],
@@ -513,34 +537,27 @@ def qualify_cmd(
     workers: Annotated[Optional[int], typer.Option("--workers", min=1, help="Local worker processes (default: all cores).")] = None,
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Lot seed (default: fresh, printed).")] = None,
-    columns: ColumnsOpt = None,
-    gyro_unit: GyroUnitOpt = None,
-    accel_unit: AccelUnitOpt = None,
-    rate: RateOpt = None,
-    dataset: DatasetOpt = None,
+    read: ReadOptions = _NO_READ,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
 ) -> int:
     """Qualify a lot of sensors against a spec: exit 0 all pass, 1 any fail or error, 3 all unreadable."""
     from . import api
-    from .io.output import atomic_write_text, check_writable
+    from .io.output import atomic_write_text
     from .report.json import dumps_json
     from .report.junit import junit_xml
     from .report.lot_text import qualify_text
     from .report.progress import Progress
 
-    outs = [p for p in (junit, None if json_file in (None, "-") else Path(json_file), report) if p is not None]
-    for p in outs:
-        check_writable(p, force=force)
-    with Progress(None, "qualify", quiet=quiet) as bar:
+    json_path = None if json_file in (None, "-") else Path(json_file)
+    outs = _outputs(force, spec, *inputs).file("--junit", junit).file("--json", json_path).file("--report", report)
+    with outs, Progress(None, "qualify", quiet=quiet) as bar:
         summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler, command=_command_line(),
-                              progress=bar, read_options=_read_options(columns, gyro_unit, accel_unit, rate, dataset))
-    if junit is not None:
-        atomic_write_text(junit, junit_xml(summary), force=force)
-    if json_file is not None and json_file != "-":
-        atomic_write_text(json_file, dumps_json(summary), force=force)
-    if report is not None:
-        atomic_write_text(report, api.render_report([summary], command=summary["command"]), force=force)
+                              progress=bar, read_options=read.kwargs())
+        for path, render in ((junit, junit_xml), (json_path, dumps_json),
+                             (report, lambda s: api.render_report([s], command=s["command"]))):
+            if path is not None:
+                atomic_write_text(path, render(summary), force=force)
     _echo(dumps_json(summary) if json_file == "-" else qualify_text(summary))
     return int(summary["exit_code"])
 
@@ -554,15 +571,14 @@ def report_cmd(
 ) -> int:
     """Render results as one self-contained HTML report (no network, images embedded)."""
     from . import api
-    from .io.output import atomic_write_text, check_writable
+    from .io.output import atomic_write_text
 
-    check_writable(output, force=force)
-    docs = api.load_results(results)
-    atomic_write_text(output, api.render_report(docs, command=_command_line()), force=force)
+    with _outputs(force, *results).file("-o/--output", output):
+        docs = api.load_results(results)
+        atomic_write_text(output, api.render_report(docs, command=_command_line()), force=force)
     if not quiet:
         sys.stderr.write(f"inertia: wrote {output}\n")
     return 0
-
 
 
 # =========================================================================================

@@ -1,26 +1,49 @@
-"""Safe output: never overwrite without ``force``; write to a temporary file, then rename.
+"""Safe output: one declared output set per command, checked before any work, written all or nothing.
 
-Every file the tool writes goes through :func:`atomic_output` so that an interrupted or
-failed run leaves either the complete new file or nothing (and an existing file untouched).
-Commands that write a folder of files use :func:`atomic_output_dir` (the same rule for the
-whole folder).
+A command states its outputs once, in an :class:`OutputSet` (paths, kinds file or folder,
+``--force``, and the command's inputs)::
+
+    outs = OutputSet(force=force, inputs=[input]).file("-o/--output", output).plot("--plot", plot)
+    with outs:           # every output checked now, before any work
+        ...              # work; writers call atomic_output(path) / atomic_output_dir(path) as usual
+    # here every output is in place, or (on any error, Ctrl-C or SIGTERM) none is and no temporary remains
+
+Inside ``with outs:`` a write to a declared path through :func:`atomic_output` or
+:func:`atomic_output_dir` goes to a hidden temporary beside its target; the targets are
+replaced only when the block ends without error and every declared output was written, each
+old target kept aside until all renames have succeeded (and put back if one fails). Outside
+an active set, :func:`atomic_output` and :func:`atomic_output_dir` are a one-output set of
+their own. The rules (``docs/exit-codes.md``, "What ``--force`` may replace"):
+
+- an output file is a regular file or absent: a device node, FIFO, socket or folder (or a
+  symlink to one) is refused with exit 5 whatever ``force`` says; an existing file or symlink,
+  even a dangling one, is replaced only with ``force``;
+- an output folder is replaced (with ``force``) only if ``inertia`` wrote it: it carries
+  :data:`MANIFEST_NAME` and holds nothing the manifest does not list;
+- no output is an input, or a folder holding one (exit 5);
+- no two outputs name the same file (exit 2), and every target folder is writable now (exit 5).
 """
 
 from __future__ import annotations
 
+import contextvars
 import json
 import os
 import shutil
+import signal
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from ..errors import OutputError, UsageError
 
-__all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes", "check_writable", "check_plot_path",
-           "PLOT_SUFFIXES", "check_output_dir", "atomic_output_dir", "MANIFEST_NAME"]
+__all__ = ["OutputSet", "atomic_output", "atomic_write_text", "atomic_write_bytes", "check_writable",
+           "check_plot_path", "check_report_path", "PLOT_SUFFIXES", "REPORT_SUFFIXES", "check_output_dir",
+           "atomic_output_dir", "MANIFEST_NAME"]
 
 #: File that :func:`atomic_output_dir` leaves in every folder it writes, listing the files it wrote.
 #: ``--force`` replaces only a folder that carries it and holds nothing else.
@@ -29,6 +52,11 @@ MANIFEST_NAME: str = ".inertia-manifest.json"
 #: Figure formats the tool writes (chosen by the file suffix, case-insensitive).
 PLOT_SUFFIXES: tuple[str, ...] = (".png", ".svg", ".pdf")
 
+#: Suffixes of the self-contained HTML report (case-insensitive).
+REPORT_SUFFIXES: tuple[str, ...] = (".html", ".htm")
+
+PathLike = str | os.PathLike[str]
+
 
 def _umask() -> int:
     mask = os.umask(0)
@@ -36,8 +64,29 @@ def _umask() -> int:
     return mask
 
 
-def check_writable(path: str | os.PathLike[str], *, force: bool = False) -> Path:
-    """Check, before any work is done, that ``path`` may be written.
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "a special file"
+
+
+def _full(path: PathLike) -> Path:
+    return Path(os.path.abspath(path))
+
+
+def _real(path: PathLike) -> Path:
+    return Path(os.path.realpath(os.path.abspath(path)))
+
+
+# =========================================================================================
+# checks of one output (before any work, and again just before it is put in place)
+# =========================================================================================
+
+
+def check_writable(path: PathLike, *, force: bool = False) -> Path:
+    """Check, before any work is done, that the file ``path`` may be written.
 
     An output is a regular file or does not exist. Anything else (a folder, a device node, a
     FIFO, a socket, a symlink to one of these) is refused whatever ``force`` says; an existing
@@ -64,61 +113,15 @@ def check_writable(path: str | os.PathLike[str], *, force: bool = False) -> Path
     return p
 
 
-def _kind(mode: int) -> str:
-    for test, name in ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                       (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return name
-    return "a special file"
+def _check_suffix(path: PathLike, allowed: tuple[str, ...], what: str) -> Path:
+    p = Path(path)
+    if p.suffix.lower() not in allowed:
+        got = repr(p.suffix) if p.suffix else "no suffix"
+        raise UsageError(f"{p}: {what} from the file suffix must be one of {', '.join(allowed)}, got {got}")
+    return p
 
 
-@contextmanager
-def atomic_output(path: str | os.PathLike[str], *, force: bool = False) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` when the block succeeds.
-
-    The temporary file lives in the target folder (so the rename is atomic on POSIX) and is
-    removed if the block raises or is interrupted.
-    """
-    p = check_writable(path, force=force)
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    except OSError as exc:
-        raise OutputError(f"{p}: cannot create a temporary file in {p.parent}: {exc.strerror}") from exc
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        yield tmp
-        if os.path.lexists(p) and not force:  # appeared while we worked
-            raise OutputError(f"{p}: output file appeared during the run; use --force to overwrite it")
-        check_writable(p, force=force)  # still a regular file (or absent), never a device node
-        if tmp.exists():  # mkstemp creates 0600: give the file the mode a plain open() would
-            os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, p)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        if isinstance(exc, OutputError):
-            raise
-        raise OutputError(f"{p}: cannot write: {exc.strerror or exc}") from exc
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str, *, force: bool = False) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically; return the final path."""
-    with atomic_output(path, force=force) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return Path(path)
-
-
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, force: bool = False) -> Path:
-    """Write ``data`` to ``path`` atomically; return the final path."""
-    with atomic_output(path, force=force) as tmp:
-        tmp.write_bytes(data)
-    return Path(path)
-
-
-def check_plot_path(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+def check_plot_path(path: PathLike, *, force: bool = False) -> Path:
     """Check, before any work, that a figure may be written to ``path``.
 
     The format follows the suffix, one of :data:`PLOT_SUFFIXES` (case-insensitive); then the
@@ -131,15 +134,16 @@ def check_plot_path(path: str | os.PathLike[str], *, force: bool = False) -> Pat
     OutputError
         As :func:`check_writable` (exit 5).
     """
-    p = Path(path)
-    if p.suffix.lower() not in PLOT_SUFFIXES:
-        got = repr(p.suffix) if p.suffix else "no suffix"
-        raise UsageError(f"{p}: plot format from the file suffix must be one of {', '.join(PLOT_SUFFIXES)}, got {got}")
-    return check_writable(p, force=force)
+    return check_writable(_check_suffix(path, PLOT_SUFFIXES, "plot format"), force=force)
 
 
-def check_output_dir(path: str | os.PathLike[str], *, force: bool = False,
-                     inputs: tuple[str | os.PathLike[str], ...] | list[str | os.PathLike[str]] = ()) -> Path:
+def check_report_path(path: PathLike, *, force: bool = False) -> Path:
+    """Check that the HTML report may be written to ``path`` (suffix .html or .htm, then
+    :func:`check_writable`); a ``.pdf`` is a usage error (exit 2), not HTML in a .pdf file."""
+    return check_writable(_check_suffix(path, REPORT_SUFFIXES, "the HTML report format"), force=force)
+
+
+def check_output_dir(path: PathLike, *, force: bool = False, inputs: Iterable[PathLike] = ()) -> Path:
     """Check, before any work, that the folder ``path`` may be written by :func:`atomic_output_dir`.
 
     A missing or empty folder is fine. A non-empty one is replaced only with ``force``, and only
@@ -154,14 +158,14 @@ def check_output_dir(path: str | os.PathLike[str], *, force: bool = False,
         ``inertia`` did not write, is the file-system root, or its parent folder does not exist.
     """
     p = Path(path)
-    full = Path(os.path.abspath(p))
+    full = _full(p)
     if full.parent == full:
         raise OutputError(f"{p}: cannot use the file-system root as an output folder")
     if p.exists() and not p.is_dir():
         raise OutputError(f"{p}: exists and is not a folder")
-    real = Path(os.path.realpath(full))
+    real = _real(full)
     for inp in inputs:
-        ri = Path(os.path.realpath(os.path.abspath(inp)))
+        ri = _real(inp)
         if ri == real or real in ri.parents:
             raise OutputError(f"{p}: output folder holds the input {os.fspath(inp)}; replacing it would delete "
                               "the input: choose another output folder")
@@ -202,9 +206,330 @@ def _write_manifest(folder: Path) -> None:
     (folder / MANIFEST_NAME).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
 
 
+def _probe_folder(p: Path, folder: Path) -> None:
+    """Create and remove a temporary file in ``folder``: a read-only or full file system, or a
+    folder we may not write, is found now rather than after the work (``os.access`` says yes
+    to root on a read-only mount)."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".inertia-probe.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"{p}: cannot write in folder {folder}: {exc.strerror or exc}") from exc
+    os.close(fd)
+    os.unlink(name)
+
+
+# =========================================================================================
+# the declared output set
+# =========================================================================================
+
+
+@dataclass(frozen=True)
+class _Output:
+    option: str
+    path: Path
+    kind: Literal["file", "folder"]
+    check: Callable[[Path], object] | None
+
+
 @contextmanager
-def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False,
-                      inputs: tuple[str | os.PathLike[str], ...] | list[str | os.PathLike[str]] = ()) -> Iterator[Path]:
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM while outputs are put in place or cleaned up (delivered after)."""
+    sigs = {signal.SIGINT, signal.SIGTERM}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - no pthread_sigmask
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+_ACTIVE: contextvars.ContextVar[OutputSet | None] = contextvars.ContextVar("inertia_output_set", default=None)
+
+
+class OutputSet:
+    """The outputs of one command: declared once, checked before any work, written all or nothing.
+
+    Parameters
+    ----------
+    force : bool
+        ``--force``: existing outputs may be replaced (regular files, and folders ``inertia``
+        wrote; never special files, foreign folders or inputs).
+    inputs : paths
+        The command's input files and folders; ``None`` and paths that do not exist are ignored.
+        No output may be one of them or hold one.
+
+    Declare outputs with :meth:`file`, :meth:`plot`, :meth:`report` and :meth:`folder` (a
+    ``None`` path is skipped, so optional options can be passed as they are), then use the set
+    as a context manager: entering runs :meth:`check`; inside it, writes to the declared paths
+    through :func:`atomic_output` / :func:`atomic_output_dir` are staged; leaving without an
+    error puts every output in place, leaving with one (including ``KeyboardInterrupt`` and
+    :class:`~inertia_cli.errors.Terminated`) removes every temporary and changes nothing.
+    """
+
+    def __init__(self, *, force: bool = False, inputs: Iterable[PathLike | None] = ()) -> None:
+        self.force = bool(force)
+        self.inputs = [Path(p) for p in inputs if p is not None and os.path.lexists(p)]
+        self._outputs: list[_Output] = []
+        self._temps: dict[Path, Path] = {}  # full target -> temporary (created by a writer)
+        self._written: set[Path] = set()
+        self._token: contextvars.Token[OutputSet | None] | None = None
+
+    # ---- declaring -------------------------------------------------------------------------
+    def file(self, option: str, path: PathLike | None, *, check: Callable[[Path], object] | None = None) -> OutputSet:
+        """Declare an output file (``check(path)`` runs first, e.g. a format-from-suffix check)."""
+        if path is not None:
+            self._outputs.append(_Output(option, Path(path), "file", check))
+        return self
+
+    def plot(self, option: str, path: PathLike | None) -> OutputSet:
+        """Declare a figure file: the suffix must be one of :data:`PLOT_SUFFIXES` (exit 2)."""
+        return self.file(option, path, check=lambda p: _check_suffix(p, PLOT_SUFFIXES, "plot format"))
+
+    def report(self, option: str, path: PathLike | None) -> OutputSet:
+        """Declare an HTML report file: the suffix must be one of :data:`REPORT_SUFFIXES` (exit 2)."""
+        return self.file(option, path, check=lambda p: _check_suffix(p, REPORT_SUFFIXES, "the HTML report format"))
+
+    def folder(self, option: str, path: PathLike | None) -> OutputSet:
+        """Declare an output folder (written through :func:`atomic_output_dir`)."""
+        if path is not None:
+            self._outputs.append(_Output(option, Path(path), "folder", None))
+        return self
+
+    @property
+    def paths(self) -> list[Path]:
+        """The declared output paths, in the order declared."""
+        return [o.path for o in self._outputs]
+
+    # ---- checking --------------------------------------------------------------------------
+    def check(self) -> OutputSet:
+        """Check every output now (the rules in the module docstring); raise on the first problem.
+
+        Raises
+        ------
+        UsageError
+            A bad suffix, or two outputs naming the same file (exit 2).
+        OutputError
+            An output that is an input, exists without ``force``, is not a regular file, is a
+            foreign folder, or lies in a folder that is missing or not writable (exit 5).
+        """
+        for o in self._outputs:
+            if o.check is not None:
+                o.check(o.path)
+        for i, a in enumerate(self._outputs):
+            for b in self._outputs[i + 1:]:
+                if _same_or_inside(a, b) or _same_or_inside(b, a):
+                    raise UsageError(f"{a.option} and {b.option} name the same file {_real(a.path)}; "
+                                     "give each output its own file")
+        probed: set[Path] = set()
+        for o in self._outputs:
+            self._check_one(o)
+            parent = _full(o.path).parent
+            if parent not in probed:
+                _probe_folder(o.path, parent)
+                probed.add(parent)
+        return self
+
+    def _check_one(self, o: _Output) -> None:
+        if o.kind == "folder":
+            check_output_dir(o.path, force=self.force, inputs=self.inputs)
+            return
+        for inp in self.inputs:
+            if _real(inp) == _real(o.path) or (os.path.exists(o.path) and os.path.samefile(inp, o.path)):
+                raise OutputError(f"{o.path}: is the input {os.fspath(inp)}; writing it would replace the input: "
+                                  "choose another output file")
+        check_writable(o.path, force=self.force)
+
+    # ---- the transaction -------------------------------------------------------------------
+    def __enter__(self) -> OutputSet:
+        self.check()
+        self._token = _ACTIVE.set(self)
+        return self
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if self._token is not None:
+            _ACTIVE.reset(self._token)
+            self._token = None
+        with _signals_deferred():
+            if exc_type is None:
+                self._commit()
+            else:
+                self._discard()
+
+    def _declared(self, path: PathLike, kind: str) -> _Output | None:
+        full = _full(path)
+        for o in self._outputs:
+            if _full(o.path) == full:
+                if o.kind != kind:
+                    raise RuntimeError(f"output {path} declared as a {o.kind}, written as a {kind}")
+                return o
+        return None
+
+    def _inside_temp(self, path: PathLike) -> bool:
+        full = _full(path)
+        return any(t in full.parents for t in self._temps.values())
+
+    @contextmanager
+    def _staged(self, path: PathLike, kind: Literal["file", "folder"]) -> Iterator[Path]:
+        """Yield a new temporary beside the declared output ``path``; mark it written on success."""
+        o = self._declared(path, kind)
+        if o is None:
+            raise RuntimeError(f"output {path} is not declared in the command's output set")
+        full = _full(o.path)
+        if full in self._temps:
+            raise RuntimeError(f"output {path} written twice")
+        try:
+            if kind == "folder":
+                tmp = Path(tempfile.mkdtemp(prefix=f".{full.name}.", suffix=".tmp", dir=full.parent))
+                os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700; the result is an ordinary folder
+            else:
+                fd, name = tempfile.mkstemp(prefix=f".{full.name}.", suffix=".tmp", dir=full.parent)
+                os.close(fd)
+                tmp = Path(name)
+        except OSError as exc:
+            raise OutputError(f"{o.path}: cannot create a temporary {kind} in {full.parent}: {exc.strerror}") from exc
+        self._temps[full] = tmp
+        try:
+            yield tmp
+            if kind == "folder":
+                _write_manifest(tmp)
+        except BaseException as exc:
+            with _signals_deferred():
+                _remove(tmp)
+                del self._temps[full]
+            if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+                raise OutputError(f"{o.path}: cannot write: {exc.strerror or exc}") from exc
+            raise
+        self._written.add(full)
+
+    def _discard(self) -> None:
+        for tmp in self._temps.values():
+            _remove(tmp)
+        self._temps.clear()
+        self._written.clear()
+
+    def _commit(self) -> None:
+        """Put every written output in place, or none (old targets kept aside until all succeed)."""
+        missing = [o.option for o in self._outputs if _full(o.path) not in self._written]
+        if missing:
+            self._discard()
+            raise RuntimeError(f"declared outputs not written: {', '.join(missing)}")
+        asides: list[tuple[Path, Path]] = []  # (target, folder holding the old target as "previous")
+        placed: list[tuple[Path, Path]] = []  # (target, its temporary)
+        current = None
+        try:
+            for o in self._outputs:  # the targets may have changed while we worked
+                current = o
+                if o.kind == "file" and os.path.lexists(o.path) and not self.force:
+                    raise OutputError(f"{o.path}: output file appeared during the run; use --force to overwrite it")
+                self._check_one(o)
+            for o in self._outputs:
+                current = o
+                full = _full(o.path)
+                if os.path.lexists(full):
+                    aside = Path(tempfile.mkdtemp(prefix=f".{full.name}.", suffix=".old", dir=full.parent))
+                    os.replace(full, aside / "previous")
+                    asides.append((full, aside))
+                tmp = self._temps[full]
+                if o.kind == "file":  # mkstemp creates 0600: give the file the mode a plain open() would
+                    os.chmod(tmp, 0o666 & ~_umask())
+                os.replace(tmp, full)
+                placed.append((full, tmp))
+        except OSError as exc:
+            for full, tmp in reversed(placed):  # undo: the new outputs go, the old ones come back
+                try:
+                    os.replace(full, tmp)
+                except OSError:  # pragma: no cover - nothing better to do than to try the others
+                    pass
+            for full, aside in reversed(asides):
+                try:
+                    os.replace(aside / "previous", full)
+                    aside.rmdir()
+                except OSError:  # pragma: no cover
+                    pass
+            self._discard()
+            if isinstance(exc, OutputError):
+                raise
+            where = current.path if current is not None else "output"
+            raise OutputError(f"{where}: cannot write: {exc.strerror or exc}") from exc
+        for _, aside in asides:
+            shutil.rmtree(aside, ignore_errors=True)
+        self._temps.clear()
+
+
+def _same_or_inside(a: _Output, b: _Output) -> bool:
+    """``a`` names the same file as ``b``, or lies inside the folder ``b``."""
+    ra, rb = _real(a.path), _real(b.path)
+    if ra == rb:
+        return True
+    if os.path.exists(a.path) and os.path.exists(b.path) and os.path.samefile(a.path, b.path):
+        return True  # hard links
+    return b.kind == "folder" and rb in ra.parents
+
+
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    else:
+        p.unlink(missing_ok=True)
+
+
+# =========================================================================================
+# writing one output (staged in the active set, or a one-output set of its own)
+# =========================================================================================
+
+
+@contextmanager
+def _alone(own: OutputSet, path: PathLike, kind: Literal["file", "folder"]) -> Iterator[Path]:
+    """A one-output set used outside any active set: checked, staged, put in place (not made active,
+    so that writes inside the block, such as the files of a folder, are not taken as its outputs)."""
+    own.check()
+    try:
+        with own._staged(path, kind) as tmp:
+            yield tmp
+    except BaseException:
+        with _signals_deferred():
+            own._discard()
+        raise
+    with _signals_deferred():
+        own._commit()
+
+
+@contextmanager
+def atomic_output(path: PathLike, *, force: bool = False) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; it becomes ``path`` when the block succeeds.
+
+    The temporary file lives in the target folder (so the rename is atomic on POSIX) and is
+    removed if the block raises or is interrupted. Inside an active :class:`OutputSet` the
+    file is put in place with the set's other outputs (and ``force`` is the set's).
+    """
+    active = _ACTIVE.get()
+    if active is not None and not active._inside_temp(path):
+        with active._staged(path, "file") as tmp:
+            yield tmp
+        return
+    with _alone(OutputSet(force=force).file(os.fspath(path), path), path, "file") as tmp:
+        yield tmp
+
+
+def atomic_write_text(path: PathLike, text: str, *, force: bool = False) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; return the final path."""
+    with atomic_output(path, force=force) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
+def atomic_write_bytes(path: PathLike, data: bytes, *, force: bool = False) -> Path:
+    """Write ``data`` to ``path`` atomically; return the final path."""
+    with atomic_output(path, force=force) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+@contextmanager
+def atomic_output_dir(path: PathLike, *, force: bool = False, inputs: Iterable[PathLike] = ()) -> Iterator[Path]:
     """Yield a new temporary folder; when the block succeeds it becomes the folder ``path``.
 
     The temporary folder is created beside ``path`` (same file system, so the final rename is
@@ -216,7 +541,8 @@ def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False,
     (no empty folder is created). On success the folder carries the manifest
     :data:`MANIFEST_NAME` listing what was written, so a later ``force`` may replace it; a
     folder holding anything else, or holding one of ``inputs``, is never replaced
-    (:func:`check_output_dir`).
+    (:func:`check_output_dir`). Inside an active :class:`OutputSet` the folder is put in place
+    with the set's other outputs.
 
     Raises
     ------
@@ -228,37 +554,10 @@ def atomic_output_dir(path: str | os.PathLike[str], *, force: bool = False,
     >>> with atomic_output_dir("results") as tmp:  # doctest: +SKIP
     ...     (tmp / "table.csv").write_text("a,b\n")
     """
-    p = check_output_dir(path, force=force, inputs=inputs)
-    full = Path(os.path.abspath(p))
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{full.name}.", suffix=".tmp", dir=full.parent))
-    except OSError as exc:
-        raise OutputError(f"{p}: cannot create a temporary folder in {full.parent}: {exc.strerror}") from exc
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700; the result is an ordinary folder
-    try:
+    active = _ACTIVE.get()
+    if active is not None and not active._inside_temp(path):
+        with active._staged(path, "folder") as tmp:
+            yield tmp
+        return
+    with _alone(OutputSet(force=force, inputs=inputs).folder(os.fspath(path), path), path, "folder") as tmp:
         yield tmp
-        _write_manifest(tmp)
-        check_output_dir(p, force=force, inputs=inputs)  # something may have appeared while we worked
-        aside = None
-        if full.exists():
-            aside = Path(tempfile.mkdtemp(prefix=f".{full.name}.", suffix=".old", dir=full.parent))
-            os.replace(full, aside / "previous")
-        try:
-            os.replace(tmp, full)
-        except OSError:
-            if aside is not None:
-                os.replace(aside / "previous", full)
-                aside.rmdir()
-            raise
-        if aside is not None:
-            shutil.rmtree(aside, ignore_errors=True)
-    except OSError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if isinstance(exc, OutputError):
-            raise
-        raise OutputError(f"{p}: cannot write the output folder: {exc.strerror or exc}") from exc
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
