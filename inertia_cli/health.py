@@ -293,6 +293,9 @@ class _Blocks:
 
     def add(self, rows: NDArray[np.float64]) -> None:
         """Append base blocks (shape (k, 5)); the resolution may coarsen on the way."""
+        if self.level == 0 and self.carry is None:  # no merging yet: store as they are
+            self._store(rows)
+            return
         while rows.shape[0]:
             group = 1 << self.level
             if self.carry is not None or rows.shape[0] < group:
@@ -390,15 +393,17 @@ class _Channel:
         nb = n // BLOCK_SAMPLES
         m = nb * BLOCK_SAMPLES
         blocks = x[:m].reshape(nb, BLOCK_SAMPLES) if nb else x[None, :]
-        sub = blocks[:, ::MEDIAN_STRIDE]
-        med = np.partition(sub, sub.shape[1] // 2, axis=1)[:, sub.shape[1] // 2]
+        sub = blocks[:, ::MEDIAN_STRIDE].copy()  # a fresh array, partitioned in place
+        h = sub.shape[1] // 2
+        sub.partition(h, axis=1)
+        med = sub[:, h]
         other = np.abs(blocks[:, MEDIAN_STRIDE // 2:: 2 * MEDIAN_STRIDE] - med[:, None]).ravel()
         scale_f = _sigma_mad(other, self.lsb if self.quantized else 0.0)
         self.scale_sum += scale_f * n
         dx = np.empty(n, dtype=np.float64)
         np.subtract(x[1:], x[:-1], out=dx[1:])
         dx[0] = 0.0 if self.prev_clean is None else x[0] - self.prev_clean
-        d2 = np.einsum("ij,ij->i", dx[:m].reshape(nb, BLOCK_SAMPLES), dx[:m].reshape(nb, BLOCK_SAMPLES)) if nb else None
+        d2 = _row_dots(dx[:m].reshape(nb, BLOCK_SAMPLES)) if nb else None
         xmax, xmin = float(x.max()), float(x.min())
         self.vmin, self.vmax = min(self.vmin, xmin), max(self.vmax, xmax)
         xc = x
@@ -593,6 +598,13 @@ class _Channel:
         return tuple(out), need + 1
 
 
+def _row_dots(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Sum of squares of each row (numpy >= 2: one pass, no temporary)."""
+    if hasattr(np, "vecdot"):
+        return np.vecdot(a, a)
+    return np.einsum("ij,ij->i", a, a)  # pragma: no cover - numpy 1.26
+
+
 def _candidates(x: NDArray[np.float64], blocks: NDArray[np.float64], med: NDArray[np.float64], thr: float,
                 scale: float, m: int) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
     """Samples farther than ``thr`` from their block median: (index in the frame, block, z)."""
@@ -644,7 +656,8 @@ def outlier_threshold(n_samples: int) -> float:
 
 
 def _sigma_mad(adev: NDArray[np.float64], lsb: float) -> float:
-    """Robust sigma (1.4826 MAD) from absolute deviations from a local median.
+    """Robust sigma (1.4826 MAD) from absolute deviations from a local median (``adev`` is
+    reordered in place).
 
     For quantized data (``lsb`` > 0) the median is interpolated within its quantization level
     (the samples at a level stand for a uniform spread over it); otherwise the MAD of
@@ -652,7 +665,8 @@ def _sigma_mad(adev: NDArray[np.float64], lsb: float) -> float:
     block median: coarse quantization) falls back to the mean absolute deviation.
     """
     half = adev.size // 2
-    mad = float(np.partition(adev, half)[half])
+    adev.partition(half)  # in place: the caller's temporary
+    mad = float(adev[half])
     if lsb > 0 and mad > 0:
         tol = 1e-3 * lsb  # deviations of one level differ by rounding only
         at = int(np.count_nonzero(np.abs(adev - mad) <= tol))
