@@ -271,6 +271,15 @@ def _table(value: Any, key: str, src: str) -> Mapping[str, Any]:
     return value
 
 
+def _keyed_table(data: Mapping[str, Any], name: str, allowed: tuple[str, ...], src: str) -> Mapping[str, Any]:
+    """The top-level table ``name``, refusing keys other than ``allowed``."""
+    table = _table(data[name], name, src)
+    for key in table:
+        if key not in allowed:
+            raise _unknown(f"{name}.", key, allowed, src)
+    return table
+
+
 def _align_stat_keys() -> list[str]:
     return [f"{c}_{st}_max" for c in ALIGN_CHANNELS
             for st in ("median_s", "p95_s", "std_deg", "mean_abs_deg", "censored_fraction")]
@@ -335,10 +344,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
 
     quality = QualitySpec()
     if "quality" in data:
-        q = _table(data["quality"], "quality", src)
-        for key in q:
-            if key not in _QUALITY_KEYS:
-                raise _unknown("quality.", key, _QUALITY_KEYS, src)
+        q = _keyed_table(data, "quality", _QUALITY_KEYS, src)
         required = q.get("required_channels", [])
         all_channels = [f"{k}_{a}" for k in KINDS for a in AXES]
         if not isinstance(required, list) or any(c not in all_channels for c in required):
@@ -402,29 +408,20 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
 
     outlier = 3.5
     if "lot" in data:
-        lot = _table(data["lot"], "lot", src)
-        for key in lot:
-            if key not in _LOT_KEYS:
-                raise _unknown("lot.", key, _LOT_KEYS, src)
+        lot = _keyed_table(data, "lot", _LOT_KEYS, src)
         if "outlier_threshold" in lot:
             outlier = _number(lot["outlier_threshold"], "lot.outlier_threshold", src)
 
     fit_method = "weighted"
     if "fit" in data:
-        f = _table(data["fit"], "fit", src)
-        for key in f:
-            if key not in _FIT_KEYS:
-                raise _unknown("fit.", key, _FIT_KEYS, src)
+        f = _keyed_table(data, "fit", _FIT_KEYS, src)
         fit_method = f.get("method", "weighted")
         if fit_method not in _FIT_METHODS:
             raise InputDataError(f"{src}: fit.method must be one of {', '.join(_FIT_METHODS)}, got {fit_method!r}")
 
     health = HealthSpec()
     if "health" in data:
-        h = _table(data["health"], "health", src)
-        for key in h:
-            if key not in _HEALTH_KEYS:
-                raise _unknown("health.", key, _HEALTH_KEYS, src)
+        h = _keyed_table(data, "health", _HEALTH_KEYS, src)
         rate = None
         if "max_outlier_rate" in h:
             rate = _number(h["max_outlier_rate"], "health.max_outlier_rate", src, positive=False)
