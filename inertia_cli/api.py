@@ -497,6 +497,7 @@ def predict(
 
     from .io import read_recording
     from .io.output import atomic_output_dir, check_output_dir
+    from .io.textfile import utf8_safe
     from .lot.predict import analyse_recording, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
     from .report.html import allan_png, render_html, transients_figure
@@ -529,8 +530,8 @@ def predict(
         png = transients_figure(sensor["transients"])
         if png is not None:
             (tmp / "transients.png").write_bytes(png)
-        (tmp / "report.html").write_text(render_html([doc], title=f"inertia predict: {sensor['id']}",
-                                                     command=command), encoding="utf-8")
+        (tmp / "report.html").write_text(utf8_safe(render_html([doc], title=f"inertia predict: {sensor['id']}",
+                                                               command=command)), encoding="utf-8")
     return doc
 
 

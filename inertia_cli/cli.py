@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import functools
 import inspect
+import signal
 import sys
+import threading
 import traceback
 import warnings
 from collections.abc import Callable
@@ -65,8 +67,40 @@ def _root(
 
 
 def _echo(text: str) -> None:
-    """Write ``text`` to stdout (no extra newline if it ends with one)."""
-    sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    """Write ``text`` to stdout (no extra newline if it ends with one).
+
+    A closed stdout, or one that cannot take the text (``> /dev/full``, a closed pipe), is an
+    :class:`~inertia_cli.errors.OutputError` (exit 5), not a traceback.
+    """
+    from .errors import OutputError
+    from .io.textfile import utf8_safe
+
+    text = utf8_safe(text)
+    out = sys.stdout
+    if out is None:  # fd 1 was closed when Python started
+        raise OutputError("stdout is closed: cannot print the result (give it a file or a pipe, or use an output option)")
+    try:
+        out.write(text if text.endswith("\n") else text + "\n")
+        out.flush()
+    except ValueError as exc:  # "I/O operation on closed file"
+        raise OutputError("stdout is closed: cannot print the result") from exc
+    except OSError as exc:
+        _discard_stdout()
+        raise OutputError(f"stdout: cannot print the result: {exc.strerror or exc}") from exc
+
+
+def _discard_stdout() -> None:
+    """Point fd 1 at /dev/null, so that the interpreter's final flush of what stdout still
+    buffers cannot fail again after we reported the error (Python would then exit 120)."""
+    import os
+
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, ValueError, OSError):  # not a real file (captured in tests)
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, fd)
+    os.close(null)
 
 
 # =========================================================================================
@@ -599,14 +633,17 @@ def main(argv: Optional[list[str]] = None) -> int:
     debug = "--debug" in args
     old_show = warnings.showwarning
     warnings.showwarning = _show_warning
+    received: list[int] = []
+    old_handlers = _catch_signals(received)
     try:
         rv = app(args=args, prog_name="inertia", standalone_mode=False)
+        if received:  # typer turns KeyboardInterrupt (and so Terminated) into Exit(130)
+            return _interrupted(received[0])
         return int(rv) if isinstance(rv, int) else int(ExitCode.OK)
     except typer.Exit as exc:
-        return int(exc.exit_code)
+        return _interrupted(received[0]) if received else int(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
-        sys.stderr.write("inertia: interrupted\n")
-        return int(ExitCode.INTERRUPTED)
+        return _interrupted(received[0] if received else signal.SIGINT)
     except _click_exc.NoArgsIsHelpError as exc:
         exc.show()
         return int(ExitCode.OK)
@@ -630,6 +667,37 @@ def main(argv: Optional[list[str]] = None) -> int:
         return int(ExitCode.INTERNAL)
     finally:
         warnings.showwarning = old_show
+        for signum, handler in old_handlers.items():
+            signal.signal(signum, handler)
+
+
+def _catch_signals(received: list[int]) -> dict[int, Any]:
+    """SIGINT raises ``KeyboardInterrupt`` and SIGTERM :class:`~inertia_cli.errors.Terminated`,
+    recording which arrived, so that temporary outputs are removed on either (main thread only)."""
+    from .errors import Terminated
+
+    def on_signal(signum: int, frame: object) -> None:
+        received.append(signum)
+        if len(received) > 1:  # already unwinding: let the clean-up finish
+            return
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+    old: dict[int, Any] = {}
+    if threading.current_thread() is not threading.main_thread():
+        return old
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(signum) in (signal.SIG_IGN, None):  # e.g. SIGINT of a background job (nohup, &)
+            continue
+        old[signum] = signal.signal(signum, on_signal)
+    return old
+
+
+def _interrupted(signum: int) -> int:
+    if signum == signal.SIGTERM:
+        sys.stderr.write("inertia: terminated (SIGTERM); no output was left half-written\n")
+        return int(ExitCode.TERMINATED)
+    sys.stderr.write("inertia: interrupted\n")
+    return int(ExitCode.INTERRUPTED)
 
 
 if __name__ == "__main__":  # pragma: no cover

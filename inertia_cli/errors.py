@@ -20,6 +20,7 @@ __all__ = [
     "FitError",
     "OutputError",
     "InertiaWarning",
+    "Terminated",
 ]
 
 
@@ -42,6 +43,8 @@ class ExitCode(IntEnum):
     INTERNAL = 70
     #: Interrupted by the user (SIGINT).
     INTERRUPTED = 130
+    #: Terminated by SIGTERM (``timeout``, a cancelled CI job): 128 + 15, as a shell reports it.
+    TERMINATED = 143
 
 
 class InertiaError(Exception):
@@ -82,6 +85,11 @@ class OutputError(InertiaError, OSError):
     """An output could not be written (exit code 5)."""
 
     exit_code = ExitCode.OUTPUT
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: raised like Ctrl-C's ``KeyboardInterrupt`` so that every ``finally`` and
+    context manager runs (temporary outputs are removed), then the command exits 143."""
 
 
 class InertiaWarning(UserWarning):

@@ -24,7 +24,7 @@ from inertia_cli.report.json import dumps_json
 
 
 def test_exit_codes_are_the_documented_ones() -> None:
-    assert [int(c) for c in ExitCode] == [0, 1, 2, 3, 4, 5, 70, 130]
+    assert [int(c) for c in ExitCode] == [0, 1, 2, 3, 4, 5, 70, 130, 143]
     doc = (Path(__file__).resolve().parents[1] / "docs" / "exit-codes.md").read_text()
     for code in ExitCode:
         assert f"| {int(code)} |" in doc, f"exit code {int(code)} missing from docs/exit-codes.md"

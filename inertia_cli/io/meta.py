@@ -14,6 +14,7 @@ from typing import Any
 
 from ..errors import InputDataError
 from ..model import RecordingMeta
+from .textfile import utf8_safe
 
 __all__ = ["FORMAT_NAME", "META_KEYS", "attr_text", "meta_to_attrs", "meta_from_attrs"]
 
@@ -29,7 +30,7 @@ def meta_to_attrs(meta: RecordingMeta) -> dict[str, str]:
     for key in META_KEYS:
         v = getattr(meta, key)
         if v is not None:
-            out[key] = str(v)
+            out[key] = utf8_safe(str(v))  # a source path may hold bytes that are not UTF-8
     out["input_units"] = json.dumps(dict(meta.input_units), sort_keys=True)
     out["attributes"] = json.dumps(dict(meta.attributes), sort_keys=True, allow_nan=False)
     return out

@@ -320,9 +320,9 @@ class OutputSet:
                 o.check(o.path)
         for i, a in enumerate(self._outputs):
             for b in self._outputs[i + 1:]:
-                if _same_or_inside(a, b) or _same_or_inside(b, a):
-                    raise UsageError(f"{a.option} and {b.option} name the same file {_real(a.path)}; "
-                                     "give each output its own file")
+                clash = _clash(a, b) or _clash(b, a)
+                if clash:
+                    raise UsageError(clash)
         probed: set[Path] = set()
         for o in self._outputs:
             self._check_one(o)
@@ -459,14 +459,15 @@ class OutputSet:
         self._temps.clear()
 
 
-def _same_or_inside(a: _Output, b: _Output) -> bool:
-    """``a`` names the same file as ``b``, or lies inside the folder ``b``."""
+def _clash(a: _Output, b: _Output) -> str | None:
+    """Why ``a`` and ``b`` cannot both be written (the same file, or ``a`` inside the folder ``b``)."""
     ra, rb = _real(a.path), _real(b.path)
-    if ra == rb:
-        return True
-    if os.path.exists(a.path) and os.path.exists(b.path) and os.path.samefile(a.path, b.path):
-        return True  # hard links
-    return b.kind == "folder" and rb in ra.parents
+    if ra == rb or (os.path.exists(a.path) and os.path.exists(b.path) and os.path.samefile(a.path, b.path)):
+        return f"{a.option} and {b.option} name the same file {ra}; give each output its own file"
+    if b.kind == "folder" and rb in ra.parents:
+        return (f"{a.option} {a.path} is inside the output folder of {b.option} {b.path}, which is written "
+                "as a whole; give it a place outside")
+    return None
 
 
 def _remove(p: Path) -> None:
@@ -515,9 +516,12 @@ def atomic_output(path: PathLike, *, force: bool = False) -> Iterator[Path]:
 
 
 def atomic_write_text(path: PathLike, text: str, *, force: bool = False) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically; return the final path."""
+    """Write ``text`` (UTF-8; undecodable file-name bytes as ``\\xNN``) to ``path`` atomically;
+    return the final path."""
+    from .textfile import utf8_safe
+
     with atomic_output(path, force=force) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_text(utf8_safe(text), encoding="utf-8")
     return Path(path)
 
 

@@ -16,7 +16,32 @@ from typing import Any
 
 from ..errors import InputDataError
 
-__all__ = ["read_text", "load_toml", "load_json"]
+__all__ = ["read_text", "load_toml", "load_json", "utf8_safe"]
+
+
+def utf8_safe(text: str) -> str:
+    """``text`` with every undecodable file-name byte shown as ``\\xNN``, so it can be written as UTF-8.
+
+    Python decodes a file name that is not UTF-8 with lone surrogates (PEP 383: byte 0xff becomes
+    U+DCFF); such a string cannot be written to a UTF-8 file, JSON, XML or an HDF5 attribute.
+    Here the byte comes back as the four characters ``\\xff`` (as ``ls -b`` shows it); any other
+    text is returned unchanged.
+
+    Examples
+    --------
+    >>> utf8_safe(os.fsdecode(b"lot/bad\\xffname.h5"))
+    'lot/bad\\\\xffname.h5'
+    """
+    if text.isascii():
+        return text
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        try:
+            return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+        except UnicodeEncodeError:  # a surrogate that is no escaped byte (from JSON "\\ud800")
+            return text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return text
 
 
 def read_text(path: str | os.PathLike[str], what: str) -> str:

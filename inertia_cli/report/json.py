@@ -17,13 +17,17 @@ from typing import Any
 
 import numpy as np
 
+from ..io.textfile import utf8_safe
+
 __all__ = ["to_jsonable", "dumps_json"]
 
 
 def to_jsonable(obj: Any) -> Any:
     """Convert ``obj`` into plain JSON types (dict, list, str, int, float, bool, None)."""
-    if obj is None or isinstance(obj, (bool, str)):
+    if obj is None or isinstance(obj, bool):
         return obj
+    if isinstance(obj, str):
+        return utf8_safe(obj)  # file names that are not UTF-8 (issue 14, defect 3)
     if isinstance(obj, Enum):
         return to_jsonable(obj.value)
     if isinstance(obj, (int, np.integer)):
@@ -36,13 +40,13 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return [to_jsonable(v) for v in obj.tolist()] if obj.ndim else to_jsonable(obj.item())
     if isinstance(obj, PurePath):
-        return str(obj)
+        return utf8_safe(str(obj))
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         if hasattr(obj, "to_dict"):
             return to_jsonable(obj.to_dict())
         return {f.name: to_jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, Mapping):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
+        return {utf8_safe(str(k)): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple, set, frozenset)):
         seq = sorted(obj) if isinstance(obj, (set, frozenset)) else obj
         return [to_jsonable(v) for v in seq]

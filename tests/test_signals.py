@@ -1,0 +1,86 @@
+"""Signals (issue 14, defect 10): SIGTERM is handled like Ctrl-C: temporaries removed, exit 143 (130).
+
+A `timeout` or a cancelled CI job killing `inertia ingest` left a 313 MB hidden `.x.h5.*.tmp`.
+Each test runs the real command in a subprocess, waits until its temporary output exists (the
+work is under way), sends the signal and checks the exit code and that nothing is left.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def _big_csv(path: Path, blocks: int = 2000) -> Path:
+    """A 2-million-row six-channel CSV without a time column (rows repeat; ``--rate`` gives time),
+    written in a fraction of a second; ``inertia ingest`` needs a few seconds for it."""
+    rng = np.random.default_rng(14)
+    block = rng.normal(size=(1000, 6)) * 1e-3
+    block[:, 5] += 9.8
+    text = "".join(",".join(f"{v:.6e}" for v in row) + "\n" for row in block)
+    with open(path, "w", encoding="ascii") as f:
+        f.write("gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n")
+        for _ in range(blocks):
+            f.write(text)
+    return path
+
+
+def _signal_when_temporary_appears(args: list[str], folder: Path, signum: int) -> tuple[int, str]:
+    proc = subprocess.Popen([sys.executable, "-m", "inertia_cli", *args], cwd=folder,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    try:
+        while not any(p.name.endswith(".tmp") for p in folder.iterdir()):
+            if proc.poll() is not None:
+                pytest.fail(f"finished before any temporary appeared (rc {proc.returncode}): {proc.stderr.read()}")
+            if time.monotonic() > deadline:
+                pytest.fail("no temporary output appeared within 60 s")
+            time.sleep(0.01)
+        time.sleep(0.2)  # well into the writing
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signal_during_ingest_removes_the_temporary_file(tmp_path, signum, code) -> None:
+    src = _big_csv(tmp_path / "big.csv")
+    rc, err = _signal_when_temporary_appears(
+        ["ingest", "big.csv", "-o", "x.h5", "--rate", "1000", "--gyro-unit", "rad/s", "--accel-unit", "m/s^2", "-q"],
+        tmp_path, signum)
+    assert rc == code, err
+    assert "Traceback" not in err and ("terminated" if code == 143 else "interrupted") in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [src.name]  # no x.h5, no .x.h5.*.tmp
+
+
+def test_sigterm_keeps_an_existing_output_with_force(tmp_path) -> None:
+    _big_csv(tmp_path / "big.csv")
+    old = tmp_path / "x.h5"
+    old.write_bytes(b"previous result")
+    rc, err = _signal_when_temporary_appears(
+        ["ingest", "big.csv", "-o", "x.h5", "--rate", "1000", "--gyro-unit", "rad/s", "--accel-unit", "m/s^2",
+         "-q", "--force"], tmp_path, signal.SIGTERM)
+    assert rc == 143, err
+    assert old.read_bytes() == b"previous result"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.csv", "x.h5"]
+
+
+def test_ignored_sigint_stays_ignored() -> None:
+    # a background job started with SIGINT ignored (nohup, `&` in a script) must not start catching it
+    code = ("import signal; signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+            "from inertia_cli.cli import main\n"
+            "import sys; rc = main(['--version'])\n"
+            "assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN\n"
+            "assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ})
+    assert r.returncode == 0, r.stderr
