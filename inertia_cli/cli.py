@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import math
 import signal
 import sys
 import threading
@@ -414,6 +415,8 @@ def _triple(text: Optional[str], what: str) -> Optional[tuple[float, float, floa
         raise UsageError(f"{what}: expected three comma-separated numbers, got {text!r}") from None
     if len(vals) != 3:
         raise UsageError(f"{what}: expected three comma-separated numbers, got {text!r}")
+    if not all(math.isfinite(v) for v in vals):
+        raise UsageError(f"{what}: expected three finite numbers, got {text!r}")
     return vals  # type: ignore[return-value]
 
 
@@ -584,7 +587,7 @@ def qualify_cmd(
     from .report.progress import Progress
 
     json_path = None if json_file in (None, "-") else Path(json_file)
-    outs = _outputs(force, spec, *inputs).file("--junit", junit).file("--json", json_path).file("--report", report)
+    outs = _outputs(force, spec, *inputs).file("--junit", junit).file("--json", json_path).report("--report", report)
     with outs, Progress(None, "qualify", quiet=quiet) as bar:
         summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler, command=_command_line(),
                               progress=bar, read_options=read.kwargs())
@@ -607,7 +610,7 @@ def report_cmd(
     from . import api
     from .io.output import atomic_write_text
 
-    with _outputs(force, *results).file("-o/--output", output):
+    with _outputs(force, *results).report("-o/--output", output):
         docs = api.load_results(results)
         atomic_write_text(output, api.render_report(docs, command=_command_line()), force=force)
     if not quiet:

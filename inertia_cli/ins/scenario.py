@@ -33,6 +33,8 @@ COLORS = ("violet", "blue", "white", "pink", "red")
 LAT_LIMIT_DEG = 80.0
 #: Largest |initial error| per channel [deg] (the aligners are small-angle).
 INITIAL_LIMIT_DEG = 20.0
+#: Gravity a site may give [m/s^2]: the Earth's surface (9.78..9.83) with room for altitude and anomalies.
+G_RANGE_M_S2 = (9.0, 10.5)
 
 
 def value_problem(name: str, value: Any) -> str | None:
@@ -47,7 +49,8 @@ def value_problem(name: str, value: Any) -> str | None:
     name : str
         A setting in SI units: ``lat_rad``, ``initial_rad`` (one angle), ``tolerance_rad``,
         ``t_max_s``, ``sample_rate_hz``, ``runs``, ``seed``, ``aligner``, ``optimizer``,
-        ``priority``, ``noise_color``, ``noise_level``.
+        ``priority``, ``noise_color``, ``noise_level``, ``g_m_s2``, ``rate_max_rad_s``,
+        ``accel_max_rad_s2`` (the gimbal actuator).
     value : the value (angles in rad; the message shows them in deg)
 
     Returns
@@ -76,6 +79,12 @@ def value_problem(name: str, value: Any) -> str | None:
         return None if finite and value > 0 else f"expected a finite value > 0, got {value!r}"
     if name == "noise_level":
         return None if finite and value >= 0 else f"expected a finite value >= 0, got {value!r}"
+    if name == "g_m_s2":  # a site on the Earth (normal gravity 9.780..9.832 m/s^2, WGS84)
+        ok = finite and G_RANGE_M_S2[0] <= value <= G_RANGE_M_S2[1]
+        return None if ok else f"expected a value within {G_RANGE_M_S2[0]:g}..{G_RANGE_M_S2[1]:g} m/s^2, got {value!r}"
+    if name in ("rate_max_rad_s", "accel_max_rad_s2"):
+        unit = "deg/s" if name == "rate_max_rad_s" else "deg/s^2"
+        return None if finite and value > 0 else f"expected a finite value > 0 {unit}, got {value * RAD_TO_DEG:g} {unit}"
     raise KeyError(f"value_problem: unknown setting {name!r}")  # a bug in the caller
 
 
@@ -179,6 +188,8 @@ class Scenario:
     def __post_init__(self) -> None:
         # messages name the scenario-file key (from_toml adds the file name)
         _check_value("lat_rad", self.lat_rad, "site.lat_deg")
+        if self.g_m_s2 is not None:
+            _check_value("g_m_s2", self.g_m_s2, "site.g_m_s2")
         _check_value("tolerance_rad", self.tolerance_rad, "run.tolerance_deg")
         _check_value("sample_rate_hz", self.sample_rate_hz, "run.sample_rate_hz")
         _check_value("t_max_s", self.t_max_s, "run.t_max_s")
@@ -447,6 +458,8 @@ def _optimization(d: dict[str, Any], a: dict[str, Any]) -> OptimizationParams:
                             ("scale_error", "scale_error", 1.0), ("error_sigma_arcsec", "error_sigma_rad", ARCSEC_TO_RAD)):
         if key in a:
             akw[name] = _num(a[key], f"actuator.{key}") * conv
+            if name in ("rate_max_rad_s", "accel_max_rad_s2"):
+                _check_value(name, akw[name], f"actuator.{key}")
     kw["actuator"] = GimbalActuator(**akw)
     out = OptimizationParams(**kw)
     out.resolved()  # validate now (exit 3), not in the middle of a run

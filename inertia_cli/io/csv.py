@@ -155,7 +155,13 @@ def _pick_columns(
                 used[key] = idx
     mapped = set(used.values()) | ({time_idx} if time_idx is not None else set())
     for ch in ALL_CHANNELS:  # channels not mapped keep their default names
-        if ch not in used and ch in lower and lower.index(ch) not in mapped:
+        if ch not in used and ch in lower:
+            if lower.index(ch) in mapped:  # e.g. --columns gyro_x=gyro_y: gyro_y would silently vanish
+                other = next(k for k, i in [*used.items(), ("time_s", time_idx)] if i == lower.index(ch))
+                raise InputDataError(
+                    f"{where}: --columns maps {other}={names[lower.index(ch)]}, the column of channel {ch}, which "
+                    f"would then be dropped; a column is used once: map {ch} to another column as well, or "
+                    "choose another column")
             used[ch] = find(ch)
     if time_idx is None and not (columns and "time_s" in columns):
         for tn in TIME_NAMES:
@@ -269,8 +275,12 @@ def open_csv_source(
         on_bad_lines="error",
     )
 
-    def row_name(r: int) -> str:
-        return f"line {skip + r + 1}"
+    def row_name(r: int) -> str:  # only for messages: reading the line again costs nothing then
+        line_no = skip + r + 1
+        seen = _fields_on_line(path, line_no, delim)
+        if seen is not None and seen < n_fields:  # pandas fills a short row with NaN
+            return f"line {line_no}: expected {n_fields} fields, saw {seen}"
+        return f"line {line_no}"
 
     dtypes = {i: np.float64 for i in usecols}
     block_bytes = max(_MIN_BLOCK_BYTES, int(chunk_rows * per_line_bytes))
@@ -375,6 +385,19 @@ def open_csv_source(
         row_name=row_name,
         chunks=pandas_chunks() if lone_cr else block_chunks(),
     )
+
+
+def _fields_on_line(path: Path, line_no: int, delim: str | None) -> int | None:
+    """The number of fields on line ``line_no`` (1-based) of the file, None if it cannot be read."""
+    try:
+        with (gzip.open(path, "rt", encoding="utf-8-sig", errors="replace") if is_gzip_path(path)
+              else open(path, encoding="utf-8-sig", errors="replace")) as fh:
+            for k, line in enumerate(fh, 1):
+                if k == line_no:
+                    return len(_split(line.rstrip("\r\n"), delim))
+    except (OSError, EOFError):
+        return None
+    return None
 
 
 def _first_nonblank_line(block: bytes) -> tuple[int, str | None]:

@@ -103,6 +103,10 @@ def open_hdf5_source(
         raise InputDataError(f"{where}: not a readable HDF5 file ({exc})") from None
     try:
         return _open(f, where, datasets, gyro_unit, accel_unit, chunk_rows)
+    except RuntimeError as exc:  # h5py: "Special link traversal failed (too many links)"
+        f.close()
+        raise InputDataError(f"{where}: cannot follow the links of the HDF5 file ({exc}); "
+                             "expected datasets, not a soft-link loop or a broken link") from None
     except BaseException:
         f.close()
         raise

@@ -949,6 +949,8 @@ def check_fit_options(
     bad = [t for t in terms if t not in FIT_TERMS]
     if bad:
         raise UsageError(f"--terms / terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
+    if not list(terms) and not gm:
+        raise UsageError("--terms / terms: no term to fit; expected a non-empty subset of Q, N, B, K, R (e.g. N,B,K)")
     if ci not in CI_METHODS:
         raise UsageError(f"--ci / ci: {ci!r} is not one of {', '.join(CI_METHODS)}")
     if ci == "bootstrap" and (method != "weighted" or gm or not have_rng):

@@ -87,12 +87,20 @@ def si_units(kind: SensorKind) -> dict[str, str]:
 # =========================================================================================
 
 
+#: Largest coefficient, rate or time a noise model may hold (SI units). Far beyond any sensor
+#: (1e10 rad/s^0.5 is absurd), and small enough that squares and products with rates and
+#: averaging times stay finite: N = 1e300 overflowed float64 in synthesis and the Allan CIs.
+VALUE_MAX_SI: float = 1e10
+
+
 def _nonneg(value: Any, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InputDataError(f"{what}: expected a number, got {value!r}")
     v = float(value)
     if not math.isfinite(v) or v < 0:
         raise InputDataError(f"{what}: expected a finite value >= 0, got {value!r}")
+    if v > VALUE_MAX_SI:
+        raise InputDataError(f"{what}: {value!r} is out of range; expected a value from 0 to {VALUE_MAX_SI:g} (SI units)")
     return v
 
 

@@ -538,6 +538,14 @@ def _generate_channels(
     progress: Any = None,
 ) -> dict[str, NDArray[np.float64]]:
     rngs = _channel_rngs(_check_rng(rng))
+    if lat_rad is not None and not (math.isfinite(lat_rad) and abs(lat_rad) <= math.pi / 2):
+        raise UsageError(f"latitude {math.degrees(lat_rad):g} deg: expected a value within -90..90 deg")
+    if color is not None:
+        _check_color(color)
+        for key, lv in (level.items() if isinstance(level, Mapping) else [(None, level)]):
+            if lv is not None and not (math.isfinite(lv) and lv >= 0):
+                shown = f"{lv!r}" if key is None else f"{key}={lv!r}"
+                raise UsageError(f"level {shown}: expected a finite value >= 0 (SI units)")
     if model is not None:
         names = tuple(channels) if channels is not None else model.channel_names
         allowed = model.channel_names
