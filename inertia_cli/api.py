@@ -434,6 +434,10 @@ def qualify(
     from .lot.spec import QualificationSpec, load_spec
 
     spec_obj = spec if isinstance(spec, QualificationSpec) else load_spec(spec)
+    if spec_obj.alignment_limits:  # every sensor would run this Monte Carlo: refuse it once, now
+        from .lot.predict import check_prediction_size
+
+        check_prediction_size(spec_obj.alignment_scenario, spec_obj.alignment_runs, spec_obj.alignment_draws)
     lot_seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
     return qualify_lot(inputs, spec_obj, seed=lot_seed, workers=workers, scheduler=scheduler,
                        keep_curves=keep_curves, command=command, progress=progress, read_options=read_options)
@@ -498,13 +502,14 @@ def predict(
     from .io import read_recording
     from .io.output import atomic_output_dir, check_output_dir
     from .io.textfile import utf8_safe
-    from .lot.predict import analyse_recording, job_streams, predict_alignment
+    from .lot.predict import analyse_recording, check_prediction_size, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
     from .report.html import allan_png, render_html, transients_figure
     from .report.json import dumps_json
 
     inputs = [x for x in (recording, scenario) if isinstance(x, (str, os.PathLike))]
     check_output_dir(outdir, force=force, inputs=inputs)
+    check_prediction_size(scenario, runs, draws)  # a Monte Carlo too large for memory: refused now
     seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
     rec = read_recording(recording, quiet=True, **(read_options or {}))
     fit_rng, align_seed = job_streams(seed)

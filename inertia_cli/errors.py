@@ -19,6 +19,7 @@ __all__ = [
     "InsufficientDataError",
     "FitError",
     "OutputError",
+    "ResourceError",
     "InertiaWarning",
     "Terminated",
 ]
@@ -77,6 +78,13 @@ class InsufficientDataError(InertiaError, ValueError):
 
 class FitError(InertiaError, RuntimeError):
     """A model fit could not be computed (exit code 4)."""
+
+    exit_code = ExitCode.NOT_COMPUTABLE
+
+
+class ResourceError(InertiaError, MemoryError):
+    """The computation asked for would not fit in this machine's memory (exit code 4); the
+    message states the estimate (:func:`inertia_cli.resources.check_memory`)."""
 
     exit_code = ExitCode.NOT_COMPUTABLE
 

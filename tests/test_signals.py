@@ -84,3 +84,56 @@ def test_ignored_sigint_stays_ignored() -> None:
             "assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ})
     assert r.returncode == 0, r.stderr
+
+
+def _marked_processes(mark: str) -> list[int]:
+    """Pids of the processes whose environment carries ``INERTIA_TEST_MARK=mark``."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if f"INERTIA_TEST_MARK={mark}".encode() in (d / "environ").read_bytes().split(b"\0"):
+                    pids.append(int(d.name))
+            except OSError:
+                continue
+    return pids
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signal_stops_qualify_workers_at_once(tmp_path, signum, code) -> None:
+    # the process pool used to finish every sensor under way (and queued) before exiting
+    if not Path("/proc/self/environ").exists():
+        pytest.skip("needs /proc to see the worker processes")
+    from inertia_cli.io import write_hdf5
+    from inertia_cli.io import read_recording
+
+    rec = read_recording(Path(__file__).resolve().parents[1] / "fixtures" / "recordings" / "static_imu.h5")
+    lot = tmp_path / "lot"
+    lot.mkdir()
+    for i in range(8):
+        write_hdf5(rec, lot / f"s{i}.h5")
+    spec = tmp_path / "spec.toml"
+    spec.write_text("[gyro]\nN_max_deg_rt_h = 1\n[alignment]\nruns = 30\nheading_std_deg_max = 1\n")
+    mark = f"{os.getpid()}-{signum}"
+    proc = subprocess.Popen([sys.executable, "-m", "inertia_cli", "qualify", str(lot), "--spec", str(spec),
+                             "--workers", "2", "-q", "--seed", "1", "--json", str(tmp_path / "q.json")],
+                            env={**os.environ, "INERTIA_TEST_MARK": mark},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(_marked_processes(mark)) < 4:  # the command, the fork server and two workers
+            assert proc.poll() is None and time.monotonic() < deadline, "the workers did not start"
+            time.sleep(0.05)
+        time.sleep(1.0)  # the workers are busy with their first sensors (several seconds each)
+        t0 = time.monotonic()
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=60)
+        waited = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == code, err
+    assert waited < 5.0, f"took {waited:.1f} s to stop"  # finishing the lot takes about 30 s here
+    time.sleep(0.5)
+    assert _marked_processes(mark) == []  # no worker left behind
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lot", "spec.toml"]  # no q.json, no temporary

@@ -31,7 +31,7 @@ from .rotation import dcm_from_angles
 from .scenario import Scenario
 from .two_stage import run_two_stage
 
-__all__ = ["simulate_alignment", "AlignmentResult", "AlignerResult", "CHANNELS", "SCHEMA"]
+__all__ = ["simulate_alignment", "check_alignment_size", "AlignmentResult", "AlignerResult", "CHANNELS", "SCHEMA"]
 
 Array = NDArray[np.float64]
 SCHEMA = "inertia.alignment/1"
@@ -242,6 +242,28 @@ def _metrics(time_s: Array, ang: Array, sc: Scenario, stride: int) -> tuple[Arra
     return t_a, cens, ang[:, -1, :].copy(), m, s, ang[:, ::stride, :].astype(np.float32)
 
 
+#: Memory held per run until the end besides the transients [bytes]: the run's SeedSequence
+#: (about 380 B) and per aligner its times, flags, final / window errors and extras.
+_RUN_BYTES = 400 + 2 * 150
+
+
+def check_alignment_size(sc: Scenario, *, extra_per_run_bytes: float = 0.0) -> None:
+    """Refuse (:class:`~inertia_cli.errors.ResourceError`, exit 4), before any work, a simulation
+    that cannot fit in memory: the time axis and one batch of working arrays, plus per run its
+    decimated transients (float32, every :data:`HISTORY_STEP_S`) and results, held to the end.
+    ``extra_per_run_bytes`` adds what a caller holds per run (a drawn noise model)."""
+    from ..resources import check_memory
+
+    n = sc.n_steps
+    m = n // max(1, int(round(HISTORY_STEP_S / sc.dt_s))) + 1
+    bytes_per_run = (n + 1) * (48 + 48 + 96)  # the batch's worst case (noisy), as simulate_alignment sizes it
+    fixed = 8.0 * (n + 1) + min(sc.runs, max(1, int(_BATCH_BYTES // bytes_per_run))) * bytes_per_run
+    per_run = _RUN_BYTES + len(sc.aligners) * 12.0 * m + extra_per_run_bytes
+    check_memory(f"alignment simulation of {sc.runs:,} run{'' if sc.runs == 1 else 's'} of {n + 1:,} steps ({sc.t_max_s:g} s at "
+                 f"{sc.sample_rate_hz:g} Hz)", per_item_bytes=per_run, items=sc.runs, item="run",
+                 fixed_bytes=fixed, remedy="lower the simulation rate or the simulated time")
+
+
 def simulate_alignment(
     scenario: Scenario,
     *,
@@ -277,6 +299,7 @@ def simulate_alignment(
         seed = sc.seed
     if seed is None:
         seed = int(rng.integers(0, 2**63)) if rng is not None else int(np.random.SeedSequence().entropy % (2**63))
+    check_alignment_size(sc)
     site = sc.site
     n = sc.n_steps
     dt = sc.dt_s

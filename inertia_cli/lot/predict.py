@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -203,6 +203,21 @@ UNCERTAINTY_DRAWS: int | None = None
 ATTRIBUTION_RUNS = 20
 
 
+#: Memory of one drawn six-channel model [bytes] (measured with tracemalloc: about 11 kB).
+DRAWN_MODEL_BYTES = 12_000
+
+
+def check_prediction_size(scenario: str | Path | Any | None, runs: int, draws: int | None = None) -> None:
+    """Refuse, before any work, a prediction that cannot fit in memory (the Monte Carlo and the
+    drawn models; :class:`~inertia_cli.errors.ResourceError`, exit 4)."""
+    from ..ins.simulate import check_alignment_size
+
+    runs = max(1, int(runs))
+    n_draws = runs if draws is None else max(1, min(int(draws), runs))
+    check_alignment_size(replace(_scenario(scenario), runs=runs),
+                         extra_per_run_bytes=DRAWN_MODEL_BYTES * n_draws / runs)
+
+
 def _scenario(scenario: str | Path | Any | None) -> Any:
     from ..ins.scenario import Scenario
 
@@ -293,6 +308,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     sc = _with_model(sc0, full, runs)
     if propagate_uncertainty:
         n_draws = runs if draws is None else max(1, min(int(draws), runs))
+        check_prediction_size(sc, runs, draws)  # before drawing the models
         models = draw_models(full, n_draws, rng=np.random.default_rng(draw_ss))
         sizes = [runs // n_draws + (1 if i < runs % n_draws else 0) for i in range(n_draws)]
         per_run = [m for m, k in zip(models, sizes) for _ in range(k)]

@@ -350,11 +350,19 @@ def _run_jobs(jobs: list[SensorJob], *, workers: int | None, scheduler: Any, on_
 
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
     results: list[dict[str, Any]] = []
-    with ProcessPoolExecutor(max_workers=min(n, len(jobs)), mp_context=ctx) as pool:
+    pool = ProcessPoolExecutor(max_workers=min(n, len(jobs)), mp_context=ctx)
+    try:
         futures = [pool.submit(qualify_sensor, job) for job in jobs]
         for fut in as_completed(futures):
             results.append(fut.result())
             on_done()
+    except BaseException:  # Ctrl-C, SIGTERM, an error: stop now, not after the sensors under way
+        workers = list((getattr(pool, "_processes", None) or {}).values())  # private, the only handle; shutdown clears it
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in workers:
+            proc.terminate()
+        raise
+    pool.shutdown()
     return results
 
 

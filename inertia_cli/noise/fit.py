@@ -928,6 +928,11 @@ def _channel_from_points(kind: str, pts: dict[str, Any], tau_s: NDArray[np.float
 CI_METHODS: tuple[str, ...] = ("covariance", "bootstrap")
 
 
+#: Most bootstrap replicates (issue 14, defect 11): the relative standard error of their standard
+#: deviation, 1/sqrt(2 (n - 1)), is then 0.07 %, far below what the model itself is known to.
+N_BOOT_MAX = 1_000_000
+
+
 def check_fit_options(
     *,
     method: str = "weighted",
@@ -957,6 +962,12 @@ def check_fit_options(
         raise UsageError("--ci bootstrap needs --method weighted, --gauss-markov 0 and an rng (seed)")
     if ci == "bootstrap" and (isinstance(n_boot, bool) or int(n_boot) != n_boot or n_boot < 10):
         raise UsageError(f"--n-boot / n_boot: {n_boot!r}; expected an integer >= 10 (replicates for a standard deviation)")
+    if ci == "bootstrap" and n_boot > N_BOOT_MAX:
+        raise UsageError(
+            f"--n-boot / n_boot: {n_boot:,} replicates; expected at most {N_BOOT_MAX:,}: their standard deviation "
+            f"is then known to {100 / math.sqrt(2 * (N_BOOT_MAX - 1)):.2f} %, and each replicate synthesizes and "
+            "refits the whole record on every channel (about 3 ms per channel for 12,000 samples: "
+            f"{n_boot:,} would take {n_boot * 6 * 3e-3 / 86400:,.0f} days for six channels)")
     if method == "ieee-points" and gm:
         raise UsageError("--gauss-markov: only --method weighted fits Gauss-Markov terms")
     return gm

@@ -558,6 +558,13 @@ def _generate_channels(
     if bad:
         where = "the noise model" if model is not None else "the canonical channels"
         raise UsageError(f"channels: {', '.join(map(repr, bad))} not among {where}: expected some of {', '.join(allowed)}")
+    from ..resources import check_memory
+
+    # kept: 8 bytes per sample and channel, a second copy in a Recording, the time axis; about
+    # 50 bytes per sample while one channel is built (write_synthesized's docstring)
+    check_memory(f"synthesis of {n:,} samples x {len(names)} channels ({n / fs:g} s at {fs:g} Hz)",
+                 per_item_bytes=16.0 * len(names) + 58.0, items=n, item="sample",
+                 fewer="lower the duration or the sample rate")
     if color is not None:
         _check_color(color)
         if level is None:
