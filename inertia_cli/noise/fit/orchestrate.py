@@ -46,6 +46,11 @@ def _one_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
 CI_METHODS: tuple[str, ...] = ("covariance", "bootstrap")
 
 
+#: Most bootstrap replicates (issue 14, defect 11): the relative standard error of their standard
+#: deviation, 1/sqrt(2 (n - 1)), is then 0.07 %, far below what the model itself is known to.
+N_BOOT_MAX = 1_000_000
+
+
 def check_fit_options(
     *,
     method: str = "weighted",
@@ -67,12 +72,20 @@ def check_fit_options(
     bad = [t for t in terms if t not in FIT_TERMS]
     if bad:
         raise UsageError(f"--terms / terms: unknown {', '.join(bad)}; expected a subset of Q, N, B, K, R")
+    if not list(terms) and not gm:
+        raise UsageError("--terms / terms: no term to fit; expected a non-empty subset of Q, N, B, K, R (e.g. N,B,K)")
     if ci not in CI_METHODS:
         raise UsageError(f"--ci / ci: {ci!r} is not one of {', '.join(CI_METHODS)}")
     if ci == "bootstrap" and (method != "weighted" or gm or not have_rng):
         raise UsageError("--ci bootstrap needs --method weighted, --gauss-markov 0 and an rng (seed)")
     if ci == "bootstrap" and (isinstance(n_boot, bool) or int(n_boot) != n_boot or n_boot < 10):
         raise UsageError(f"--n-boot / n_boot: {n_boot!r}; expected an integer >= 10 (replicates for a standard deviation)")
+    if ci == "bootstrap" and n_boot > N_BOOT_MAX:
+        raise UsageError(
+            f"--n-boot / n_boot: {n_boot:,} replicates; expected at most {N_BOOT_MAX:,}: their standard deviation "
+            f"is then known to {100 / math.sqrt(2 * (N_BOOT_MAX - 1)):.2f} %, and each replicate synthesizes and "
+            "refits the whole record on every channel (about 3 ms per channel for 12,000 samples: "
+            f"{n_boot:,} would take {n_boot * 6 * 3e-3 / 86400:,.0f} days for six channels)")
     if method == "ieee-points" and gm:
         raise UsageError("--gauss-markov: only --method weighted fits Gauss-Markov terms")
     return gm
