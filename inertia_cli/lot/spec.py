@@ -69,12 +69,13 @@ def display_unit(kind: str, term: str) -> tuple[str, float]:
 _COEF_KEY = re.compile(r"^([QNBKR])_max_([a-z0-9_]+)$")
 _ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(median_s|p95_s|std_deg|mean_abs_deg|censored_fraction)_max$")
 
-_TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit")
+_TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit", "health")
+_HEALTH_KEYS = ("max_outlier_rate", "max_steps", "require_stationary")
 _QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required_channels", "max_reduced_chi2")
 _ALIGNMENT_KEYS = ("runs", "draws", "scenario", "unseen") + ALIGNERS
 _LOT_KEYS = ("outlier_threshold",)
 _FIT_KEYS = ("method",)
-_FIT_METHODS = ("weighted", "ieee-points")
+_FIT_METHODS = ("weighted", "ieee-points", "psd")
 
 
 # =========================================================================================
@@ -134,6 +135,23 @@ class QualitySpec:
 
 
 @dataclass(frozen=True)
+class HealthSpec:
+    """Limits on the recording health screen (``docs/health.md``), per channel; all optional.
+
+    ``max_outlier_rate``: flagged samples / samples at most this (0 ... 1); ``max_steps``: at
+    most this many bias steps; ``require_stationary``: no segment test flagged.
+    """
+
+    max_outlier_rate: float | None = None
+    max_steps: int | None = None
+    require_stationary: bool = False
+
+    @property
+    def any(self) -> bool:
+        return self.max_outlier_rate is not None or self.max_steps is not None or self.require_stationary
+
+
+@dataclass(frozen=True)
 class QualificationSpec:
     """A parsed qualification spec. Build it with :func:`load_spec` or :func:`parse_spec`."""
 
@@ -150,6 +168,7 @@ class QualificationSpec:
     outlier_threshold: float = 3.5
     fit_method: str = "weighted"
     source: str | None = None
+    health: HealthSpec = field(default_factory=HealthSpec)
 
     @property
     def needs_alignment(self) -> bool:
@@ -198,6 +217,8 @@ class QualificationSpec:
             },
             "lot": {"outlier_threshold": self.outlier_threshold},
             "fit": {"method": self.fit_method},
+            "health": {"max_outlier_rate": self.health.max_outlier_rate, "max_steps": self.health.max_steps,
+                       "require_stationary": self.health.require_stationary},
         }
 
 
@@ -248,6 +269,15 @@ def _table(value: Any, key: str, src: str) -> Mapping[str, Any]:
     if not isinstance(value, Mapping):
         raise InputDataError(f"{src}: {key} must be a table ([{key}]), got {value!r}")
     return value
+
+
+def _keyed_table(data: Mapping[str, Any], name: str, allowed: tuple[str, ...], src: str) -> Mapping[str, Any]:
+    """The top-level table ``name``, refusing keys other than ``allowed``."""
+    table = _table(data[name], name, src)
+    for key in table:
+        if key not in allowed:
+            raise _unknown(f"{name}.", key, allowed, src)
+    return table
 
 
 def _align_stat_keys() -> list[str]:
@@ -314,10 +344,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
 
     quality = QualitySpec()
     if "quality" in data:
-        q = _table(data["quality"], "quality", src)
-        for key in q:
-            if key not in _QUALITY_KEYS:
-                raise _unknown("quality.", key, _QUALITY_KEYS, src)
+        q = _keyed_table(data, "quality", _QUALITY_KEYS, src)
         required = q.get("required_channels", [])
         all_channels = [f"{k}_{a}" for k in KINDS for a in AXES]
         if not isinstance(required, list) or any(c not in all_channels for c in required):
@@ -381,22 +408,29 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
 
     outlier = 3.5
     if "lot" in data:
-        lot = _table(data["lot"], "lot", src)
-        for key in lot:
-            if key not in _LOT_KEYS:
-                raise _unknown("lot.", key, _LOT_KEYS, src)
+        lot = _keyed_table(data, "lot", _LOT_KEYS, src)
         if "outlier_threshold" in lot:
             outlier = _number(lot["outlier_threshold"], "lot.outlier_threshold", src)
 
     fit_method = "weighted"
     if "fit" in data:
-        f = _table(data["fit"], "fit", src)
-        for key in f:
-            if key not in _FIT_KEYS:
-                raise _unknown("fit.", key, _FIT_KEYS, src)
+        f = _keyed_table(data, "fit", _FIT_KEYS, src)
         fit_method = f.get("method", "weighted")
         if fit_method not in _FIT_METHODS:
             raise InputDataError(f"{src}: fit.method must be one of {', '.join(_FIT_METHODS)}, got {fit_method!r}")
+
+    health = HealthSpec()
+    if "health" in data:
+        h = _keyed_table(data, "health", _HEALTH_KEYS, src)
+        rate = None
+        if "max_outlier_rate" in h:
+            rate = _number(h["max_outlier_rate"], "health.max_outlier_rate", src, positive=False)
+            if not 0 <= rate <= 1:
+                raise InputDataError(f"{src}: health.max_outlier_rate must be a fraction 0 ... 1, got {rate!r}")
+        steps = h.get("max_steps")
+        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 0):
+            raise InputDataError(f"{src}: health.max_steps must be a non-negative integer, got {steps!r}")
+        health = HealthSpec(rate, steps, _bool(h.get("require_stationary", False), "health.require_stationary", src))
 
     return QualificationSpec(
         name=name,
@@ -412,6 +446,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         outlier_threshold=outlier,
         fit_method=fit_method,
         source=source,
+        health=health,
     )
 
 
