@@ -300,30 +300,46 @@ def fit(
     datasets: Mapping[str, str] | str | None = None,
     allow_gaps: bool = False,
     quiet: bool = True,
+    samples: int | None = None,
 ) -> Any:
-    """IEEE Std 952 noise-model fit of a recording (``inertia fit``).
+    """IEEE Std 952 noise-model fit of a recording or an Allan table (``inertia fit``).
 
     ``ci="bootstrap"`` takes the 68 % intervals from a parametric bootstrap of ``n_boot``
     synthesized records (random stream from ``seed``; a fresh seed is drawn and recorded in
     each channel's ``fit["seed"]`` when it is None).
 
-    ``recording`` is a :class:`~inertia_cli.model.Recording` or a path read with
-    :func:`inertia_cli.io.read_recording` and the reading options. Returns a
-    :class:`~inertia_cli.noise.fit.FitRun` (``.model`` the NoiseModel; with ``diagnostics``
-    also the ADEV with CIs and the PSD the plot shows). See
+    ``recording`` is a :class:`~inertia_cli.model.Recording`, an
+    :class:`~inertia_cli.io.allan_table.AllanTable`, or a path: an Allan table (a ``.json``
+    Allan result, or a CSV with a ``tau_s`` column; read with
+    :func:`inertia_cli.io.allan_table.read_allan_table`, ``samples`` the record length where the
+    table has none) or a recording read with :func:`inertia_cli.io.read_recording` and the
+    reading options. Returns a :class:`~inertia_cli.noise.fit.FitRun` (``.model`` the
+    NoiseModel; with ``diagnostics`` also the ADEV with CIs and the PSD the plot shows). See
     :func:`inertia_cli.noise.fit.fit_noise_model` for the method.
     """
+    from .errors import UsageError
+    from .io.allan_table import AllanTable, is_allan_table, read_allan_table
     from .model import Recording as _Recording
     from .noise.fit import check_fit_options, fit_recording
 
     check_fit_options(method=method, gauss_markov=gauss_markov, terms=terms, ci=ci, n_boot=n_boot)  # before reading
-    if isinstance(recording, _Recording):
-        rec, source = recording, recording.meta.source if recording.meta is not None else None
+    data: Any = recording
+    if not isinstance(recording, (_Recording, AllanTable)) and is_allan_table(recording):
+        data = read_allan_table(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
+                                samples=samples, rate_hz=rate_hz)
+    if isinstance(data, AllanTable):
+        if diagnostics:
+            raise UsageError("--plot needs the recording (a fit from an Allan table has no PSD); drop --plot")
+        source = data.path
+    elif samples is not None:
+        raise UsageError("--samples gives the record length of an Allan table; a recording has its own")
+    elif isinstance(recording, _Recording):
+        source = recording.meta.source if recording.meta is not None else None
     else:
         from .io import read_recording
 
-        rec = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
-                             rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
+        data = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
+                              rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
         source = str(recording)
     rng = None
     if ci == "bootstrap":
@@ -331,7 +347,7 @@ def fit(
 
         seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)  # type: ignore[arg-type]
         rng = np.random.default_rng(seed)
-    run = fit_recording(rec, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
+    run = fit_recording(data, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
                         diagnostics=diagnostics, source=source, ci=ci, n_boot=n_boot, rng=rng)
     if rng is not None:
         for ch in run.model.channels.values():

@@ -255,9 +255,9 @@ def synth_cmd(
 
 @app.command("fit")
 def fit_cmd(
-    input: Annotated[Path, typer.Argument(help="Static recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
+    input: Annotated[Path, typer.Argument(help="Static recording (.csv, .txt, .csv.gz, .h5, .hdf5) or an Allan table (inertia allan -o/--json output, or a CSV with tau_s and adev/avar columns).")],
     output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Write the model JSON (inertia.noise-model/1).")] = None,
-    method: Annotated[str, typer.Option("--method", help="weighted (joint EDF-weighted fit) or ieee-points (classic read-offs).")] = "weighted",
+    method: Annotated[str, typer.Option("--method", help="weighted (joint log-AVAR GLS fit) or ieee-points (classic read-offs).")] = "weighted",
     gauss_markov: Annotated[int, typer.Option("--gauss-markov", help="Add 0, 1 or 2 first-order Gauss-Markov terms.")] = 0,
     terms: Annotated[str, typer.Option("--terms", help="IEEE terms to fit, e.g. N,B,K (the others are absent).")] = "Q,N,B,K,R",
     channels: Annotated[Optional[str], typer.Option("--channels", help="Channels to fit, e.g. gyro_x,gyro_y.")] = None,
@@ -267,6 +267,7 @@ def fit_cmd(
     ci: Annotated[str, typer.Option("--ci", help="68 % intervals from the fit covariance, or a parametric bootstrap.")] = "covariance",
     n_boot: Annotated[int, typer.Option("--n-boot", help="Bootstrap replicates (--ci bootstrap).")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Bootstrap seed (default: fresh, recorded in the JSON).")] = None,
+    samples: Annotated[Optional[int], typer.Option("--samples", help="Allan table: rate samples of the record it came from (where the table has no n column).")] = None,
     columns: ColumnsOpt = None,
     gyro_unit: GyroUnitOpt = None,
     accel_unit: AccelUnitOpt = None,
@@ -277,7 +278,7 @@ def fit_cmd(
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> int:
-    """Fit the IEEE 952 noise model (Q N B K R, with 68 % CIs and statuses) of a static recording."""
+    """Fit the IEEE 952 noise model (Q N B K R, with 68 % CIs, statuses and adequacy) of a static recording or an Allan table."""
     from .api import export as export_model, fit
     from .errors import UsageError
     from .io.output import check_plot_path, check_writable
@@ -305,7 +306,7 @@ def fit_cmd(
     run = fit(input, method=method, gauss_markov=gauss_markov, terms=[t.strip() for t in terms.split(",") if t.strip()],
               channels=[c.strip() for c in channels.split(",")] if channels else None, diagnostics=plot is not None,
               ci=ci, n_boot=n_boot, seed=seed, columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
-              datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
+              datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet, samples=samples)
     if output is not None:
         save_noise_model(run.model, output, force=force)
     if plot is not None:

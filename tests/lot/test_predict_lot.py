@@ -7,8 +7,13 @@ standard deviation is known to about 1/sqrt(2 * 29) = 13 %, the ratio of two ind
 ~19 %, and the fitted coefficients (a few % off) and their propagated CI add a little more, so
 the heading std ratio must lie in [0.55, 1.8] (about 3 sigma). Alignment-time medians are
 compared through their distribution-free 95 % confidence intervals (order statistics, reported
-by the simulator): the two intervals must overlap. The two-stage tilt times are set by the loop
-dynamics (noise barely moves them): those medians agree within 5 %.
+by the simulator). Roll and pitch: the two intervals must overlap. Heading: an hour does not
+show the gyro bias instability (1e-3 deg/h under N = 5e-4 deg/sqrt(h)) nor any random walk,
+so the fit reports B, K, R as upper bounds; ``--unseen bound`` (the default, terms at their
+profile 95 % bounds) must not predict a faster heading alignment than the truth, and
+``--unseen zero`` (those terms at 0) not a slower one: the two bracket the truth. The
+two-stage tilt times are set by the loop dynamics (noise barely moves them): those medians
+agree within 5 %.
 """
 
 from __future__ import annotations
@@ -53,16 +58,22 @@ def test_predict_budget_matches_simulation_on_the_true_model(recording_path, tmp
     from inertia_cli.ins.simulate import simulate_alignment
 
     doc = api.predict(recording_path, outdir=tmp_path / "out", runs=RUNS, seed=5, attribute=False, draws=3)
+    zero = api.predict(recording_path, outdir=tmp_path / "zero", runs=RUNS, seed=5, attribute=False, draws=3,
+                       unseen="zero")["sensor"]["alignment"]
     direct = simulate_alignment(Scenario.paper(runs=RUNS, noise=NoiseSpec(kind="model", model=_true_model())),
                                 seed=11).to_dict()
     pred = doc["sensor"]["alignment"]
     for aligner in ("two-stage", "optimization"):
         p, d = pred["aligners"][aligner]["channels"], direct["aligners"][aligner]["channels"]
+        z = zero["aligners"][aligner]["channels"]
         ratio = p["heading"]["final_error_deg"]["std"] / d["heading"]["final_error_deg"]["std"]
         assert 0.55 < ratio < 1.8, (aligner, ratio)
-        for ch in ("roll", "pitch", "heading"):
+        for ch in ("roll", "pitch"):
             (lo_p, hi_p), (lo_d, hi_d) = p[ch]["alignment_time_s"]["ci95_median"], d[ch]["alignment_time_s"]["ci95_median"]
             assert lo_p <= hi_d and lo_d <= hi_p, (aligner, ch, (lo_p, hi_p), (lo_d, hi_d))
+        (lo_p, hi_p), (lo_d, hi_d) = p["heading"]["alignment_time_s"]["ci95_median"], d["heading"]["alignment_time_s"]["ci95_median"]
+        (lo_z, hi_z) = z["heading"]["alignment_time_s"]["ci95_median"]
+        assert hi_p >= lo_d and lo_z <= hi_d, (aligner, (lo_z, hi_z), (lo_d, hi_d), (lo_p, hi_p))
     for ch in ("roll", "pitch"):
         p_t = pred["aligners"]["two-stage"]["channels"][ch]["alignment_time_s"]["median"]
         d_t = direct["aligners"]["two-stage"]["channels"][ch]["alignment_time_s"]["median"]

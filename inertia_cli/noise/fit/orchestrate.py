@@ -99,10 +99,12 @@ def fit_noise_model(
 
     Parameters
     ----------
-    recording_or_allan : Recording or AllanResult
-        A static recording (rate in SI units), or an overlapping Allan result
-        (``estimator="oadev"``) computed from one. From a recording, the weighted fit uses the
-        octave grid and the ieee-points read-offs a 10-per-decade grid.
+    recording_or_allan : Recording, AllanResult or AllanTable
+        A static recording (rate in SI units), an overlapping Allan result
+        (``estimator="oadev"``) computed from one, or an Allan table read by
+        :func:`inertia_cli.io.allan_table.read_allan_table` (published curves). From a
+        recording, the weighted fit uses the octave grid and the ieee-points read-offs a
+        10-per-decade grid; denser Allan grids are thinned to two taus per octave.
     method : {"weighted", "ieee-points"}
         ``weighted``: the EDF-weighted, correlated, non-negative, iterated least-squares fit
         (module docstring). ``ieee-points``: the classic single-point read-offs.
@@ -139,6 +141,9 @@ def fit_noise_model(
     data, means, thinned, fs, dur = _channel_data(recording_or_allan, method, channels)
     if source is None and isinstance(recording_or_allan, Recording) and recording_or_allan.meta is not None:
         source = recording_or_allan.meta.source
+    table_notes = _table_notes(recording_or_allan)
+    if table_notes and source is None:
+        source = recording_or_allan.path
     for d in data:
         extra: dict[str, Any] = {}
         if method == "weighted":
@@ -152,13 +157,15 @@ def fit_noise_model(
                 new_ci.update(intervals)
                 fit = dataclasses.replace(fit, ci68=new_ci)
                 extra.update({"ci_method": "bootstrap", "n_boot": n_boot})
-            if d.name in thinned:
-                extra["notes"] = list(fit.notes) + [
-                    f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, at most two per octave "
-                    "(denser points are nearly collinear and add no information to the fit)"
-                ]
         else:
             fit = readoffs.estimate(d, terms=terms)
+        notes = list(fit.notes)
+        if d.name in thinned:
+            notes.append(f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, at most two per octave "
+                         "(denser points are nearly collinear and add no information to the fit)")
+        notes += table_notes
+        if table_notes or d.name in thinned:
+            extra["notes"] = notes
         if d.name in means:
             extra["mean"] = means[d.name]
         if d.excluded:
@@ -238,9 +245,42 @@ def _channel_data(
             else:
                 data.append(_allan_channel_data(name, ch, fs, n))
         return data, means, thinned, fs, n / fs
+    from ...io.allan_table import AllanTable
+
+    if isinstance(recording_or_allan, AllanTable):
+        tab = recording_or_allan
+        fs = tab.sample_rate_hz
+        names = [c for c in tab.channels if channels is None or c in channels]
+        if channels is not None and set(channels) - set(names):
+            raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the Allan table")
+        for name in names:
+            tc = tab.channels[name]
+            sel = _two_per_octave(tc.m) if method == "weighted" else np.arange(tc.m.size)
+            m = tc.m[sel]
+            data.append(ChannelData(name=name, kind=channel_kind(name), sample_rate_hz=fs, n_samples=tc.n_samples,
+                                    tau_s=m / fs, avar=tc.adev[sel] ** 2, m=m))
+            if m.size < tc.m.size:
+                thinned[name] = int(tc.m.size)
+        return data, means, thinned, fs, tab.n_samples / fs
     raise UsageError(
-        f"fit_noise_model: expected a Recording or an AllanResult, got {type(recording_or_allan).__name__}"
+        "fit_noise_model: expected a Recording, an AllanResult or an AllanTable, got "
+        f"{type(recording_or_allan).__name__}"
     )
+
+
+def _table_notes(src: Any) -> list[str]:
+    """Notes for a fit from an Allan table: its corrections, and that the intervals rest on
+    the record length given (the table does not hold the data's scatter)."""
+    from ...io.allan_table import AllanTable
+
+    if not isinstance(src, AllanTable):
+        return []
+    ns = sorted({ch.n_samples for ch in src.channels.values()})
+    return list(src.notes) + [
+        f"fitted from an Allan table ({src.form}): the covariance of the points is model-based and the "
+        f"intervals are conditional on the record length n = {', '.join(str(n) for n in ns)} samples at "
+        f"{src.sample_rate_hz:g} Hz"
+    ]
 
 
 def _allan_channel_data(name: str, ch: Any, fs: float, n: int, samples: Any = None) -> ChannelData:
