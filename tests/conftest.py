@@ -26,11 +26,12 @@ def fixtures_dir() -> Path:
 
 @pytest.fixture(scope="session")
 def shared_dir() -> Path:
-    """``../shared`` beside the repository; tests using it must skip when it is absent."""
-    p = ROOT.parent / "shared"
-    if not p.is_dir():
-        pytest.skip("../shared is not available")
-    return p
+    """``../shared`` beside the repository, else ``/work/shared``; tests using it skip when
+    neither exists."""
+    for p in (ROOT.parent / "shared", Path("/work/shared")):
+        if p.is_dir():
+            return p
+    pytest.skip("../shared is not available")
 
 
 @dataclass

@@ -312,13 +312,12 @@ def test_fit_noise_model_same_from_recording_and_from_allan() -> None:
             assert a.channels[name].terms[t].status == b.channels[name].terms[t].status
         fit = a.channels[name].fit
         assert fit["method"] == "weighted" and fit["reduced_chi2"] > 0 and len(fit["taus_used"]) >= 10
-    # a dense Allan grid is thinned to at most two taus per octave (nearly collinear points
-    # otherwise make the correlation matrix singular); the answer agrees with the octave grid
+    # a dense Allan grid is thinned to one tau per octave (nearly collinear points otherwise
+    # make the correlation matrix singular): same points, same answer as the octave grid
     dense = fit_noise_model(compute_allan(rec, taus="log:10", channels=["gyro_x"]))
     ch = dense.channels["gyro_x"]
-    n_oct = len(a.channels["gyro_x"].fit["taus_used"])
-    assert n_oct < len(ch.fit["taus_used"]) <= 2 * n_oct
-    assert "at most two per octave" in ch.fit["notes"][-1]
+    assert len(ch.fit["taus_used"]) <= len(a.channels["gyro_x"].fit["taus_used"])
+    assert "one per octave" in " ".join(ch.fit["notes"])
     assert ch.value("N") == pytest.approx(a.channels["gyro_x"].value("N"), rel=0.01)
     # the model JSON round-trips through the team schema
     from inertia_cli.noise.model import NoiseModel

@@ -14,7 +14,7 @@ Method (``docs/fit.md``; research note ``real-sensor-identification.md`` section
    dominant term's alpha, the mixture correction of :class:`~.spectral.AvarProblem`) and the
    full correlation rho_ij between points from the pass-1 model spectrum; Sigma = D rho D is
    then frozen for everything that follows (selection, bounds, intervals). Grids denser than
-   two points per octave are thinned by the orchestration; rho is shrunk 10 % towards the
+   one point per octave are thinned by the orchestration; rho is shrunk 10 % towards the
    identity when its condition number exceeds 1e4.
 3. **Model.** AVAR = A theta, theta >= 0: the IEEE terms, Gauss-Markov columns, one sinusoid
    column per given spectral line (IEEE Std 952 Annex C, discrete form for point samples:
@@ -41,6 +41,7 @@ Method (``docs/fit.md``; research note ``real-sensor-identification.md`` section
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -493,6 +494,7 @@ def fit_avar(
     correlated: bool = True,
     bias_correct: bool = True,
     filter_nuisance: bool = True,
+    min_terms: float = 1.0,
 ) -> AvarFit:
     """Log-AVAR generalised least-squares fit of the IEEE 952 model (module docstring).
 
@@ -525,6 +527,9 @@ def fit_avar(
         as given, e.g. an exact closed-form curve.
     filter_nuisance : bool
         Allow the negative 1/tau^2 nuisance of a low-pass filter when the data call for it.
+    min_terms : float
+        Points whose overlapping sum has fewer than ``min_terms`` x m terms (n + 1 - 2m) are
+        left out (reported in ``excluded``); 0 keeps every point.
 
     Returns
     -------
@@ -545,6 +550,16 @@ def fit_avar(
     tau, y, m_arr = tau[good], y[good], m_arr[good]
     order = np.argsort(tau)
     tau, y, m_arr = tau[order], y[order], m_arr[order]
+    # points whose overlapping sum holds less than one averaging length of terms
+    # (n + 1 - 2m < m): one or two effectively independent differences, a chi^2 with about
+    # one degree of freedom whose log is far from normal and whose weight rests entirely on
+    # the record length assumed; left out and reported
+    few = (int(n_samples) + 1 - 2 * m_arr) < min_terms * m_arr
+    excluded = tuple({"tau_s": float(t_), "reason": (
+        f"fewer than {min_terms:g} averaging length of terms in the overlapping sum (n + 1 - 2m = "
+        f"{int(n_samples) + 1 - 2 * int(mm)} < {min_terms:g} m): about one degree of freedom, too few for a "
+        "log-normal weight")} for t_, mm in zip(tau[few], m_arr[few]))
+    tau, y, m_arr = tau[~few], y[~few], m_arr[~few]
     unknown = set(terms) - set(FIT_TERMS)
     if unknown:
         raise UsageError(f"terms: unknown {', '.join(sorted(unknown))}; expected a subset of Q, N, B, K, R")
@@ -565,7 +580,8 @@ def fit_avar(
         raise FitError("no noise term could be fitted: the Allan variance is not positive")
     chi2_0 = full.chi2
     delta, full = _paule_mandel(ch, full)
-    return _finish(ch, full, use_filter, delta, chi2_0)
+    fit = _finish(ch, full, use_filter, delta, chi2_0)
+    return dataclasses.replace(fit, excluded=excluded) if excluded else fit
 
 
 def point_estimate(

@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,14 +29,18 @@ __all__ = ["METHODS", "CI_METHODS", "check_fit_options", "fit_noise_model", "Fit
 METHODS: tuple[str, ...] = ("weighted", "ieee-points")
 
 
-def _two_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
-    """Indices of the averaging factors nearest (in log) to 2^(k/2), k = 0, 1, 2, ... (each
-    used once): at most two points per octave (research note s. 2.2: denser grids add no
-    information and make the covariance near-singular)."""
+def _one_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
+    """Indices of the averaging factors nearest (in log) to 1, 2, 4, ... (each used once).
+
+    Denser grids add almost no information (research note s. 2.2: the participation ratio of
+    the correlation matrix barely grows) and, when the model cannot follow the curve's shape,
+    let the strongly correlated points shift the fitted level off the data (checked on the
+    imu_utils curves: the fitted model's worst ratio to the curve up to T/30 is 1.16-1.33 from
+    octave points against 1.24-1.73 from half-octave points)."""
     m = np.asarray(m)
     if m.size == 0:
         return np.arange(0)
-    logm = 2.0 * np.log2(m.astype(np.float64))
+    logm = np.log2(m.astype(np.float64))
     picks: list[int] = []
     for k in range(int(math.floor(logm.max())) + 1):
         i = int(np.argmin(np.abs(logm - k)))
@@ -94,6 +98,7 @@ def fit_noise_model(
     source: str | None = None,
     ci: str = "covariance",
     n_boot: int = 100,
+    lines: Mapping[str, Sequence[Any]] | None = None,
 ) -> NoiseModel:
     """Fit the IEEE Std 952 noise model of every channel.
 
@@ -104,7 +109,7 @@ def fit_noise_model(
         (``estimator="oadev"``) computed from one, or an Allan table read by
         :func:`inertia_cli.io.allan_table.read_allan_table` (published curves). From a
         recording, the weighted fit uses the octave grid and the ieee-points read-offs a
-        10-per-decade grid; denser Allan grids are thinned to two taus per octave.
+        10-per-decade grid; denser Allan grids are thinned to one tau per octave.
     method : {"weighted", "ieee-points"}
         ``weighted``: the EDF-weighted, correlated, non-negative, iterated least-squares fit
         (module docstring). ``ieee-points``: the classic single-point read-offs.
@@ -125,6 +130,11 @@ def fit_noise_model(
         68 % intervals of the fitted terms from the GLS covariance (default) or from a
         parametric bootstrap of ``n_boot`` records through the team synthesizer
         (:func:`bootstrap_intervals`; weighted method, no Gauss-Markov terms).
+    lines : mapping channel -> sequence, optional
+        Spectral lines of each channel (objects with ``frequency_hz`` [Hz] and ``amplitude``
+        [SI rate unit, peak], e.g. :class:`inertia_cli.noise.lines.SpectralLine` from the PSD
+        line detector). The Allan fit models each by a sinusoid AVAR column with a free
+        amplitude (reported in ``fit["lines"]``); the read-offs ignore them.
 
     Returns
     -------
@@ -145,6 +155,8 @@ def fit_noise_model(
     if table_notes and source is None:
         source = recording_or_allan.path
     for d in data:
+        if lines and lines.get(d.name):
+            d = dataclasses.replace(d, lines=tuple(lines[d.name]))
         extra: dict[str, Any] = {}
         if method == "weighted":
             fit: ChannelFit = allan_gls.estimate(d, terms=terms, gauss_markov=gauss_markov, correlated=correlated)
@@ -161,7 +173,7 @@ def fit_noise_model(
             fit = readoffs.estimate(d, terms=terms)
         notes = list(fit.notes)
         if d.name in thinned:
-            notes.append(f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, at most two per octave "
+            notes.append(f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, one per octave "
                          "(denser points are nearly collinear and add no information to the fit)")
         notes += table_notes
         if table_notes or d.name in thinned:
@@ -236,7 +248,7 @@ def _channel_data(
                 if al.estimator != "oadev":
                     raise UsageError(f"the weighted fit needs the overlapping Allan deviation (oadev), got {al.estimator}")
                 m_all = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
-                sel = _two_per_octave(m_all)
+                sel = _one_per_octave(m_all)
                 m = m_all[sel]
                 data.append(ChannelData(name=name, kind=channel_kind(name), sample_rate_hz=fs, n_samples=n,
                                         tau_s=m / fs, avar=np.asarray(ch.dev)[sel] ** 2, m=m))
@@ -255,7 +267,7 @@ def _channel_data(
             raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the Allan table")
         for name in names:
             tc = tab.channels[name]
-            sel = _two_per_octave(tc.m) if method == "weighted" else np.arange(tc.m.size)
+            sel = _one_per_octave(tc.m) if method == "weighted" else np.arange(tc.m.size)
             m = tc.m[sel]
             data.append(ChannelData(name=name, kind=channel_kind(name), sample_rate_hz=fs, n_samples=tc.n_samples,
                                     tau_s=m / fs, avar=tc.adev[sel] ** 2, m=m))
@@ -322,10 +334,11 @@ def fit_recording(
     ci: str = "covariance",
     n_boot: int = 100,
     rng: np.random.Generator | None = None,
+    lines: Mapping[str, Sequence[Any]] | None = None,
 ) -> FitRun:
     """:func:`fit_noise_model` of a recording; with ``diagnostics`` also ADEV CIs and PSD."""
     model = fit_noise_model(recording, method=method, gauss_markov=gauss_markov, terms=terms,
-                            channels=channels, source=source, ci=ci, n_boot=n_boot, rng=rng)
+                            channels=channels, source=source, ci=ci, n_boot=n_boot, rng=rng, lines=lines)
     if not diagnostics:
         return FitRun(model)
     from ..allan import compute_allan
