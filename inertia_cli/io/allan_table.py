@@ -229,6 +229,7 @@ def _read_long(p: Path, names: list[str], header: list[tuple[str, str | None]], 
     is_avar = value_col == "avar"
     avar_pkg = "scale_index" in col and "type" in col
     reverse = {v: k for k, v in mapping.items()}
+    ignored: set[str] = set()
     data: dict[str, dict[str, list[Any]]] = {}
     for row_no, r in body:
         if len(r) < len(names):
@@ -236,10 +237,12 @@ def _read_long(p: Path, names: list[str], header: list[tuple[str, str | None]], 
         raw = r[col["channel"]].strip()
         ch = reverse.get(raw, raw)
         if ch not in ALL_CHANNELS:
+            if mapping:  # as for recordings: what --columns does not name is ignored
+                ignored.add(raw)
+                continue
             raise InputDataError(
-                f"{p}, row {row_no}, column 'channel': {raw!r} is not a channel; name it with --columns, e.g. "
-                f"--columns gyro_x={raw!r}" if mapping == {} else
-                f"{p}, row {row_no}, column 'channel': {raw!r} is not mapped by --columns"
+                f"{p}, row {row_no}, column 'channel': {raw!r} is not a channel name; map it with --columns, "
+                f"e.g. --columns gyro_x={raw!r}"
             )
         d = data.setdefault(ch, {"tau": [], "v": [], "rows": [], "n": [], "nt": [], "unit": None})
         d["tau"].append(_number(r[col["tau_s"]], f"{p}, row {row_no}, column 'tau_s'"))
@@ -251,8 +254,11 @@ def _read_long(p: Path, names: list[str], header: list[tuple[str, str | None]], 
             d["nt"].append(_number(r[col["n_terms"]], f"{p}, row {row_no}, column 'n_terms'"))
             d["unit"] = r[col["unit"]].strip()
     if not data:
-        raise InputDataError(f"{p}: the Allan table has no data rows")
+        raise InputDataError(f"{p}: no rows of the channels --columns names ({', '.join(mapping.values())})"
+                             if mapping else f"{p}: the Allan table has no data rows")
     notes: list[str] = []
+    if ignored:
+        notes.append(f"table channels not named by --columns, ignored: {', '.join(sorted(ignored))}")
     fs = rate_hz
     if fs is None and inertia_csv:
         d0 = next(iter(data.values()))
