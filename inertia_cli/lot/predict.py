@@ -277,6 +277,10 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     if unseen not in ("bound", "zero"):
         raise UsageError(f"unseen must be 'bound' or 'zero', got {unseen!r}")
     full, notes = complete_model(model, fallback=fallback)
+    poor = [n for n, c in model.channels.items() if getattr(c, "verdict", None) == "poor"]
+    if poor:
+        notes.insert(0, f"the noise model is a POOR fit of the measured Allan deviation on {', '.join(poor)} "
+                        "(model.json channels.<ch>.adequacy gives why): the prediction inherits that misfit")
     if unseen == "zero":
         full, more = drop_unseen(full)
         notes += more

@@ -208,10 +208,20 @@ def _quality_checks(rec: Any, spec: QualificationSpec) -> list[CheckResult]:
 
 
 def _fit_quality_checks(model_dict: dict[str, Any], spec: QualificationSpec) -> list[CheckResult]:
+    out = []
+    if spec.quality.require_adequate_fit:
+        for ch, cn in model_dict.get("channels", {}).items():
+            a = cn.get("adequacy") or {}
+            cid = f"quality.{ch}.adequacy"
+            if a.get("verdict") == "adequate":
+                out.append(CheckResult(cid, "pass", f"{ch}: the noise model is adequate"))
+            elif a.get("verdict") == "poor":
+                out.append(CheckResult(cid, "fail", f"{ch}: the noise model is a poor fit: {a.get('reason')}"))
+            else:
+                out.append(CheckResult(cid, "error", f"{ch}: the fit reports no adequacy verdict"))
     lim = spec.quality.max_reduced_chi2
     if lim is None:
-        return []
-    out = []
+        return out
     for ch, cn in model_dict.get("channels", {}).items():
         chi2 = (cn.get("fit") or {}).get("reduced_chi2")
         cid = f"quality.{ch}.reduced_chi2"

@@ -70,7 +70,8 @@ _COEF_KEY = re.compile(r"^([QNBKR])_max_([a-z0-9_]+)$")
 _ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(median_s|p95_s|std_deg|mean_abs_deg|censored_fraction)_max$")
 
 _TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit")
-_QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required_channels", "max_reduced_chi2")
+_QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required_channels", "max_reduced_chi2",
+                 "require_adequate_fit")
 _ALIGNMENT_KEYS = ("runs", "draws", "scenario", "unseen") + ALIGNERS
 _LOT_KEYS = ("outlier_threshold",)
 _FIT_KEYS = ("method",)
@@ -131,6 +132,7 @@ class QualitySpec:
     min_sample_rate_hz: float | None = None
     required_channels: tuple[str, ...] = ()
     max_reduced_chi2: float | None = None
+    require_adequate_fit: bool = False
 
 
 @dataclass(frozen=True)
@@ -184,6 +186,7 @@ class QualificationSpec:
                 "min_sample_rate_hz": self.quality.min_sample_rate_hz,
                 "required_channels": list(self.quality.required_channels),
                 "max_reduced_chi2": self.quality.max_reduced_chi2,
+                "require_adequate_fit": self.quality.require_adequate_fit,
             },
             "alignment": {
                 "runs": self.alignment_runs,
@@ -334,6 +337,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
             max_reduced_chi2=(
                 _number(q["max_reduced_chi2"], "quality.max_reduced_chi2", src) if "max_reduced_chi2" in q else None
             ),
+            require_adequate_fit=_bool(q.get("require_adequate_fit", False), "quality.require_adequate_fit", src),
         )
 
     align_limits: list[AlignmentLimit] = []
