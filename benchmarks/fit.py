@@ -44,7 +44,13 @@ def main() -> None:
     model = _model()
     rec = synthesize_recording(model, args.hours * 3600, args.rate, rng=np.random.default_rng(1), noise_only=True)
     n = rec.n_samples
-    fit_noise_model(rec, channels=["gyro_x"])  # warm-up: numba compile/cache load, EDF cache
+    import warnings
+
+    warnings.simplefilter("ignore")  # adequacy warnings are not timed output
+    t0 = time.perf_counter()
+    fit_noise_model(rec)  # first call in this process: numba cache load, EDF tables, spectral grids
+    cold = time.perf_counter() - t0
+    print(f"fit, first call in a fresh process (caches cold), 6 channels, Allan included: {cold:.2f} s")
     times = []
     for _ in range(args.repeat):
         t0 = time.perf_counter()

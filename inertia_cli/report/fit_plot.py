@@ -1,8 +1,10 @@
 """Plot of a noise-model fit (``inertia fit --plot fit.png``): render only, no fitting.
 
 Per channel, left: measured overlapping Allan deviation with its 68 % CI bars (EDF from the
-fitted model's dominant noise), the fitted total (detected terms only) and each term's curve
-(upper-bound terms dotted, at their bound). Right: the measured two-sided PSD (Welch, :func:`inertia_cli.noise.psd.welch_psd`, computed by
+fitted model's dominant noise), the fitted total (detected terms only), each term's curve
+(upper-bound terms dotted, at their bound), the fit with its nuisance terms (sensor filter,
+spectral lines) where it has them, taus left out (dotted vertical lines) and the adequacy
+verdict in the title. Right: the measured two-sided PSD (Welch, :func:`inertia_cli.noise.psd.welch_psd`, computed by
 ``fit_recording``) against the PSD the fitted
 model (detected terms) implies (docs/conventions.md). Values in SI, as in the JSON.
 Written with matplotlib's Agg backend through :func:`inertia_cli.io.output.atomic_output`.
@@ -69,11 +71,20 @@ def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> 
                       label=f"{term}{' (95 % bound)' if t.status == 'upper-bound' else ''}")
         for k, _ in enumerate(ch.gauss_markov, start=1):
             ax.loglog(grid, np.sqrt(comps[f"GM{k}"]), "--", color="tab:brown", lw=1, label=f"GM{k}")
+        fit = full.fit or {}
+        if fit.get("avar_model") and (fit.get("short_tau_filter") or fit.get("lines")):
+            ax.loglog(fit["taus_used"], np.sqrt(np.asarray(fit["avar_model"], dtype=float)), "x--", color="tab:gray",
+                      lw=1, ms=4, label="fit with filter/line terms")
+        for ex in fit.get("taus_excluded", []):
+            ax.axvline(ex["tau_s"], color="0.7", lw=0.8, ls=":")
         ax.set_ylim(dev.min() / 5, dev.max() * 5)
         ax.set_xlabel("tau [s]")
         ax.set_ylabel(f"Allan deviation [{al.unit}]")
         chi2 = (ch.fit or {}).get("reduced_chi2")
-        ax.set_title(f"{name}" + (f"  (reduced chi^2 {chi2:.2f})" if isinstance(chi2, float) else ""))
+        verdict = (full.adequacy or {}).get("verdict")
+        ax.set_title(f"{name}" + (f": model {verdict.upper()}" if verdict else "")
+                     + (f"  (reduced chi^2 {chi2:.3g})" if isinstance(chi2, float) else ""),
+                     color="tab:red" if verdict == "poor" else "black")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best")
 

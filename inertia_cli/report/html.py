@@ -144,9 +144,18 @@ def _coefficient_table(model: Mapping[str, Any] | None) -> str:
                          _e(t.get("status")), _e(t.get("message") or "")])
             classes.append("marginal" if t.get("status") == "upper-bound" else "")
     head = ["channel", "term", "value (SI)", "68 % CI (SI)", "SI unit", "value", "68 % CI", "unit", "status", "note"]
-    fit_rows = [[_e(n), _num((c.get("fit") or {}).get("reduced_chi2"))] for n, c in model["channels"].items()]
+    fit_rows, fit_classes = [], []
+    for n, c in model["channels"].items():
+        a = c.get("adequacy") or {}
+        r = a.get("ratio") or {}
+        fit_rows.append([_e(n), f'<span class="status">{_e(a.get("verdict") or "-")}</span>',
+                         _num(r.get("median")), _num(r.get("worst")), _num(a.get("share_in_ci95")),
+                         _num((c.get("fit") or {}).get("reduced_chi2")), _num(a.get("delta_avar")),
+                         _e(a.get("reason") or "")])
+        fit_classes.append("fail" if a.get("verdict") == "poor" else "")
     return (_table(head, rows, classes)
-            + _table(["channel", "reduced chi-square"], fit_rows))
+            + _table(["channel", "model adequacy", "model/measured ADEV median", "worst", "share of taus in 95 % CI",
+                      "reduced chi-square", "discrepancy floor (AVAR)", "reason"], fit_rows, fit_classes))
 
 
 def _checks_table(checks: Sequence[Mapping[str, Any]]) -> str:
