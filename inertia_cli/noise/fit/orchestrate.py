@@ -180,8 +180,8 @@ def fit_noise_model(
             extra["notes"] = notes
         if d.name in means:
             extra["mean"] = means[d.name]
-        if d.excluded:
-            extra["taus_excluded"] = [dict(e) for e in d.excluded]
+        if d.excluded:  # taus the orchestration left out, before the estimator's own
+            extra["taus_excluded"] = [dict(e) for e in d.excluded] + fit.fit_info().get("taus_excluded", [])
         channel = fit.to_channel(d.kind, extra)
         adequacy = assess(fit, channel, d)
         if adequacy["verdict"] == "poor":
