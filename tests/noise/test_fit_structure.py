@@ -54,7 +54,8 @@ def test_a_given_line_is_modelled_and_an_unmodelled_one_is_flagged() -> None:
     100 Hz, 2^21 samples. With the line given (as the PSD detector reports it), N is within
     1 % and B within 3 of its own standard errors of the truth and the amplitude within 3 %
     (note: N 1.000 +- 0.001, B 1.006 +- 0.049, Omega0 exact). Without it the plain 5-term fit
-    is poor and says so, and its N is biased (note: +27 % without a filter term)."""
+    is poor and says so, and its N is biased (note: +27 % without a filter term). By default
+    the PSD line detector (noise.lines) finds the tone and the fit is adequate."""
     from inertia_cli.model import Recording
 
     y, fs, N, B, A, f0 = _tone_record(3)
@@ -68,7 +69,7 @@ def test_a_given_line_is_modelled_and_an_unmodelled_one_is_flagged() -> None:
     assert f.lines[0]["amplitude"] == pytest.approx(A, rel=0.03) and f.lines[0]["detected"]
     rec = Recording(np.arange(n) / fs, {"gyro_x": y}, fs)
     with pytest.warns(Warning, match="poor fit"):
-        plain = fit_noise_model(rec)
+        plain = fit_noise_model(rec, line_alpha=None, cross_check=False)  # no line search
     ch = plain.channels["gyro_x"]
     assert ch.adequacy["verdict"] == "poor" and ch.adequacy["reason"]
     assert abs(ch.value("N") / N - 1) > 0.03
@@ -77,6 +78,14 @@ def test_a_given_line_is_modelled_and_an_unmodelled_one_is_flagged() -> None:
         good = fit_noise_model(rec, lines={"gyro_x": [SimpleNamespace(frequency_hz=f0, amplitude=A)]})
     assert good.channels["gyro_x"].adequacy["verdict"] == "adequate"
     assert good.channels["gyro_x"].fit["lines"][0]["amplitude"] == pytest.approx(A, rel=0.03)
+    # by default the PSD line detector finds the tone and hands it to the Allan fit
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        auto = fit_noise_model(rec).channels["gyro_x"]
+    assert auto.adequacy["verdict"] == "adequate", auto.adequacy["reason"]
+    (ln,) = auto.fit["lines"]
+    assert ln["frequency_hz"] == pytest.approx(f0, rel=0.01) and ln["amplitude"] == pytest.approx(A, rel=0.05)
+    assert auto.value("N") == pytest.approx(N, rel=0.01)
 
 
 def test_low_pass_filter_is_a_nuisance_term_and_n_stays_unbiased() -> None:
