@@ -44,14 +44,29 @@ def main() -> None:
     model = _model()
     rec = synthesize_recording(model, args.hours * 3600, args.rate, rng=np.random.default_rng(1), noise_only=True)
     n = rec.n_samples
-    fit_noise_model(rec, channels=["gyro_x"])  # warm-up: numba compile/cache load, EDF cache
-    times = []
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        fitted = fit_noise_model(rec)
-        times.append(time.perf_counter() - t0)
-    print(f"fit, 6 channels x {n} samples ({args.hours:g} h at {args.rate:g} Hz), Allan included: "
-          f"best {min(times):.2f} s, median {np.median(times):.2f} s (target < 5 s)")
+    import warnings
+
+    warnings.simplefilter("ignore")  # adequacy warnings are not timed output
+    import inspect
+
+    # the PSD pass (line search, cross-check; issue 10) is on by default where it exists
+    if "cross_check" in inspect.signature(fit_noise_model).parameters:
+        variants = {"Allan fit only (no line search, no PSD cross-check)": {"line_alpha": None, "cross_check": False},
+                    "default fit (with the PSD line search and cross-check)": {}}
+    else:
+        variants = {"Allan fit": {}}
+    first = next(iter(variants.values()))
+    t0 = time.perf_counter()
+    fit_noise_model(rec, **first)  # first call in this process: numba cache load, EDF tables, spectral grids
+    print(f"{next(iter(variants))}, first call in a fresh process (caches cold): {time.perf_counter() - t0:.2f} s")
+    for label, kw in variants.items():
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            fitted = fit_noise_model(rec, **kw)
+            times.append(time.perf_counter() - t0)
+        print(f"{label}, 6 channels x {n} samples ({args.hours:g} h at {args.rate:g} Hz), Allan included: "
+              f"best {min(times):.2f} s, median {np.median(times):.2f} s (target < 5 s)")
     ch = fitted.channels["gyro_x"]
     print("  gyro_x:", {k: (f"{ch.terms[k].value:.3g}", ch.terms[k].status) for k in "NBK"},
           "truth:", {k: f"{model.channels['gyro_x'].value(k):.3g}" for k in "NBK"})

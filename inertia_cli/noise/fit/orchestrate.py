@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,14 +34,18 @@ __all__ = ["METHODS", "CI_METHODS", "check_fit_options", "fit_noise_model", "Fit
 METHODS: tuple[str, ...] = ("weighted", "ieee-points", "psd")
 
 
-def _two_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
-    """Indices of the averaging factors nearest (in log) to 2^(k/2), k = 0, 1, 2, ... (each
-    used once): at most two points per octave (research note s. 2.2: denser grids add no
-    information and make the covariance near-singular)."""
+def _one_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
+    """Indices of the averaging factors nearest (in log) to 1, 2, 4, ... (each used once).
+
+    Denser grids add almost no information (research note s. 2.2: the participation ratio of
+    the correlation matrix barely grows) and, when the model cannot follow the curve's shape,
+    let the strongly correlated points shift the fitted level off the data (checked on the
+    imu_utils curves: the fitted model's worst ratio to the curve up to T/30 is 1.16-1.33 from
+    octave points against 1.24-1.73 from half-octave points)."""
     m = np.asarray(m)
     if m.size == 0:
         return np.arange(0)
-    logm = 2.0 * np.log2(m.astype(np.float64))
+    logm = np.log2(m.astype(np.float64))
     picks: list[int] = []
     for k in range(int(math.floor(logm.max())) + 1):
         i = int(np.argmin(np.abs(logm - k)))
@@ -112,6 +116,7 @@ def fit_noise_model(
     source: str | None = None,
     ci: str = "covariance",
     n_boot: int = 100,
+    lines: Mapping[str, Sequence[Any]] | None = None,
     line_alpha: float | None = LINE_ALPHA,
     cross_check: bool = True,
 ) -> NoiseModel:
@@ -119,10 +124,12 @@ def fit_noise_model(
 
     Parameters
     ----------
-    recording_or_allan : Recording or AllanResult
-        A static recording (rate in SI units), or an overlapping Allan result
-        (``estimator="oadev"``) computed from one. From a recording, the weighted fit uses the
-        octave grid and the ieee-points read-offs a 10-per-decade grid.
+    recording_or_allan : Recording, AllanResult or AllanTable
+        A static recording (rate in SI units), an overlapping Allan result
+        (``estimator="oadev"``) computed from one, or an Allan table read by
+        :func:`inertia_cli.io.allan_table.read_allan_table` (published curves). From a
+        recording, the weighted fit uses the octave grid and the ieee-points read-offs a
+        10-per-decade grid; denser Allan grids are thinned to one tau per octave.
     method : {"weighted", "ieee-points", "psd"}
         ``weighted``: the EDF-weighted, correlated, non-negative, iterated least-squares fit
         (module docstring). ``ieee-points``: the classic single-point read-offs. ``psd``: the
@@ -144,6 +151,12 @@ def fit_noise_model(
         68 % intervals of the fitted terms from the GLS covariance (default) or from a
         parametric bootstrap of ``n_boot`` records through the team synthesizer
         (:func:`bootstrap_intervals`; weighted method, no Gauss-Markov terms).
+    lines : mapping channel -> sequence, optional
+        Spectral lines of each channel (objects with ``frequency_hz`` [Hz] and ``amplitude``
+        [SI rate unit, peak], e.g. :class:`inertia_cli.noise.lines.SpectralLine` from the PSD
+        line detector). The Allan fit models each by a sinusoid AVAR column with a free
+        amplitude (reported in ``fit["lines"]``); the read-offs ignore them. Lines given here replace
+        the detector's for that channel.
     line_alpha : float or None
         From a recording: family-wise false-alarm probability of the spectral line detector
         (:mod:`~inertia_cli.noise.lines`); the lines are reported as ``ChannelNoise.lines``,
@@ -175,10 +188,15 @@ def fit_noise_model(
         raise UsageError("--method psd needs the recording (the rate samples), not an Allan result")
     if source is None and isinstance(recording_or_allan, Recording) and recording_or_allan.meta is not None:
         source = recording_or_allan.meta.source
+    table_notes = _table_notes(recording_or_allan)
+    if table_notes and source is None:
+        source = recording_or_allan.path
     for d in data:
+        if lines and lines.get(d.name):
+            d = dataclasses.replace(d, lines=tuple(lines[d.name]))
         extra: dict[str, Any] = {}
         psd_result = psd_fit.estimate(d, terms=terms, spectrum=spectra[d.name]) if d.name in spectra else None
-        if psd_result is not None and method == "weighted":
+        if psd_result is not None and method == "weighted" and not (lines and lines.get(d.name)):
             # the lines whose Allan-variance bump is material go to the Allan fit as sinusoid columns
             d = dataclasses.replace(d, lines=psd_fit.material_lines(psd_result))
         if method == "psd":
@@ -194,19 +212,21 @@ def fit_noise_model(
                 new_ci.update(intervals)
                 fit = dataclasses.replace(fit, ci68=new_ci)
                 extra.update({"ci_method": "bootstrap", "n_boot": n_boot})
-            if d.name in thinned:
-                extra["notes"] = list(fit.notes) + [
-                    f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, at most two per octave "
-                    "(denser points are nearly collinear and add no information to the fit)"
-                ]
         else:
             fit = readoffs.estimate(d, terms=terms)
+        notes = list(fit.notes)
+        if d.name in thinned:
+            notes.append(f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, one per octave "
+                         "(denser points are nearly collinear and add no information to the fit)")
+        notes += table_notes
+        if table_notes or d.name in thinned:
+            extra["notes"] = notes
         if d.name in means:
             extra["mean"] = means[d.name]
         if d.name in spectra and line_alpha is not None:
             extra["line_alpha"] = line_alpha
-        if d.excluded:
-            extra["taus_excluded"] = [dict(e) for e in d.excluded]
+        if d.excluded:  # taus the orchestration left out, before the estimator's own
+            extra["taus_excluded"] = [dict(e) for e in d.excluded] + fit.fit_info().get("taus_excluded", [])
         channel = fit.to_channel(d.kind, extra)
         adequacy = assess(fit, channel, d)
         if adequacy["verdict"] == "poor":
@@ -282,7 +302,7 @@ def _channel_data(
                 if al.estimator != "oadev":
                     raise UsageError(f"the weighted fit needs the overlapping Allan deviation (oadev), got {al.estimator}")
                 m_all = np.rint(np.asarray(ch.tau_s) * fs).astype(np.int64)
-                sel = _two_per_octave(m_all)
+                sel = _one_per_octave(m_all)
                 m = m_all[sel]
                 data.append(ChannelData(name=name, kind=channel_kind(name), sample_rate_hz=fs, n_samples=n,
                                         tau_s=m / fs, avar=np.asarray(ch.dev)[sel] ** 2, m=m))
@@ -291,9 +311,42 @@ def _channel_data(
             else:
                 data.append(_allan_channel_data(name, ch, fs, n))
         return data, means, thinned, fs, n / fs
+    from ...io.allan_table import AllanTable
+
+    if isinstance(recording_or_allan, AllanTable):
+        tab = recording_or_allan
+        fs = tab.sample_rate_hz
+        names = [c for c in tab.channels if channels is None or c in channels]
+        if channels is not None and set(channels) - set(names):
+            raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the Allan table")
+        for name in names:
+            tc = tab.channels[name]
+            sel = _one_per_octave(tc.m) if method == "weighted" else np.arange(tc.m.size)
+            m = tc.m[sel]
+            data.append(ChannelData(name=name, kind=channel_kind(name), sample_rate_hz=fs, n_samples=tc.n_samples,
+                                    tau_s=m / fs, avar=tc.adev[sel] ** 2, m=m))
+            if m.size < tc.m.size:
+                thinned[name] = int(tc.m.size)
+        return data, means, thinned, fs, tab.n_samples / fs
     raise UsageError(
-        f"fit_noise_model: expected a Recording or an AllanResult, got {type(recording_or_allan).__name__}"
+        "fit_noise_model: expected a Recording, an AllanResult or an AllanTable, got "
+        f"{type(recording_or_allan).__name__}"
     )
+
+
+def _table_notes(src: Any) -> list[str]:
+    """Notes for a fit from an Allan table: its corrections, and that the intervals rest on
+    the record length given (the table does not hold the data's scatter)."""
+    from ...io.allan_table import AllanTable
+
+    if not isinstance(src, AllanTable):
+        return []
+    ns = sorted({ch.n_samples for ch in src.channels.values()})
+    return list(src.notes) + [
+        f"fitted from an Allan table ({src.form}): the covariance of the points is model-based and the "
+        f"intervals are conditional on the record length n = {', '.join(str(n) for n in ns)} samples at "
+        f"{src.sample_rate_hz:g} Hz"
+    ]
 
 
 def _allan_channel_data(name: str, ch: Any, fs: float, n: int, samples: Any = None) -> ChannelData:
@@ -335,10 +388,11 @@ def fit_recording(
     ci: str = "covariance",
     n_boot: int = 100,
     rng: np.random.Generator | None = None,
+    lines: Mapping[str, Sequence[Any]] | None = None,
 ) -> FitRun:
     """:func:`fit_noise_model` of a recording; with ``diagnostics`` also ADEV CIs and PSD."""
     model = fit_noise_model(recording, method=method, gauss_markov=gauss_markov, terms=terms,
-                            channels=channels, source=source, ci=ci, n_boot=n_boot, rng=rng)
+                            channels=channels, source=source, ci=ci, n_boot=n_boot, rng=rng, lines=lines)
     if not diagnostics:
         return FitRun(model)
     from ..allan import compute_allan
