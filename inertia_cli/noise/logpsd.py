@@ -293,40 +293,44 @@ def _cascade_gain(level: int) -> NDArray[np.float64]:
 
 
 class _Decimator:
-    """Stream filter-and-decimate by 2 of rows (C, n): polyphase ``lfilter`` with carried state.
+    """Stream filter-and-decimate by 2 of rows (C, n): y_m = sum_k h_k x_{T-1+2m-k}.
 
-    y_m = sum_k h_k x_{2m-k}; the first (taps - 1)/2 outputs (zero history) are dropped.
+    Outputs start once T samples have arrived (no zero-padded history), so output m is the
+    filtered stream centred on input sample (T-1)/2 + 2m. Half-band polyphase form: the
+    nonzero taps are the even ones and the centre (T = 23: h_11), so
+    y_m = sum_i h_{2i} x_{22+2m-2i} + h_11 x_{11+2m}: one 12-tap convolution of the even
+    samples and one scaled copy of the odd ones.
     """
 
     def __init__(self) -> None:
         h = decimation_filter()
+        T = h.size
         self._he = np.array(h[0::2])
-        self._ho = np.concatenate([[0.0], h[1::2]])
-        self._ze: NDArray[np.float64] | None = None
-        self._zo: NDArray[np.float64] | None = None
-        self._odd: NDArray[np.float64] | None = None  # an unpaired last sample
-        self._skip = (DECIMATION_TAPS - 1) // 2
+        self._he_rev = np.ascontiguousarray(self._he[::-1])
+        self._hc = float(h[T // 2])
+        self._T = T
+        self._buf: NDArray[np.float64] | None = None
+        self._start = 0  # absolute index of self._buf[:, 0] (kept even)
+        self._next = T - 1  # absolute index of the newest sample of the next output (even)
 
     def __call__(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        from scipy.signal import lfilter
-
-        if self._odd is not None and self._odd.shape[1]:
-            x = np.concatenate([self._odd, x], axis=1)
-        n2 = x.shape[1] // 2
-        self._odd = x[:, 2 * n2:].copy()
-        if n2 == 0:
-            return x[:, :0]
-        xe, xo = x[:, 0:2 * n2:2], x[:, 1:2 * n2:2]
-        if self._ze is None:
-            self._ze = np.zeros((x.shape[0], self._he.size - 1))
-            self._zo = np.zeros((x.shape[0], self._ho.size - 1))
-        ye, self._ze = lfilter(self._he, 1.0, xe, axis=1, zi=self._ze)
-        yo, self._zo = lfilter(self._ho, 1.0, xo, axis=1, zi=self._zo)
-        y = ye + yo
-        if self._skip:
-            drop = min(self._skip, y.shape[1])
-            self._skip -= drop
-            y = y[:, drop:]
+        buf = x if self._buf is None or self._buf.shape[1] == 0 else np.concatenate([self._buf, x], axis=1)
+        E, O = buf[:, 0::2], buf[:, 1::2]
+        j0 = (self._next - self._start) // 2  # even-sample index of the next output's newest sample
+        ne = self._he.size
+        n_out = max(0, E.shape[1] - j0)
+        y = np.empty((buf.shape[0], 0))
+        if n_out:
+            half = (self._T // 2 + 1) // 2  # the centre tap's odd sample lies half samples back
+            # the 12-tap convolution as a matrix-vector product over sliding windows (BLAS;
+            # twice as fast as np.convolve row by row)
+            win = np.lib.stride_tricks.sliding_window_view(E[:, j0 - ne + 1:j0 + n_out], ne, axis=1)
+            y = win @ self._he_rev
+            y += self._hc * O[:, j0 - half:j0 - half + n_out]
+            self._next += 2 * n_out
+        drop = max(0, self._next - (self._T - 1) - self._start)
+        self._buf = buf[:, drop:].copy()
+        self._start += drop
         return y
 
 

@@ -76,6 +76,21 @@ def test_white_noise_closed_form_and_two_sided_convention() -> None:
             np.testing.assert_allclose(e[32:64], 1.0, atol=1e-3)
 
 
+def test_streamed_decimation_is_the_filtered_stream(rng) -> None:
+    """The polyphase half-band decimator, fed in chunks of any size, equals
+    convolve(x, h, 'valid')[::2] (the filter is symmetric, 23 taps, unit DC gain)."""
+    from inertia_cli.noise.logpsd import _Decimator, decimation_filter
+
+    h = decimation_filter()
+    assert h.size == 23 and h.sum() == pytest.approx(1.0) and np.allclose(h, h[::-1])
+    x = rng.normal(size=(2, 10_001))
+    ref = np.stack([np.convolve(r, h, mode="valid")[::2] for r in x])
+    for step in (1, 2, 23, 777, 10_001):
+        d = _Decimator()
+        out = np.concatenate([d(x[:, a:a + step]) for a in range(0, x.shape[1], step)], axis=1)
+        np.testing.assert_allclose(out, ref, atol=1e-14)
+
+
 def test_decimation_filter_protects_the_next_level() -> None:
     """A line at 0.45 fs (above the band level 1 uses, in the range that would alias into it)
     does not reach level 1: its ordinates stay at the white level."""
