@@ -48,8 +48,9 @@ def six_hours():
 def test_psd_fit_recovers_n_b_k_of_six_hours(six_hours) -> None:
     """Issue 10 acceptance: median ratio to truth over the six axes within 5 % (N), 25 % (B),
     35 % (K). Measured spread of one channel's ratio (60 channels, docs/psd-fit.md): sd
-    0.0005 (N), 0.052 (B), 0.26 (K); the median of six has about 1.25 sd / sqrt(6): 0.0003,
-    0.027, 0.13, so the issue's thresholds are 150, 9 and 2.6 of those (the seed is fixed)."""
+    0.0007 (N), 0.045 (B), 0.18 (K); the median of six has about 1.25 sd / sqrt(6): 0.0004,
+    0.023, 0.09, so the issue's thresholds are > 100, 11 and 3.8 of those (the seed is
+    fixed). Upper-bound terms enter with their bound (K is fitted on 2 of the 6 axes here)."""
     _, _, psd = six_hours
     for term, tol in (("N", 0.05), ("B", 0.25), ("K", 0.35)):
         ratios = [ch.terms[term].value / TRUTH[ch.kind][term] for ch in psd.channels.values()]

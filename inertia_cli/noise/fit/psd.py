@@ -21,7 +21,10 @@ chi-bar^2 law of a parameter on its boundary), it is dropped. Kept terms are ``f
 the profile-likelihood 68 % interval (Delta chi^2 = phi); dropped terms are ``upper-bound``,
 value the 95 % profile bound (Delta chi^2 = 2.71 phi) and ci68 = [0, the Delta = phi bound].
 
-Low-pass roll-off: a sum of non-negative power laws cannot fall below its white level towards
+Low-pass filter: the quantization column is signed (:func:`fit_binned_psd`): a PSD falling
+towards Nyquist like a short (MA(1)-like) output filter is a ``filter`` nuisance, never Q.
+
+Steeper roll-off: a sum of non-negative power laws cannot fall below its white level towards
 Nyquist. While the top octave of the band lies significantly (z < -3) and materially (> 2 % in
 PSD) below the model fitted to the band under it, it is left out (at most the three octaves
 above fs/16), so a sensor's anti-alias filter neither biases N nor hides or fakes Q.
