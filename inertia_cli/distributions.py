@@ -15,7 +15,11 @@ import math
 from functools import lru_cache
 from statistics import NormalDist
 
-__all__ = ["normal_isf", "t_sf", "t_isf", "f_sf", "betainc"]
+__all__ = ["MAD_TO_SIGMA", "normal_isf", "t_sf", "t_isf", "f_sf", "betainc"]
+
+#: 1 / Phi^-1(3/4): scales a median absolute deviation to the standard deviation of normal data
+#: (the lot statistics and the health screen's noise scale).
+MAD_TO_SIGMA: float = 1.482602218505602
 
 _STD_NORMAL = NormalDist()
 _EPS = 1e-15

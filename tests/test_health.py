@@ -213,7 +213,7 @@ def test_result_does_not_depend_on_the_chunks() -> None:
 def test_block_merging_keeps_memory_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
     import inertia_cli.health as health
 
-    monkeypatch.setattr(health, "MAX_BLOCKS", 256)  # 2812 blocks of 256 samples -> merged 4 times
+    monkeypatch.setattr(health.blocks, "MAX_BLOCKS", 256)  # 2812 blocks of 256 samples -> merged 4 times
     x = _white_rw(10)
     x[N_2H // 3:] += 0.3 * SIGMA
     h = _screen(x)

@@ -15,10 +15,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAD_TO_SIGMA", "robust_summary", "lot_statistics"]
+from ..distributions import MAD_TO_SIGMA
 
-#: 1 / Phi^-1(3/4): scales the MAD to the standard deviation of a normal distribution.
-MAD_TO_SIGMA: float = 1.482602218505602
+__all__ = ["MAD_TO_SIGMA", "robust_summary", "lot_statistics"]
 
 
 def robust_summary(values: Mapping[str, float], threshold: float = 3.5) -> dict[str, Any]:
