@@ -342,7 +342,7 @@ def _triple(text: Optional[str], what: str) -> Optional[tuple[float, float, floa
 @app.command("align")
 def align_cmd(
     scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Scenario file (TOML, keys in docs/alignment.md).")] = None,
-    aligner: Annotated[Optional[str], typer.Option("--aligner", help="two-stage | optimization | both.")] = None,
+    aligner: Annotated[Optional[str], typer.Option("--aligner", help="two-stage | optimization | kalman | both (the paper's two) | all (the paper's two and kalman).")] = None,
     optimizer: Annotated[Optional[str], typer.Option("--optimizer", help="sd | fr | pr | hs | dfp | bfgs.")] = None,
     priority: Annotated[Optional[str], typer.Option("--priority", help="speed | accuracy | balance.")] = None,
     noise_model: Annotated[Optional[Path], typer.Option("--noise-model", help="NoiseModel JSON driving the sensor noise.")] = None,
@@ -363,7 +363,7 @@ def align_cmd(
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> int:
-    """Simulate platform-INS initial alignment (two-stage and optimization aligners) on a static pad."""
+    """Simulate platform-INS initial alignment on a static pad: verdicts, times, errors against the tube and the bound."""
     from .api import align
     from .ins.scenario import check_cli_values
     from .io.output import atomic_write_text, check_plot_path, check_writable

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["skew", "exp_so3", "dcm_from_angles", "angles_from_dcm", "rot_x", "rot_y"]
+__all__ = ["skew", "exp_so3", "log_so3", "dcm_from_angles", "angles_from_dcm", "rot_x", "rot_y"]
 
 Array = NDArray[np.float64]
 
@@ -59,6 +59,23 @@ def exp_so3(rotvec_rad: Array) -> Array:
     out[..., 2, 1] = cyz + sx
     out[..., 2, 2] = 1.0 - c * (xx + yy)
     return out
+
+
+def log_so3(r: Array) -> Array:
+    """Rotation vector of rotation matrices (inverse of :func:`exp_so3` for angles < pi),
+    shape (..., 3, 3) -> (..., 3).
+
+    ``theta = arccos((tr R - 1) / 2)``, ``v = theta / (2 sin theta) (R32 - R23, R13 - R31, R21 - R12)``
+    (the series 1/2 + theta^2/12 of theta / (2 sin theta) below 1e-4 rad).
+    """
+    r = np.asarray(r, dtype=float)
+    w = np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], -1)
+    cos_t = np.clip(0.5 * (r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2] - 1.0), -1.0, 1.0)
+    theta = np.arccos(cos_t)
+    small = theta < 1e-4
+    safe = np.where(small, 1.0, theta)
+    f = np.where(small, 0.5 + theta * theta / 12.0, safe / (2.0 * np.sin(safe)))
+    return w * f[..., None]
 
 
 def rot_x(a: Array) -> Array:

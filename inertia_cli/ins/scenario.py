@@ -20,12 +20,16 @@ from ..units import ARCMIN_TO_RAD, ARCSEC_TO_RAD, DEG_TO_RAD, DPH_TO_RAD_S, PPM_
 from .optimization import OPTIMIZERS, PRIORITY_PRESETS, OptimizationParams
 from .platform import MOUNTING_ANGLE_NAMES, GimbalActuator, SensorErrors
 from .earth import Site
+from .kalman import KalmanParams
 from .two_stage import TwoStageParams
 
 __all__ = ["NoiseSpec", "Scenario", "ALIGNERS", "COLORS", "TOML_KEYS", "apply_overrides", "value_problem",
            "check_cli_values"]
 
-ALIGNERS = ("two-stage", "optimization", "both")
+ALIGNERS = ("two-stage", "optimization", "kalman", "both", "all")
+#: What the aligner choices run: "both" stays the paper's two, "all" adds the Kalman aligner.
+ALIGNER_SETS: dict[str, tuple[str, ...]] = {"both": ("two-stage", "optimization"),
+                                             "all": ("two-stage", "optimization", "kalman")}
 COLORS = ("violet", "blue", "white", "pink", "red")
 
 
@@ -47,7 +51,7 @@ def value_problem(name: str, value: Any) -> str | None:
     name : str
         A setting in SI units: ``lat_rad``, ``initial_rad`` (one angle), ``tolerance_rad``,
         ``t_max_s``, ``sample_rate_hz``, ``runs``, ``seed``, ``aligner``, ``optimizer``,
-        ``priority``, ``noise_color``, ``noise_level``.
+        ``priority``, ``noise_color``, ``noise_level``, ``confidence``.
     value : the value (angles in rad; the message shows them in deg)
 
     Returns
@@ -76,6 +80,8 @@ def value_problem(name: str, value: Any) -> str | None:
         return None if finite and value > 0 else f"expected a finite value > 0, got {value!r}"
     if name == "noise_level":
         return None if finite and value >= 0 else f"expected a finite value >= 0, got {value!r}"
+    if name == "confidence":
+        return None if finite and 0.5 <= value < 1 else f"expected a fraction within 0.5..1 (exclusive), got {value!r}"
     raise KeyError(f"value_problem: unknown setting {name!r}")  # a bug in the caller
 
 
@@ -169,12 +175,14 @@ class Scenario:
     sample_rate_hz: float = 10.0
     runs: int = 1
     seed: int | None = None
-    aligner: Literal["two-stage", "optimization", "both"] = "both"
+    aligner: Literal["two-stage", "optimization", "kalman", "both", "all"] = "both"
     steady_window_s: tuple[float, float] | None = field(default_factory=_default_window)
+    confidence: float = 0.95
     sensors: SensorErrors = field(default_factory=SensorErrors)
     noise: NoiseSpec = field(default_factory=NoiseSpec)
     two_stage: TwoStageParams = field(default_factory=TwoStageParams)
     optimization: OptimizationParams = field(default_factory=OptimizationParams)
+    kalman: KalmanParams = field(default_factory=KalmanParams)
 
     def __post_init__(self) -> None:
         # messages name the scenario-file key (from_toml adds the file name)
@@ -187,6 +195,7 @@ class Scenario:
                                  f"at {self.sample_rate_hz!r} Hz")
         _check_value("runs", self.runs, "run.runs")
         _check_value("aligner", self.aligner, "run.aligner")
+        _check_value("confidence", self.confidence, "run.confidence")
         if self.seed is not None:
             _check_value("seed", self.seed, "run.seed")
         for a, key in zip(self.initial_rad, ("initial.pitch_deg", "initial.roll_deg", "initial.heading_deg")):
@@ -218,7 +227,15 @@ class Scenario:
 
     @property
     def aligners(self) -> tuple[str, ...]:
-        return ("two-stage", "optimization") if self.aligner == "both" else (self.aligner,)
+        return ALIGNER_SETS.get(self.aligner, (self.aligner,))
+
+    @property
+    def prior_rad(self) -> tuple[float, float, float]:
+        """Initial attitude std (pitch, roll, heading) of the Kalman aligner and the bound:
+        ``kalman.prior_deg``, else the size of the initial errors, at least the tube."""
+        if self.kalman.prior_rad is not None:
+            return tuple(float(p) for p in self.kalman.prior_rad)  # type: ignore[return-value]
+        return tuple(max(abs(float(a)), self.tolerance_rad) for a in self.initial_rad)  # type: ignore[return-value]
 
     @classmethod
     def paper(cls, **overrides: Any) -> "Scenario":
@@ -256,7 +273,7 @@ class Scenario:
             _check_keys(value, sec, TOML_KEYS[sec])
         site, init, run = data.get("site", {}), data.get("initial", {}), data.get("run", {})
         sens, noise, ts = data.get("sensors", {}), data.get("noise", {}), data.get("two_stage", {})
-        opt, act = data.get("optimization", {}), data.get("actuator", {})
+        opt, act, kf = data.get("optimization", {}), data.get("actuator", {}), data.get("kalman", {})
         try:
             kw: dict[str, Any] = {}
             if "lat_deg" in site:
@@ -280,6 +297,8 @@ class Scenario:
                     kw[key] = run[key]
             if "aligner" in run:
                 kw["aligner"] = run["aligner"]
+            if "confidence" in run:
+                kw["confidence"] = _num(run["confidence"], "run.confidence")
             if "steady_window_s" in run:
                 w = _vec(run["steady_window_s"], 2, "run.steady_window_s")
                 kw["steady_window_s"] = (float(w[0]), float(w[1]))
@@ -293,6 +312,7 @@ class Scenario:
             kw["noise"] = _noise(noise, base_dir)
             kw["two_stage"] = _two_stage(ts)
             kw["optimization"] = _optimization(opt, act)
+            kw["kalman"] = _kalman(kf)
             return cls(**kw)
         except (TypeError, ValueError) as exc:
             if isinstance(exc, InputDataError):
@@ -313,6 +333,7 @@ class Scenario:
             "runs": self.runs,
             "seed": self.seed,
             "aligner": self.aligner,
+            "confidence": self.confidence,
             "steady_window_s": list(self.window_s),
             "sensors": {
                 "gyro_bias_rad_s": s.gyro_bias_rad_s, "accel_bias_m_s2": s.accel_bias_m_s2,
@@ -325,6 +346,8 @@ class Scenario:
                 **{f.name: getattr(op, f.name) for f in fields(op) if f.name != "actuator"},
                 "actuator": {f.name: getattr(op.actuator, f.name) for f in fields(op.actuator)},
             },
+            "kalman": {**{f.name: getattr(self.kalman, f.name) for f in fields(self.kalman)},
+                       "prior_rad": list(self.prior_rad)},
         }
 
 
@@ -333,7 +356,7 @@ class Scenario:
 TOML_KEYS: dict[str, tuple[str, ...]] = {
     "site": ("lat_deg", "g_m_s2"),
     "initial": ("pitch_deg", "roll_deg", "heading_deg"),
-    "run": ("aligner", "tolerance_deg", "t_max_s", "sample_rate_hz", "runs", "seed", "steady_window_s"),
+    "run": ("aligner", "tolerance_deg", "t_max_s", "sample_rate_hz", "runs", "seed", "steady_window_s", "confidence"),
     "sensors": ("gyro_bias_deg_h", "accel_bias_m_s2", "gyro_scale_ppm", "accel_scale_ppm", "mounting_arcsec"),
     "noise": ("kind", "color", "level", "gyro_level_deg_h", "accel_level_m_s2", "model", "include_model_bias"),
     "two_stage": ("sigma_level_per_s", "sigma_gyrocompass_per_s", "damping", "handover", "handover_s",
@@ -342,6 +365,7 @@ TOML_KEYS: dict[str, tuple[str, ...]] = {
                      "tilt_gate_deg", "step_tol_arcmin", "line_search_deg", "heading_weight", "cg_restart",
                      "keep_cycling"),
     "actuator": ("rate_max_deg_s", "accel_max_deg_s2", "scale_error", "error_sigma_arcsec"),
+    "kalman": ("tau_c_s", "rate_max_deg_s", "poles_per_decade", "prior_deg"),
 }
 
 
@@ -451,6 +475,18 @@ def _optimization(d: dict[str, Any], a: dict[str, Any]) -> OptimizationParams:
     out = OptimizationParams(**kw)
     out.resolved()  # validate now (exit 3), not in the middle of a run
     return out
+
+
+def _kalman(d: dict[str, Any]) -> KalmanParams:
+    kw: dict[str, Any] = {}
+    for key in ("tau_c_s", "poles_per_decade"):
+        if key in d:
+            kw[key] = _num(d[key], f"kalman.{key}")
+    if "rate_max_deg_s" in d:
+        kw["rate_max_rad_s"] = _num(d["rate_max_deg_s"], "kalman.rate_max_deg_s") * DEG_TO_RAD
+    if "prior_deg" in d:
+        kw["prior_rad"] = tuple((_vec(d["prior_deg"], 3, "kalman.prior_deg") * DEG_TO_RAD).tolist())
+    return KalmanParams(**kw)
 
 
 def apply_overrides(

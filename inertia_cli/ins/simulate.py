@@ -1,4 +1,4 @@
-"""Monte Carlo driver: scenario -> noise -> both aligners -> metrics -> :class:`AlignmentResult`.
+"""Monte Carlo driver: scenario -> noise -> aligners -> metrics, bound, verdicts -> :class:`AlignmentResult`.
 
 Runs are vectorised in batches (loop over time, vectorise over runs). Every run r has its own
 stream ``SeedSequence(seed).spawn(runs)[r]``, split into a sensor-noise stream and an
@@ -11,6 +11,11 @@ run r's sensor noise is :func:`~inertia_cli.noise.synth.synthesize_channel` of r
 on run r's own noise stream, exactly as the single-model path synthesizes it (which already
 synthesizes run by run), so run r of a per-run call equals run r of a single-model call with
 model r and the same seed, bit for bit, and the aligners stay one vectorised walk over all runs.
+
+The bound (:func:`inertia_cli.ins.bound.scenario_bound`) is computed from the scenario's own
+noise model (with per-run models: the nominal model of the scenario, which is also the one the
+Kalman aligner is designed with); every aligner's channels get a verdict against it
+(:mod:`inertia_cli.ins.verdict`).
 """
 
 from __future__ import annotations
@@ -25,11 +30,14 @@ from numpy.typing import NDArray
 from ..errors import UsageError
 from ..units import RAD_TO_DEG
 from .earth import Site
+from .bound import AlignmentBound, scenario_bound
+from .kalman import run_kalman
 from .metrics import TimeSummary, alignment_times, heading_information_limit_rad, summarize_times, total_std, window_stats
 from .optimization import max_cycles, run_optimization
 from .rotation import dcm_from_angles
 from .scenario import Scenario
 from .two_stage import run_two_stage
+from .verdict import aligner_verdict, stuck_runs
 
 __all__ = ["simulate_alignment", "AlignmentResult", "AlignerResult", "CHANNELS", "SCHEMA"]
 
@@ -55,12 +63,13 @@ class AlignerResult:
 
     name: str
     t_align_s: Array  # (runs, 3), censored runs at T_end
-    censored: NDArray[np.bool_]  # (runs, 3)
+    censored: NDArray[np.bool_]  # (runs, 3), stuck runs included
     final_error_rad: Array  # (runs, 3)
     window_mean_rad: Array  # (runs, 3)
     window_std_rad: Array  # (runs, 3)
     history_rad: NDArray[np.float32]  # (runs, m, 3) decimated transients
     extra: dict[str, Array] = field(default_factory=dict)  # e.g. stage2_start_s (runs,)
+    stuck: NDArray[np.bool_] | None = None  # (runs, 3) never left the initial error (counted as censored)
 
     @property
     def runs(self) -> int:
@@ -90,7 +99,19 @@ class AlignerResult:
             return np.full((len(idx), 3), np.nan)
         return h.std(axis=0, ddof=1)
 
-    def to_dict(self, window_s: tuple[float, float], history_time_s: Array | None = None) -> dict[str, Any]:
+    def final_rms_rad(self) -> Array:
+        """RMS over runs of the final error against the truth, per channel (3,) [rad]."""
+        return np.sqrt(np.mean(self.final_error_rad**2, axis=0))
+
+    def verdicts(self, bound: AlignmentBound | None, tolerance_rad: float, confidence: float) -> dict[str, dict[str, Any]]:
+        """Per channel the verdict dict of :func:`inertia_cli.ins.verdict.aligner_verdict`."""
+        rms = self.final_rms_rad()
+        stuck = self.stuck if self.stuck is not None else np.zeros_like(self.censored)
+        return {ch: aligner_verdict(ch, self.time_summary(ch), int(stuck[:, i].sum()), float(rms[i]), bound,
+                                    tolerance_rad, confidence) for i, ch in enumerate(CHANNELS)}
+
+    def to_dict(self, window_s: tuple[float, float], history_time_s: Array | None = None,
+                verdicts: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
         chans: dict[str, Any] = {}
         t_star = None
         if history_time_s is not None:
@@ -108,6 +129,7 @@ class AlignerResult:
                 "final_error_deg": {
                     "mean": float(fe.mean()) * RAD_TO_DEG,
                     "std": float(fe.std(ddof=1)) * RAD_TO_DEG if n > 1 else None,
+                    "rms": float(np.sqrt(np.mean(fe**2))) * RAD_TO_DEG,
                 },
                 "steady_state_deg": {
                     "window_s": list(window_s),
@@ -120,9 +142,17 @@ class AlignerResult:
                                              "std": [None if not np.isfinite(v) else float(v) * RAD_TO_DEG for v in ens[:, i]]}
             if name == "heading" and "stage2_start_s" in self.extra:
                 entry["alignment_time_from_stage2_s"] = _time_dict(self.heading_time_from_stage2())  # type: ignore[arg-type]
+            if self.stuck is not None:
+                entry["stuck"] = int(self.stuck[:, i].sum())
+            if verdicts is not None:
+                entry.update(verdicts[name])
             chans[name] = entry
         out: dict[str, Any] = {"channels": chans, "runs": n}
         for key, arr in self.extra.items():
+            if key == "nees":  # Kalman consistency at t_max: mean over runs, 95 % band of the mean for 3 dof
+                half = 1.96 * float(np.sqrt(6.0 / n))
+                out["nees_t_max"] = {"mean": float(arr.mean()), "band95": [3.0 - half, 3.0 + half], "dof": 3}
+                continue
             finite = arr[np.isfinite(arr)]
             out[key] = {"median": float(np.median(finite)) if finite.size else None, "never": int(arr.size - finite.size)}
         return out
@@ -149,6 +179,7 @@ class AlignmentResult:
     aligners: dict[str, AlignerResult]
     history_time_s: Array
     white_gyro_n_rad_rt_s: float
+    bound: AlignmentBound | None = None
 
     def information_limit(self) -> dict[str, Any]:
         """Heading information limit N / (Omega cos L sqrt(t)) against each aligner's steady std."""
@@ -158,6 +189,7 @@ class AlignmentResult:
         t_mid = 0.5 * (w0 + w1)
         out: dict[str, Any] = {
             "formula": "sigma_psi(t) = N / (Omega cos L sqrt(t)), N the white (ARW) coefficient of the east gyro",
+            "special_case": "white gyro noise only: not a bound once the noise is coloured (see 'bound')",
             "gyro_white_n_rad_rt_s": n,
             "heading_std_deg_at_t_max": float(heading_information_limit_rad(n, sc.lat_rad, sc.t_max_s)) * RAD_TO_DEG if n > 0 else None,
             "aligners": {},
@@ -167,25 +199,33 @@ class AlignmentResult:
             t0 = float(np.median(start[np.isfinite(start)])) if start is not None and np.isfinite(start).any() else 0.0
             t_eff = max(t_mid - t0, sc.dt_s)
             achieved = float(res.steady_std_rad()[2])
+            rms = float(res.final_rms_rad()[2])
             limit = float(heading_information_limit_rad(n, sc.lat_rad, t_eff)) if n > 0 else None
             eq_t = (n / (achieved * sc.site.omega_n)) ** 2 if (n > 0 and achieved > 0) else None
             out["aligners"][name] = {
                 "gyrocompassing_time_s": t_eff,
                 "limit_deg": None if limit is None else limit * RAD_TO_DEG,
                 "achieved_std_deg": achieved * RAD_TO_DEG,
+                "achieved_rms_deg": rms * RAD_TO_DEG,
                 "ratio": None if not limit else achieved / limit,
+                "ratio_rms": None if not limit else rms / limit,
                 "equivalent_averaging_time_s": eq_t,
             }
         return out
 
     def to_dict(self) -> dict[str, Any]:
         sc = self.scenario
-        return {
+        out: dict[str, Any] = {
             "schema": SCHEMA,
             "scenario": {**sc.to_dict(), "seed": self.seed},
-            "aligners": {name: res.to_dict(sc.window_s, self.history_time_s) for name, res in self.aligners.items()},
+            "aligners": {name: res.to_dict(sc.window_s, self.history_time_s,
+                                           res.verdicts(self.bound, sc.tolerance_rad, sc.confidence))
+                         for name, res in self.aligners.items()},
             "information_limit": self.information_limit(),
         }
+        if self.bound is not None:
+            out["bound"] = self.bound.to_dict()
+        return out
 
 
 # ----------------------------------------------------------------------------------------
@@ -238,8 +278,11 @@ def _run_noise(sc: Scenario, rng: np.random.Generator, n: int, model: Any = None
 
 def _metrics(time_s: Array, ang: Array, sc: Scenario, stride: int) -> tuple[Array, ...]:
     t_a, cens = alignment_times(time_s, ang, sc.tolerance_rad)
+    stuck = stuck_runs(ang[:, 0, :], ang[:, -1, :], sc.tolerance_rad)
+    cens = cens | stuck  # a run that never left its initial error is not aligned
+    t_a = np.where(stuck, time_s[-1], t_a)
     m, s = window_stats(time_s, ang, sc.window_s)
-    return t_a, cens, ang[:, -1, :].copy(), m, s, ang[:, ::stride, :].astype(np.float32)
+    return t_a, cens, ang[:, -1, :].copy(), m, s, ang[:, ::stride, :].astype(np.float32), stuck
 
 
 def simulate_alignment(
@@ -293,9 +336,11 @@ def simulate_alignment(
     bytes_per_run = (n + 1) * (48 + 48 + (48 + 48 if noisy else 0))
     batch = max(1, min(sc.runs, int(_BATCH_BYTES // bytes_per_run)))
     n_cyc = max_cycles(sc.optimization, sc.t_max_s)
+    err_model, cov, bound = scenario_bound(sc)
     parts: dict[str, list[tuple[Array, ...]]] = {a: [] for a in sc.aligners}
     extras: dict[str, dict[str, list[Array]]] = {"two-stage": {"stage2_start_s": []},
-                                                 "optimization": {"declared_s": [], "heading_phase_s": []}}
+                                                 "optimization": {"declared_s": [], "heading_phase_s": []},
+                                                 "kalman": {"nees": []}}
     for b0 in range(0, sc.runs, batch):
         ss = run_ss[b0 : b0 + batch]
         r = len(ss)
@@ -322,15 +367,21 @@ def simulate_alignment(
             extras["optimization"]["declared_s"].append(to.declared_s)
             extras["optimization"]["heading_phase_s"].append(to.heading_phase_s)
             del to
+        if "kalman" in parts:
+            tk = run_kalman(c0, site, sc.sensors, sc.kalman, err_model, cov, dt_s=dt, n_steps=n,
+                            gyro_noise_rad_s=gyro_n, accel_noise_m_s2=accel_n)
+            parts["kalman"].append(_metrics(time_s, tk.angles_rad, sc, stride))
+            extras["kalman"]["nees"].append(tk.nees)
+            del tk
         if progress is not None:
             progress.advance(r)
     aligners: dict[str, AlignerResult] = {}
     for name, lst in parts.items():
-        cols = [np.concatenate([p[k] for p in lst]) for k in range(6)]
+        cols = [np.concatenate([p[k] for p in lst]) for k in range(7)]
         aligners[name] = AlignerResult(
             name=name, t_align_s=cols[0], censored=cols[1], final_error_rad=cols[2], window_mean_rad=cols[3],
             window_std_rad=cols[4], history_rad=cols[5],
-            extra={k: np.concatenate(v) for k, v in extras[name].items()},
+            extra={k: np.concatenate(v) for k, v in extras[name].items()}, stuck=cols[6],
         )
     return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=time_s[::stride],
-                           white_gyro_n_rad_rt_s=_white_gyro_n(sc, noise_models))
+                           white_gyro_n_rad_rt_s=_white_gyro_n(sc, noise_models), bound=bound)

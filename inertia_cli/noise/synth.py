@@ -70,6 +70,7 @@ __all__ = [
     "expected_avar",
     "expected_color_avar",
     "SynthResult",
+    "flicker_grid_length",
 ]
 
 Color = Literal["violet", "blue", "white", "pink", "red"]
@@ -131,6 +132,16 @@ def _size_cached(fn: Any) -> Any:
 def _grid_len(n: int) -> int:
     """Even FFT length >= 2 n that is fast for scipy.fft."""
     return 2 * scipy.fft.next_fast_len(n, real=True)
+
+
+def flicker_grid_length(n_samples: int) -> int:
+    """Length M of the FFT grid on which an ``n_samples`` series of flicker (B, pink) is drawn.
+
+    The series is stationary with spectral lines at ``j / (M dt)``, j >= 1 (no power below
+    ``1 / (M dt)``); the alignment bound matches its Gauss-Markov flicker states to this band
+    (:func:`inertia_cli.ins.error_model.flicker_poles`).
+    """
+    return _grid_len(int(n_samples))
 
 
 @_size_cached

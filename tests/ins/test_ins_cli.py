@@ -86,8 +86,11 @@ def test_cli_align_json_schema_and_outputs(cli, tmp_path) -> None:
         for ch in ("roll", "pitch", "heading"):
             t = a["channels"][ch]["alignment_time_s"]
             assert set(t) >= {"median", "p95", "ci95_median", "censored"}
-            assert set(a["channels"][ch]["final_error_deg"]) == {"mean", "std"}
+            assert set(a["channels"][ch]["final_error_deg"]) == {"mean", "std", "rms"}
+            assert a["channels"][ch]["verdict"] in ("aligned", "not achievable") and a["channels"][ch]["reason"]
     assert "information_limit" in d
+    assert set(d["bound"]["channels"]["heading"]) >= {"std_deg", "verdict", "reason", "budget", "dominant_term"}
+    assert set(d["bound"]["curve"]) == {"t_s", "roll", "pitch", "heading"}
     # existing output is not overwritten without --force (exit 5), and is left untouched
     before = out.read_bytes()
     r2 = cli("align", "--runs", "1", "--seed", "6", "-q", "-o", str(out))

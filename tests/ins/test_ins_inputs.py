@@ -49,7 +49,7 @@ def test_scenario_content_errors_name_the_file_and_key(tmp_path) -> None:
 BAD_OPTIONS = [
     ("--runs", "0", ">= 1", "[run]\nruns = 0", "run.runs"),
     ("--optimizer", "foo", "sd, fr, pr, hs, dfp, bfgs", '[optimization]\noptimizer = "foo"', "optimization.optimizer"),
-    ("--aligner", "foo", "two-stage, optimization, both", '[run]\naligner = "foo"', "run.aligner"),
+    ("--aligner", "foo", "two-stage, optimization, kalman, both, all", '[run]\naligner = "foo"', "run.aligner"),
     ("--tolerance-deg", "-1", "> 0 deg", "[run]\ntolerance_deg = -1.0", "run.tolerance_deg"),
     ("--lat-deg", "95", "-80..80 deg", "[site]\nlat_deg = 95.0", "site.lat_deg"),
     ("--priority", "fast", "speed", '[optimization]\npriority = "fast"', "optimization.priority"),

@@ -1,0 +1,317 @@
+"""The alignment bound: the smallest attitude error std any aligner on the torqued platform can
+reach with the scenario's noise model (``docs/alignment.md``, "Bound").
+
+For a linear Gaussian model the posterior Cramer-Rao bound is the Kalman covariance of the
+augmented model (Tichavsky, Muravchik & Nehorai, IEEE TSP 46(5), 1998), so the bound needs no
+data: :func:`covariance_recursion` runs the covariance of the optimal filter of
+:class:`~inertia_cli.ins.error_model.LinearErrorModel` over the run, one accelerometer sample
+per step (the rows are updated one after the other, Joseph-equivalent for scalar updates,
+symmetrised). ``std(t_k)`` is the std of the attitude at t_k given the readings before t_k
+(what a platform can have at t_k). The gains are kept: the Kalman aligner uses them.
+
+Error budget: with the gains fixed, the attitude error is linear in the independent noise
+sources, so its variance at t_max is the sum of one term per source; a backward pass
+(adjoint) accumulates each source's share exactly (:func:`error_budget`). The shares add up
+to the bound's variance (tested).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.stats import norm
+
+from ..units import DPH_TO_RAD_S, RAD_TO_DEG
+from .error_model import ErrorSource, LinearErrorModel
+
+__all__ = ["CovarianceRun", "covariance_recursion", "error_budget", "AlignmentBound", "confidence_k",
+           "CHANNELS", "BOUND_CURVE_POINTS"]
+
+Array = NDArray[np.float64]
+#: Channel names in state order (delta_E = pitch, delta_N = roll, delta_U = heading).
+CHANNELS: tuple[str, str, str] = ("pitch", "roll", "heading")
+_JSON_ORDER = ("roll", "pitch", "heading")
+#: Points of the bound curve in the JSON (geometric in time, plus t = 0 and t_max).
+BOUND_CURVE_POINTS = 120
+#: z of the "median" time: P(|e| <= tol) = 1/2 when 0.6745 sigma = tol (Gaussian error).
+_Z_MEDIAN = float(norm.ppf(0.75))
+
+
+def confidence_k(confidence: float) -> float:
+    """Two-sided Gaussian multiplier: P(|e| <= k sigma) = confidence (1.96 for 0.95)."""
+    return float(norm.ppf(0.5 * (1.0 + confidence)))
+
+
+@dataclass(frozen=True)
+class CovarianceRun:
+    """Output of :func:`covariance_recursion`.
+
+    Attributes
+    ----------
+    std_rad : (n+1, 3) [rad]  attitude std at t_k = k dt given the readings before t_k
+    gains : (n, 2, n_states)  scalar gains of the East then North update at each step
+    p_final : (n_states, n_states)  covariance at t_n (scaled states)
+    """
+
+    std_rad: Array
+    gains: Array
+    p_final: Array
+
+
+def covariance_recursion(model: LinearErrorModel, n_steps: int) -> CovarianceRun:
+    """Covariance of the optimal filter over ``n_steps`` steps (readings at steps 0..n-1)."""
+    phi, h = model.phi, model.h
+    qd = model.qd.sum(axis=0)
+    r = model.r.sum(axis=0)
+    p = model.p0.sum(axis=0).copy()
+    ns = model.n_states
+    std = np.empty((n_steps + 1, 3))
+    gains = np.empty((n_steps, 2, ns))
+    idx = [np.flatnonzero(h[row]) for row in range(2)]
+    hv = [h[row, idx[row]] for row in range(2)]
+    phi_t = phi.T.copy()
+    std[0] = np.sqrt(np.diag(p)[:3])
+    for k in range(n_steps):
+        for row in range(2):
+            ph = p[:, idx[row]] @ hv[row]
+            s = float(ph[idx[row]] @ hv[row]) + r[row]
+            kk = ph / s
+            gains[k, row] = kk
+            p -= np.outer(kk, ph)
+        p = phi @ p @ phi_t + qd
+        p = 0.5 * (p + p.T)
+        std[k + 1] = np.sqrt(np.maximum(np.diag(p)[:3], 0.0))
+    return CovarianceRun(std_rad=std, gains=gains, p_final=p)
+
+
+def error_budget(model: LinearErrorModel, run: CovarianceRun) -> Array:
+    """Variance of the attitude error at t_n [rad^2] contributed by each source, shape (S, 3).
+
+    Backward (adjoint) pass: ``L`` maps the state error at the current step to the final
+    attitude error; each source's process noise, measurement noise and initial covariance add
+    ``diag(L Q L^T)``. The process-noise sums are accumulated as ``sum_k L_k^T L_k`` per channel
+    and contracted with every source's constant Q_d once at the end.
+    """
+    phi, h = model.phi, model.h
+    ns = model.n_states
+    n_steps = run.gains.shape[0]
+    lmat = np.zeros((3, ns))
+    lmat[:, :3] = np.eye(3)
+    acc = np.zeros((3, ns, ns))  # sum over steps of outer(L[a], L[a])
+    c_r = np.zeros((2, 3))  # sum of squared measurement-noise gains (row, channel)
+    for k in range(n_steps - 1, -1, -1):
+        acc += lmat[:, :, None] * lmat[:, None, :]  # noise w_k driving step k -> k+1
+        lmat = lmat @ phi
+        for row in (1, 0):  # undo the North update, then the East one
+            a = lmat @ run.gains[k, row]
+            c_r[row] += a * a
+            lmat = lmat - np.outer(a, h[row])
+    var_q = np.einsum("anm,snm->sa", acc, model.qd)
+    var_r = model.r @ c_r  # (S, 2) @ (2, 3)
+    var_p0 = np.einsum("an,snm,am->sa", lmat, model.p0, lmat)
+    return var_q + var_r + var_p0
+
+
+def _time_below(time_s: Array, std: Array, level: float) -> float | None:
+    """First time after which ``std`` stays <= level (None if it is above at the end)."""
+    above = std > level
+    if not above.any():
+        return float(time_s[0])
+    last = int(np.flatnonzero(above)[-1])
+    return None if last == len(std) - 1 else float(time_s[last + 1])
+
+
+@dataclass(frozen=True)
+class AlignmentBound:
+    """The bound of one scenario: std curves, the t_max budget, screens and verdicts.
+
+    Attributes
+    ----------
+    time_s : (n+1,) [s]
+    std_rad : (n+1, 3) [rad]  channels in :data:`CHANNELS` order
+    budget_var_rad2 : (S, 3)  variance at t_max per source
+    sources : tuple of ErrorSource
+    tolerance_rad, confidence : the tube half-width and the required fraction of runs inside it
+    lat_rad, omega_n_rad_s : float
+    screens : dict  heading screens of the research note (section 5)
+    model_info : dict  states, flicker bands, information set
+    """
+
+    time_s: Array
+    std_rad: Array
+    budget_var_rad2: Array
+    sources: tuple[ErrorSource, ...]
+    tolerance_rad: float
+    confidence: float
+    omega_n_rad_s: float
+    screens: dict[str, Any]
+    model_info: dict[str, Any]
+
+    @property
+    def k(self) -> float:
+        return confidence_k(self.confidence)
+
+    @property
+    def final_std_rad(self) -> Array:
+        return self.std_rad[-1]
+
+    def achievable(self) -> NDArray[np.bool_]:
+        """Per channel: an optimal aligner is inside the tube with the required confidence at t_max."""
+        return self.k * self.final_std_rad <= self.tolerance_rad
+
+    def time_s_at(self, channel: int, z: float) -> float | None:
+        """First time after which ``z * std`` stays inside the tube (None: not by t_max)."""
+        return _time_below(self.time_s, self.std_rad[:, channel], self.tolerance_rad / z)
+
+    def dominant(self, channel: int) -> tuple[ErrorSource | None, float, float]:
+        """The noise source with the largest share at t_max (prior and floor excluded), its
+        share of the total variance and the prior's share."""
+        var = self.budget_var_rad2[:, channel]
+        total = float(var.sum())
+        best, best_v, prior = None, -1.0, 0.0
+        for src, v in zip(self.sources, var):
+            if src.term == "prior":
+                prior = float(v)
+            elif src.term != "floor" and v > best_v:
+                best, best_v = src, float(v)
+        if total <= 0:
+            return best, 0.0, 0.0
+        return best, max(best_v, 0.0) / total, prior / total
+
+    def reason(self, channel: int) -> str:
+        """Plain-words verdict of the bound for one channel."""
+        name = CHANNELS[channel]
+        tol = self.tolerance_rad * RAD_TO_DEG
+        s = float(self.final_std_rad[channel]) * RAD_TO_DEG
+        ks = self.k * s
+        src, share, prior = self.dominant(channel)
+        what = src.description if src is not None else "the initial error"
+        pct = f"{100 * self.confidence:.0f} %"
+        if self.achievable()[channel]:
+            t = self.time_s_at(channel, self.k)
+            return (f"an optimal aligner reaches {ks:.3g} deg ({pct}) inside the +/-{tol:g} deg tube"
+                    + (f" from {t:.0f} s" if t is not None else "")
+                    + f"; the largest noise term is {what} ({100 * share:.0f} % of the variance)")
+        far = "far outside" if ks >= 3 * tol else "outside"
+        north = name == "heading" and self.screens.get("no_north_finding")
+        if north:  # name the east gyro's drift: it hides the Earth rate
+            what = next((s.description for s in self.sources if s.channel == "gyro_x" and s.term in ("B", "bias", "GM")),
+                        what)
+        text = f"{what} gives a {name} error of ~{s:.3g} deg ({ks:.3g} deg at {pct}), {far} the +/-{tol:g} deg tube"
+        if north:
+            text += (f": north cannot be found with this gyro (its drift is not below the horizontal Earth rate "
+                     f"{self.omega_n_rad_s / DPH_TO_RAD_S:.3g} deg/h)")
+        elif prior > 0.5:
+            text += f": the {name} estimate barely improves on its initial error"
+        return text
+
+    def to_dict(self) -> dict[str, Any]:
+        t = self.time_s
+        n = len(t)
+        idx = np.unique(np.concatenate([[0, n - 1], np.round(np.geomspace(1, n - 1, BOUND_CURVE_POINTS)).astype(int)]))
+        curve: dict[str, Any] = {"t_s": [float(x) for x in t[idx]]}
+        chans: dict[str, Any] = {}
+        ok = self.achievable()
+        for name in _JSON_ORDER:
+            i = CHANNELS.index(name)
+            curve[name] = [float(x) * RAD_TO_DEG for x in self.std_rad[idx, i]]
+            var = self.budget_var_rad2[:, i]
+            total = float(var.sum())
+            budget = sorted(({"source": s.label, "description": s.description,
+                              "std_deg": math.sqrt(max(float(v), 0.0)) * RAD_TO_DEG,
+                              "share": float(v) / total if total > 0 else None}
+                             for s, v in zip(self.sources, var)), key=lambda e: -(e["share"] or 0.0))
+            src, share, _ = self.dominant(i)
+            chans[name] = {
+                "std_deg": float(self.final_std_rad[i]) * RAD_TO_DEG,
+                "k_std_deg": self.k * float(self.final_std_rad[i]) * RAD_TO_DEG,
+                "achievable": bool(ok[i]),
+                "verdict": "achievable" if ok[i] else "not achievable",
+                "reason": self.reason(i),
+                "time_median_s": self.time_s_at(i, _Z_MEDIAN),
+                "time_p95_s": self.time_s_at(i, confidence_k(0.95)),
+                "time_s": self.time_s_at(i, self.k),
+                "time_1sigma_s": self.time_s_at(i, 1.0),
+                "dominant_term": None if src is None else {"source": src.label, "description": src.description,
+                                                            "share": share},
+                "budget": budget,
+            }
+        return {
+            "method": ("covariance of the optimal (Kalman) filter of the linear stationary-platform error model "
+                       "with one shaping filter per noise term (flicker as Gauss-Markov poles); the posterior "
+                       "Cramer-Rao bound of the torqued platform (accelerometers read, gyros torqued)"),
+            "information_set": "torqued platform, horizontal accelerometers read",
+            "confidence": self.confidence,
+            "k": self.k,
+            "tolerance_deg": self.tolerance_rad * RAD_TO_DEG,
+            "channels": chans,
+            "curve": curve,
+            "screens": self.screens,
+            "model": self.model_info,
+        }
+
+
+# ----------------------------------------------------------------------------------------
+def _screens(sc: Any, gyro: list[Any], accel: list[Any], gb: Array, ab: Array) -> dict[str, Any]:
+    """Heading screens of the research note, section 5 (east gyro, east/north accelerometers)."""
+    site = sc.site
+    om_n, g = site.omega_n, site.g
+    gx, ay = gyro[0], accel[1]
+    n_g = gx.value("N") if gx is not None else 0.0
+    b_g = gx.value("B") if gx is not None else 0.0
+    gm = math.sqrt(sum(m.effective_sigma**2 for m in gx.gauss_markov)) if gx is not None else 0.0
+    n_a = ay.value("N") if ay is not None else 0.0
+    floor = math.hypot(float(gb[0]), float(ab[0]) * site.omega_u / g) / om_n
+    return {
+        "white_limit_deg": (n_g / (om_n * math.sqrt(sc.t_max_s))) * RAD_TO_DEG,
+        "white_limit_formula": "N / (Omega cos L sqrt(t_max)), N the east gyro's angle random walk (white noise only)",
+        "bias_instability_deg": b_g / om_n * RAD_TO_DEG,
+        "unobservable_floor_deg": floor * RAD_TO_DEG,
+        "leveling_time_constant_s": (n_a / (g * n_g)) if n_g > 0 else None,
+        "horizontal_earth_rate_rad_s": om_n,
+        "no_north_finding": bool(max(b_g, gm, float(gb[0])) >= om_n),
+    }
+
+
+def _key(sc: Any, gyro: list[Any], accel: list[Any], gb: Array, ab: Array) -> tuple[Any, ...]:
+    return (sc.lat_rad, sc.g_m_s2, sc.dt_s, sc.n_steps, tuple(repr(c) for c in gyro + accel),
+            tuple(gb.tolist()), tuple(ab.tolist()), sc.prior_rad, sc.kalman.poles_per_decade)
+
+
+_CACHE: dict[tuple[Any, ...], tuple[LinearErrorModel, CovarianceRun, Array]] = {}
+_CACHE_SIZE = 4
+
+
+def scenario_bound(sc: Any) -> tuple[LinearErrorModel, CovarianceRun, AlignmentBound]:
+    """Error model, covariance recursion and :class:`AlignmentBound` of a scenario.
+
+    The recursion depends only on the noise model, the site, the step, the length and the
+    prior, so it is cached (the last few scenarios) across calls.
+    """
+    from .error_model import build_error_model, scenario_channels
+
+    gyro, accel, gb, ab, notes = scenario_channels(sc)
+    key = _key(sc, gyro, accel, gb, ab)
+    hit = _CACHE.get(key)
+    if hit is None:
+        model = build_error_model(sc.site, dt_s=sc.dt_s, n_steps=sc.n_steps, gyro=gyro, accel=accel,
+                                  gyro_bias_sigma_rad_s=gb, accel_bias_sigma_m_s2=ab, prior_rad=sc.prior_rad,
+                                  poles_per_decade=sc.kalman.poles_per_decade)
+        cov = covariance_recursion(model, sc.n_steps)
+        hit = (model, cov, error_budget(model, cov))
+        if len(_CACHE) >= _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = hit
+    model, cov, budget = hit
+    info = {"states": model.n_states, "state_names": list(model.state_names), "flicker": model.flicker,
+            "step_s": model.dt_s, "prior_deg": [p * RAD_TO_DEG for p in sc.prior_rad], "notes": notes,
+            "not_modelled": "scale-factor and mounting errors (documented standing errors), base motion"}
+    bound = AlignmentBound(time_s=np.arange(sc.n_steps + 1) * sc.dt_s, std_rad=cov.std_rad, budget_var_rad2=budget,
+                           sources=model.sources, tolerance_rad=sc.tolerance_rad, confidence=sc.confidence,
+                           omega_n_rad_s=sc.site.omega_n, screens=_screens(sc, gyro, accel, gb, ab),
+                           model_info=info)
+    return model, cov, bound
