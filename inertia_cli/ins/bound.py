@@ -237,7 +237,7 @@ class AlignmentBound:
                 "time_s": self.time_s_at(i, self.k),
                 "time_1sigma_s": self.time_s_at(i, 1.0),
                 "dominant_term": None if src is None else {"source": src.label, "description": src.description,
-                                                            "share": share},
+                                                            "name": src.name, "share": share},
                 "budget": budget,
             }
         return {

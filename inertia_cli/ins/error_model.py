@@ -77,7 +77,7 @@ class ErrorSource:
 
     ``label`` is ``"<channel> <term>"`` (e.g. ``"gyro_x B"``), ``"initial attitude"`` or
     ``"numerical floor"``; ``description`` says it in plain words with the value in display
-    units (``"east gyro bias instability 25 deg/h"``).
+    units (``"east gyro bias instability 25 deg/h"``), ``name`` without the value.
     """
 
     label: str
@@ -85,6 +85,7 @@ class ErrorSource:
     term: str
     value_si: float
     description: str
+    name: str = ""  # the description without the value ("east gyro bias instability")
 
 
 @dataclass(frozen=True)
@@ -165,12 +166,20 @@ def flicker_poles(b: float, n_white: float, dt_s: float, n_steps: int,
     return sigma, 1.0 / (2.0 * math.pi * f_k), band
 
 
+def _words(channel: str, term: str) -> str:
+    kind = "gyro" if channel.startswith("gyro") else "accel"
+    return f"{SENSOR_WORDS[channel]} {_TERM_WORDS[(kind, term)]}"
+
+
 def _describe(channel: str, term: str, value_si: float, extra: str = "") -> str:
     kind = "gyro" if channel.startswith("gyro") else "accel"
-    words = f"{SENSOR_WORDS[channel]} {_TERM_WORDS[(kind, term)]}"
     quantity = {"GM": "gm_sigma"}.get(term, term)
     v, unit = to_display(kind, quantity, value_si)
-    return f"{words} {v:.3g} {unit}{extra}"
+    return f"{_words(channel, term)} {v:.3g} {unit}{extra}"
+
+
+def _source(label: str, channel: str, term: str, value_si: float, extra: str = "") -> ErrorSource:
+    return ErrorSource(label, channel, term, value_si, _describe(channel, term, value_si, extra), _words(channel, term))
 
 
 class _Builder:
@@ -254,7 +263,7 @@ def build_error_model(
         value = (lambda t: ch.value(t)) if ch is not None else (lambda t: 0.0)
         n_white = value("N")
         if n_white > 0:
-            s = b.source(ErrorSource(f"{name} N", name, "N", n_white, _describe(name, "N", n_white)))
+            s = b.source(_source(f"{name} N", name, "N", n_white))
             if is_gyro:
                 b.qc[s].append((axis, axis, n_white**2))
             else:
@@ -262,7 +271,7 @@ def build_error_model(
         bb = value("B")
         if bb > 0:
             sig, tau, band = flicker_poles(bb, n_white, dt_s, n_steps, poles_per_decade)
-            s = b.source(ErrorSource(f"{name} B", name, "B", bb, _describe(name, "B", bb)))
+            s = b.source(_source(f"{name} B", name, "B", bb))
             flicker.append({"channel": name, **band})
             for k, (sk, tk) in enumerate(zip(sig, tau)):
                 i = b.state(f"{name}_flicker{k}", unit)
@@ -272,13 +281,13 @@ def build_error_model(
                 b.p0[s].append((i, i, sk * sk))
         kk = value("K")
         if kk > 0:
-            s = b.source(ErrorSource(f"{name} K", name, "K", kk, _describe(name, "K", kk)))
+            s = b.source(_source(f"{name} K", name, "K", kk))
             i = b.state(f"{name}_rw", unit)
             b.couple(name, axis, i)
             b.qc[s].append((i, i, kk * kk))
         rr = value("R")
         if rr > 0:
-            s = b.source(ErrorSource(f"{name} R", name, "R", rr, _describe(name, "R", rr)))
+            s = b.source(_source(f"{name} R", name, "R", rr))
             i = b.state(f"{name}_ramp", unit)
             j = b.state(f"{name}_ramp_slope", unit / t_ref)
             b.couple(name, axis, i)
@@ -289,8 +298,7 @@ def build_error_model(
                 sg = gm.effective_sigma
                 if sg <= 0:
                     continue
-                s = b.source(ErrorSource(f"{name} GM{gi}", name, "GM", sg,
-                                         _describe(name, "GM", sg, f", tau_c {gm.tau_c_s:.3g} s")))
+                s = b.source(_source(f"{name} GM{gi}", name, "GM", sg, f", tau_c {gm.tau_c_s:.3g} s"))
                 i = b.state(f"{name}_gm{gi}", unit)
                 b.f_entries.append((i, i, -1.0 / gm.tau_c_s))
                 b.couple(name, axis, i)
@@ -298,7 +306,7 @@ def build_error_model(
                 b.p0[s].append((i, i, sg * sg))
         qq = value("Q")
         if qq > 0:
-            s = b.source(ErrorSource(f"{name} Q", name, "Q", qq, _describe(name, "Q", qq)))
+            s = b.source(_source(f"{name} Q", name, "Q", qq))
             if is_gyro:
                 # platform jitter: delta_(k+1) = ... - theta_k + theta_(k-1); register a = theta_(k-1)
                 i = b.state(f"{name}_q_prev", 1.0)
@@ -317,19 +325,18 @@ def build_error_model(
                 b.qd_disc[s].append((i, i, qq * qq))
                 b.p0[s] += [(i, i, qq * qq), (j, j, qq * qq)]
         if bias_sigma > 0:
-            s = b.source(ErrorSource(f"{name} bias", name, "bias", float(bias_sigma),
-                                     _describe(name, "bias", float(bias_sigma))))
+            s = b.source(_source(f"{name} bias", name, "bias", float(bias_sigma)))
             i = b.state(f"{name}_bias", unit)
             b.couple(name, axis, i)
             b.p0[s].append((i, i, float(bias_sigma) ** 2))
     # numerical floors and the prior
     s = b.source(ErrorSource("numerical floor", None, "floor", 0.0,
-                             "numerical white-noise floor (regularisation, negligible)"))
+                             "numerical white-noise floor (regularisation, negligible)", "numerical floor"))
     for axis in range(3):
         b.qc[s].append((axis, axis, NUMERICAL_FLOOR["gyro_N"] ** 2))
     b.r[s] = [NUMERICAL_FLOOR["accel_N"] ** 2 / dt_s] * 2
     s = b.source(ErrorSource("initial attitude", None, "prior", float(max(prior_rad)),
-                             "initial attitude error (the aligner's prior)"))
+                             "initial attitude error (the aligner's prior)", "initial attitude error"))
     for axis in range(3):
         b.p0[s].append((axis, axis, float(prior_rad[axis]) ** 2))
     return _assemble(b, site, flicker)

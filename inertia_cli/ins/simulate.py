@@ -179,7 +179,15 @@ class AlignmentResult:
     aligners: dict[str, AlignerResult]
     history_time_s: Array
     white_gyro_n_rad_rt_s: float
-    bound: AlignmentBound | None = None
+    _bound: AlignmentBound | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def bound(self) -> AlignmentBound:
+        """The bound of the scenario (:func:`inertia_cli.ins.bound.scenario_bound`), computed on
+        first use (a simulation that only reads final errors never pays for it)."""
+        if self._bound is None:
+            object.__setattr__(self, "_bound", scenario_bound(self.scenario)[2])
+        return self._bound  # type: ignore[return-value]
 
     def information_limit(self) -> dict[str, Any]:
         """Heading information limit N / (Omega cos L sqrt(t)) against each aligner's steady std."""
@@ -223,8 +231,7 @@ class AlignmentResult:
                          for name, res in self.aligners.items()},
             "information_limit": self.information_limit(),
         }
-        if self.bound is not None:
-            out["bound"] = self.bound.to_dict()
+        out["bound"] = self.bound.to_dict()
         return out
 
 
@@ -336,7 +343,7 @@ def simulate_alignment(
     bytes_per_run = (n + 1) * (48 + 48 + (48 + 48 if noisy else 0))
     batch = max(1, min(sc.runs, int(_BATCH_BYTES // bytes_per_run)))
     n_cyc = max_cycles(sc.optimization, sc.t_max_s)
-    err_model, cov, bound = scenario_bound(sc)
+    err_model, cov, bound = scenario_bound(sc) if "kalman" in sc.aligners else (None, None, None)
     parts: dict[str, list[tuple[Array, ...]]] = {a: [] for a in sc.aligners}
     extras: dict[str, dict[str, list[Array]]] = {"two-stage": {"stage2_start_s": []},
                                                  "optimization": {"declared_s": [], "heading_phase_s": []},
@@ -368,6 +375,7 @@ def simulate_alignment(
             extras["optimization"]["heading_phase_s"].append(to.heading_phase_s)
             del to
         if "kalman" in parts:
+            assert err_model is not None and cov is not None
             tk = run_kalman(c0, site, sc.sensors, sc.kalman, err_model, cov, dt_s=dt, n_steps=n,
                             gyro_noise_rad_s=gyro_n, accel_noise_m_s2=accel_n)
             parts["kalman"].append(_metrics(time_s, tk.angles_rad, sc, stride))
@@ -384,4 +392,4 @@ def simulate_alignment(
             extra={k: np.concatenate(v) for k, v in extras[name].items()}, stuck=cols[6],
         )
     return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=time_s[::stride],
-                           white_gyro_n_rad_rt_s=_white_gyro_n(sc, noise_models), bound=bound)
+                           white_gyro_n_rad_rt_s=_white_gyro_n(sc, noise_models), _bound=bound)

@@ -89,7 +89,8 @@ def aligner_verdict(
     if bound is not None:
         src, share, _ = bound.dominant(i)
         if src is not None:
-            dom = {"source": src.label, "description": src.description, "share": share, "from": "bound budget"}
+            dom = {"source": src.label, "description": src.description, "name": src.name, "share": share,
+                   "from": "bound budget"}
     return {
         "verdict": "aligned" if aligned else "not achievable",
         "reason": reason,

@@ -236,12 +236,19 @@ def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
         q = np.percentile(h, [5.0, 50.0, 95.0], axis=0)  # (3, m, 3)
         out["aligners"][name] = {ch: {"p05": q[0, :, i].tolist(), "p50": q[1, :, i].tolist(), "p95": q[2, :, i].tolist()}
                                  for i, ch in enumerate(CHANNELS)}
+    bound = getattr(result, "bound", None)
+    if bound is not None:  # +/- k sigma of the optimal estimator, drawn on the transients
+        tb = np.asarray(bound.time_s)
+        sel = slice(0, None, max(1, int(round(step_s / (tb[1] - tb[0])))) if tb.size > 1 else 1)
+        out["bound"] = {"k": bound.k, "time_s": tb[sel].tolist(),
+                        **{ch: (bound.std_rad[sel, i] * u.RAD_TO_DEG).tolist() for i, ch in enumerate(CHANNELS)}}
     return out
 
 
 def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, runs: int = 100, seed: int,
                       propagate_uncertainty: bool = True, attribute: bool = False,
-                      draws: int | None = UNCERTAINTY_DRAWS, unseen: str = "bound", progress: Any = None) -> Prediction:
+                      draws: int | None = UNCERTAINTY_DRAWS, unseen: str = "bound", progress: Any = None,
+                      aligner: str | None = None) -> Prediction:
     """Monte Carlo prediction of both aligners driven by noise from a fitted ``model``.
 
     Parameters
@@ -269,10 +276,17 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         (conservative, default) or ignored (optimistic). Either way a note says which.
     progress : object with ``advance(k)``, optional
         Advanced by the number of simulated runs (attribution re-runs included).
+    aligner : str, optional
+        Replaces the scenario's ``run.aligner`` (e.g. ``"all"`` when a spec judges the Kalman
+        aligner).
     """
     from ..ins.simulate import simulate_alignment
 
     sc0 = _scenario(scenario)
+    if aligner is not None:
+        from dataclasses import replace
+
+        sc0 = replace(sc0, aligner=aligner)
     fallback = sc0.noise.model if sc0.noise.kind == "model" else None
     if unseen not in ("bound", "zero"):
         raise UsageError(f"unseen must be 'bound' or 'zero', got {unseen!r}")
@@ -314,7 +328,23 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
         pred.contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed,
                                                    progress=progress)
+        apply_attribution(alignment, pred.contributions)
     return pred
+
+
+def apply_attribution(alignment: dict[str, Any], contributions: Mapping[str, Any]) -> None:
+    """Name each aligner's dominant heading noise term from the Monte Carlo attribution (in
+    place): it replaces the bound budget's term in the verdict, which is the optimal
+    estimator's, not the aligner's."""
+    for name, c in (contributions.get("aligners") or {}).items():
+        dom = c.get("dominant")
+        ch = alignment.get("aligners", {}).get(name, {}).get("channels", {}).get("heading")
+        if not dom or ch is None:
+            continue
+        share = next((t.get("share") for t in c.get("terms", []) if t["term"] == dom), None)
+        ch["dominant_term"] = {"source": dom, "description": f"{dom} (Monte Carlo re-run with that term only)",
+                               "name": f"{dom} (Monte Carlo re-runs)", "share": share,
+                               "from": "Monte Carlo attribution"}
 
 
 def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, progress: Any = None) -> dict[str, Any]:

@@ -1,5 +1,6 @@
 """Alignment transients (the paper's figures 7 and 8): error of the three channels for each
-aligner with the tolerance tube; for Monte Carlo the 5-95 % band and the median over runs.
+aligner with the tolerance tube and the bound (+/- k sigma of the optimal estimator, k for the
+scenario's confidence); for Monte Carlo the 5-95 % band and the median over runs.
 
 Render only (matplotlib, Agg); written through :func:`inertia_cli.io.output.atomic_output`.
 """
@@ -54,6 +55,13 @@ def plot_transients(result: Any, path: str | os.PathLike[str], *, force: bool = 
                 ax.axvline(ts.median_s, color="tab:red", lw=0.8, ls="--", label=f"t_align {ts.median_s:.0f} s (median)")
             else:
                 ax.plot([], [], " ", label=f"median run not aligned ({ts.censored}/{ar.runs} censored)")
+            bound = getattr(result, "bound", None)
+            if bound is not None:
+                bs = bound.std_rad[:, ch] * RAD_TO_DEG
+                k = bound.k
+                ax.plot(bound.time_s, k * bs, color="k", lw=0.9, ls="--",
+                        label=f"bound +/-{k:.2g} sigma (optimal estimator)")
+                ax.plot(bound.time_s, -k * bs, color="k", lw=0.9, ls="--")
             start = ar.extra.get("stage2_start_s")
             if start is not None and np.isfinite(start).any():
                 ax.axvline(float(np.median(start[np.isfinite(start)])), color="0.4", lw=0.8, ls=":", label="gyrocompassing")

@@ -36,7 +36,7 @@ def verdict_rows(d: dict[str, Any]) -> list[dict[str, Any]]:
     """The verdict table of an ``inertia.alignment/1`` dict: one row per aligner and channel,
     the bound's rows first (``aligner = "optimal (bound)"``). Keys: aligner, channel, verdict,
     time (median / p95 [s], ``+`` = censored), final_rms_deg (the bound: its std), x_tube,
-    x_bound, dominant, reason."""
+    x_bound, dominant (with the coefficient), dominant_short (without), reason."""
     tol = d["scenario"]["tolerance_rad"] * RAD_TO_DEG
     rows: list[dict[str, Any]] = []
     bound = d.get("bound")
@@ -47,7 +47,7 @@ def verdict_rows(d: dict[str, Any]) -> list[dict[str, Any]]:
             rows.append({"aligner": "optimal (bound)", "channel": ch, "verdict": b["verdict"],
                          "time": f"{_f(b.get('time_median_s'))} / {_f(b.get('time_p95_s'))}",
                          "final_rms_deg": b["std_deg"], "x_tube": b["std_deg"] / tol, "x_bound": 1.0,
-                         "dominant": _dominant(dom), "reason": b["reason"]})
+                         "dominant": _dominant(dom), "dominant_short": _dominant(dom, True), "reason": b["reason"]})
     for name, a in d["aligners"].items():
         for ch in _ORDER:
             c = a["channels"][ch]
@@ -55,15 +55,17 @@ def verdict_rows(d: dict[str, Any]) -> list[dict[str, Any]]:
             rows.append({"aligner": name, "channel": ch, "verdict": c.get("verdict", "-"),
                          "time": _time_pair(c["alignment_time_s"]), "final_rms_deg": rms,
                          "x_tube": None if rms is None else rms / tol, "x_bound": c.get("bound_ratio"),
-                         "dominant": _dominant(c.get("dominant_term") or {}), "reason": c.get("reason", "")})
+                         "dominant": _dominant(c.get("dominant_term") or {}),
+                         "dominant_short": _dominant(c.get("dominant_term") or {}, True), "reason": c.get("reason", "")})
     return rows
 
 
-def _dominant(dom: dict[str, Any]) -> str:
+def _dominant(dom: dict[str, Any], short: bool = False) -> str:
     if not dom:
         return "-"
     share = dom.get("share")
-    return dom["description"] + ("" if share is None else f" ({100 * share:.0f} %)")
+    text = (dom.get("name") or dom["description"]) if short else dom["description"]
+    return text + ("" if share is None else f" ({100 * share:.0f} %)")
 
 
 def verdict_text(d: dict[str, Any]) -> str:

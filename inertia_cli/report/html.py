@@ -19,13 +19,14 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..lot.spec import display_unit
+from ..units import RAD_TO_DEG
 
-__all__ = ["allan_png", "png_bytes", "render_html", "transients_figure"]
+__all__ = ["allan_png", "png_bytes", "render_html", "transients_figure", "verdict_summary"]
 
 _CSS = """
-body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:2em auto;max-width:1100px;
+body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:1em auto;max-width:1100px;
 color:#222;line-height:1.4;padding:0 1em}
-h1{font-size:1.6em;border-bottom:2px solid #444}h2{font-size:1.3em;margin-top:2em;border-bottom:1px solid #aaa}
+h1{font-size:1.5em;border-bottom:2px solid #444;margin:.2em 0 .3em}h2{font-size:1.3em;margin-top:2em;border-bottom:1px solid #aaa}
 h3{font-size:1.1em}table{border-collapse:collapse;margin:.5em 0 1em;font-size:.9em}
 th,td{border:1px solid #bbb;padding:.2em .5em;text-align:left;vertical-align:top}th{background:#eee}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
@@ -34,6 +35,9 @@ td.num{text-align:right;font-variant-numeric:tabular-nums}
 pre{background:#f5f5f5;padding:.5em;white-space:pre-wrap;word-break:break-all}
 img{max-width:100%;height:auto}.sensor{page-break-before:always;break-before:page}
 .note{color:#555;font-size:.9em}
+table.verdict td,table.verdict th{padding:.15em .4em;white-space:nowrap}table.verdict td:last-child{white-space:normal}
+table.verdict{font-size:.85em}
+ul.why{font-size:.85em;margin:.2em 0 1em}h2.verdict{margin-top:.5em}p.verdict{margin:.2em 0}
 @media print{body{margin:0;max-width:none;font-size:10pt}h2{page-break-after:avoid}
 table,img{page-break-inside:avoid;break-inside:avoid}a{color:inherit;text-decoration:none}
 .noprint{display:none}}
@@ -187,6 +191,35 @@ def _budget_table(alignment: Mapping[str, Any]) -> str:
     return out
 
 
+def _verdict_section(alignment: Mapping[str, Any], sensor_id: Any, anchor: str) -> str:
+    """The answer first: per aligner and channel aligned or not, time (median / p95), final
+    error against the tube and the bound, the dominant noise term; then why not."""
+    from .align_report import verdict_rows
+
+    rows = verdict_rows(dict(alignment))
+    sc = alignment.get("scenario", {})
+    tol = sc.get("tolerance_rad", 0.0) * RAD_TO_DEG
+    conf = 100 * sc.get("confidence", 0.95)
+    cells, classes = [], []
+    for r in rows:
+        ok = r["verdict"] in ("aligned", "achievable")
+        cells.append([_e(r["aligner"]), _e(r["channel"]), f'<span class="status">{_e(r["verdict"])}</span>',
+                      _e(r["time"]), _num(r["final_rms_deg"]), _num(r["x_tube"], ".2f"), _num(r["x_bound"], ".2f"),
+                      _e(r["dominant_short"])])
+        classes.append("pass" if ok else "fail")
+    table = _table(["aligner", "channel", "verdict", "time median / p95 [s]", "final RMS [deg]", "&times; tube",
+                    "&times; bound", "dominant noise term"], cells, classes)
+    table = table.replace("<table>", f'<table class="verdict" id="{_e(anchor)}">', 1)
+    why = [r for r in rows if r["verdict"] == "not achievable"]
+    return (f'<h2 class="verdict">Verdict: {_e(sensor_id)}</h2>'
+            f'<p class="note verdict">Aligned: at least {conf:.0f} % of {_e(sc.get("runs"))} Monte Carlo runs enter '
+            f"the &plusmn;{tol:g} deg tube and stay in it until {_num(sc.get('t_max_s'))} s. Bound: the optimal "
+            "estimator with this noise model (time: in the tube with probability 50 % / 95 %; its std at the end)."
+            "</p>" + table
+            + ("<ul class=\"why\">" + "".join(f"<li><b>{_e(r['aligner'])} {_e(r['channel'])}</b>: {_e(r['reason'])}</li>"
+                                            for r in why) + "</ul>" if why else ""))
+
+
 def _contributions_table(contrib: Mapping[str, Any] | None) -> str:
     if not contrib:
         return ""
@@ -219,6 +252,13 @@ def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
             q = d[ch]
             ax.fill_between(t, q["p05"], q["p95"], color=f"C{k}", alpha=0.25, lw=0)
             ax.plot(t, q["p50"], color=f"C{k}", lw=1, label=f"{aligner} median, 5-95 %")
+    bound = transients.get("bound")
+    if bound:
+        tb = np.asarray(bound["time_s"], dtype=float)
+        for ax, ch in zip(axs, ("roll", "pitch", "heading")):
+            kb = float(bound["k"]) * np.asarray(bound[ch], dtype=float)
+            ax.plot(tb, kb, color="k", lw=0.9, ls="--", label=f"bound +/-{float(bound['k']):.2g} sigma (optimal)")
+            ax.plot(tb, -kb, color="k", lw=0.9, ls="--")
     for ax, ch in zip(axs, ("roll", "pitch", "heading")):
         if tol:
             for sgn in (1, -1):
@@ -227,15 +267,29 @@ def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
         ax.set_ylabel(f"{ch} error [deg]")
         ax.grid(True, alpha=0.3)
     axs[0].legend(fontsize=7)
-    axs[0].set_title("error transients (tolerance tube dotted; zoomed to +/- 8 tolerances)", fontsize=9)
+    axs[0].set_title("error transients (tolerance tube dotted, bound dashed; zoomed to +/- 8 tolerances)", fontsize=9)
     axs[-1].set_xlabel("time [s]")
     return png_bytes(fig)
 
 
-def _sensor_section(s: Mapping[str, Any], anchor: str) -> str:
+def verdict_summary(alignment: Mapping[str, Any] | None) -> str:
+    """One line per sensor for lot tables: the channels each aligner does not achieve."""
+    if not alignment or not alignment.get("aligners"):
+        return "not predicted"
+    parts = []
+    for name, a in alignment["aligners"].items():
+        bad = [ch for ch in ("roll", "pitch", "heading") if a["channels"][ch].get("verdict") == "not achievable"]
+        parts.append(f"{name}: " + (", ".join(bad) + " not achievable" if bad else "aligned"))
+    return "; ".join(parts)
+
+
+def _sensor_section(s: Mapping[str, Any], anchor: str, verdict: bool = False) -> str:
     parts = [f'<section class="sensor" id="{_e(anchor)}"><h2>Sensor {_e(s["id"])}'
              + (f' &mdash; <span class="status {_e(s.get("status"))}">{_e(s.get("status"))}</span>'
                 if s.get("status") else "") + "</h2>"]
+    if verdict and s.get("alignment"):
+        parts.append(_verdict_section(s["alignment"], s["id"], f"verdict-{anchor}").replace("<h2>", "<h3>", 1)
+                     .replace("</h2>", "</h3>", 1))
     rec = s.get("recording") or {}
     info = [["file", f"<code>{_e(s.get('file'))}</code>"], ["SHA-256", f"<code>{_e(s.get('sha256'))}</code>"],
             ["seed", f"<code>{_e(s.get('seed'))}</code>"]]
@@ -349,9 +403,10 @@ def _lot_section(doc: Mapping[str, Any], index: int) -> tuple[str, list[tuple[Ma
     for s, a in anchors:
         bad = [ch["check"] for ch in s.get("checks", []) if ch["status"] in ("fail", "error", "marginal")]
         rows.append([f'<a href="#{a}">{_e(s["id"])}</a>', f'<span class="status">{_e(s["status"])}</span>',
-                     _e(", ".join(bad) or "all checks pass"), f"<code>{_e(s.get('file'))}</code>"])
+                     _e(", ".join(bad) or "all checks pass"), _e(verdict_summary(s.get("alignment"))),
+                     f"<code>{_e(s.get('file'))}</code>"])
         classes.append(s["status"])
-    parts.append(_table(["sensor", "result", "checks not passed", "file"], rows, classes))
+    parts.append(_table(["sensor", "result", "checks not passed", "alignment verdict", "file"], rows, classes))
     lot = doc.get("lot") or {}
     parts.append("<h3>Coefficients across the lot</h3>" + _lot_stats_table(lot) + _distribution_plots(lot, sensors))
     parts.append(_provenance(doc, sensors))
@@ -363,18 +418,21 @@ def render_html(documents: Sequence[Mapping[str, Any]], *, title: str = "inertia
     """Render ``inertia.qualify/1`` and ``inertia.predict/1`` documents as one HTML page."""
     from .. import __version__
 
+    first: list[str] = []  # the answer: verdict tables (predict) and lot results (qualify)
     body: list[str] = []
     sensor_parts: list[str] = []
     for i, doc in enumerate(documents):
         schema = doc.get("schema")
         if schema == "inertia.qualify/1":
             text, anchors = _lot_section(doc, i)
-            body.append(text)
-            sensor_parts += [_sensor_section(s, a) for s, a in anchors]
+            first.append(text)
+            sensor_parts += [_sensor_section(s, a, verdict=True) for s, a in anchors]
         elif schema == "inertia.predict/1":
             s = dict(doc["sensor"])
             s["contributions"] = doc.get("contributions")
             anchor = f"pred{i}"
+            if s.get("alignment"):
+                first.append(_verdict_section(s["alignment"], s["id"], f"verdict-{i}"))
             body.append(f'<h2>Prediction for <a href="#{anchor}">{_e(s["id"])}</a></h2>'
                         + _provenance(doc, [s]))
             if doc.get("budget_text"):
@@ -382,9 +440,10 @@ def render_html(documents: Sequence[Mapping[str, Any]], *, title: str = "inertia
             sensor_parts.append(_sensor_section(s, anchor))
         else:
             raise ValueError(f"cannot render a document of schema {schema!r}")
-    header = (f"<h1>{_e(title)}</h1><p class=\"note\">Generated by inertia {_e(__version__)}"
-              + (f" with <code>{_e(command)}</code>" if command else "") + ". Self-contained: no network access "
-              "needed; print it for sign-off.</p>")
+    header = f"<h1>{_e(title)}</h1>"
+    generated = (f"<p class=\"note\">Generated by inertia {_e(__version__)}"
+                 + (f" with <code>{_e(command)}</code>" if command else "") + ". Self-contained: no network access "
+                 "needed; print it for sign-off.</p>")
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>"
-            + header + "".join(body) + "".join(sensor_parts) + "</body></html>\n")
+            + header + "".join(first) + generated + "".join(body) + "".join(sensor_parts) + "</body></html>\n")

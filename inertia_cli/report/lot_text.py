@@ -64,15 +64,19 @@ def qualify_text(summary: Mapping[str, Any]) -> str:
 
 def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] | None = None,
                 notes: Sequence[str] = ()) -> str:
-    """The alignment budget: per aligner and channel, median / p95 time and final error std."""
+    """The alignment budget: the verdict first (:func:`~inertia_cli.report.align_report.verdict_text`),
+    then per aligner and channel median / p95 time and final error std."""
+    from .align_report import verdict_text
+
     rows = []
     for aligner, a in alignment.get("aligners", {}).items():
         for ch, c in a.get("channels", {}).items():
             t, fe = c.get("alignment_time_s", {}), c.get("final_error_deg", {})
             rows.append([aligner, ch, _t(t, "median"), _t(t, "p95"), f"{t.get('censored', 0)}/{a.get('runs', '?')}",
-                         _g(fe.get("std")), _g(fe.get("mean"))])
-    out = [_grid(["aligner", "channel", "median time [s]", "p95 time [s]", "censored/runs", "final std [deg]",
-                  "final mean [deg]"], rows)]
+                         _g(fe.get("std")), _g(fe.get("mean")), _g(fe.get("rms"))])
+    out = [verdict_text(dict(alignment)) if alignment.get("scenario") and alignment.get("aligners") else "",
+           _grid(["aligner", "channel", "median time [s]", "p95 time [s]", "censored/runs", "final std [deg]",
+                  "final mean [deg]", "final RMS [deg]"], rows)]
     for aligner, a in alignment.get("aligners", {}).items():
         t2 = a.get("channels", {}).get("heading", {}).get("alignment_time_from_stage2_s")
         if t2:
@@ -81,9 +85,10 @@ def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] |
     lim = alignment.get("information_limit") or {}
     for aligner, li in (lim.get("aligners") or {}).items():
         if li.get("limit_deg") is not None:
-            out.append(f"{aligner}: heading std {_g(li.get('achieved_std_deg'))} deg vs the white-gyro-noise information "
-                       f"limit {_g(li['limit_deg'])} deg after {_g(li.get('gyrocompassing_time_s'))} s of gyrocompassing "
-                       f"(ratio {_g(li.get('ratio'))})")
+            out.append(f"{aligner}: heading std {_g(li.get('achieved_std_deg'))} deg vs the white-gyro-noise "
+                       f"special case N/(Omega cos L sqrt t) {_g(li['limit_deg'])} deg after "
+                       f"{_g(li.get('gyrocompassing_time_s'))} s of gyrocompassing (ratio {_g(li.get('ratio'))}; "
+                       "not a bound for coloured noise: see the verdict's bound)")
     if contributions:
         for aligner, c in contributions.get("aligners", {}).items():
             share = {i["term"]: i.get("share") for i in c.get("terms", [])}
