@@ -317,8 +317,10 @@ def _alignment_checks(model: Any, spec: QualificationSpec, seed: int, entry: dic
     try:
         from .predict import predict_alignment
 
+        kalman = any(lim.aligner == "kalman" for lim in spec.alignment_limits)  # the spec judges the Kalman aligner
         prediction = predict_alignment(model, scenario=spec.alignment_scenario, runs=spec.alignment_runs, seed=seed,
-                                       unseen=spec.alignment_unseen, draws=spec.alignment_draws)
+                                       unseen=spec.alignment_unseen, draws=spec.alignment_draws,
+                                       aligner="all" if kalman else None)
     except Exception as exc:  # noqa: BLE001
         msg = _error_text(exc)
         return [CheckResult(lim.check_id, "error", f"alignment prediction failed: {msg}", None, lim.maximum,

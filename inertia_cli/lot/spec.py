@@ -41,7 +41,9 @@ Judge = Literal["value", "ci"]
 TERM_NAMES: tuple[str, ...] = ("Q", "N", "B", "K", "R")
 AXES: tuple[str, ...] = ("x", "y", "z")
 KINDS: tuple[str, ...] = ("gyro", "accel")
-ALIGNERS: tuple[str, ...] = ("two-stage", "optimization")
+ALIGNERS: tuple[str, ...] = ("two-stage", "optimization", "kalman")
+#: The aligners that statistics given directly in [alignment] apply to (the paper's two).
+PAPER_ALIGNERS: tuple[str, ...] = ("two-stage", "optimization")
 ALIGN_CHANNELS: tuple[str, ...] = ("roll", "pitch", "heading")
 
 
@@ -67,7 +69,8 @@ def display_unit(kind: str, term: str) -> tuple[str, float]:
 
 
 _COEF_KEY = re.compile(r"^([QNBKR])_max_([a-z0-9_]+)$")
-_ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(median_s|p95_s|std_deg|mean_abs_deg|censored_fraction)_max$")
+_ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(?:(median_s|p95_s|std_deg|rms_deg|mean_abs_deg|censored_fraction)_max"
+                        r"|(aligned))$")
 
 _TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit")
 _QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required_channels", "max_reduced_chi2")
@@ -109,7 +112,7 @@ class AlignmentLimit:
 
     aligner: str
     channel: str
-    metric: str  # median_s | p95_s | std_deg | mean_abs_deg | censored_fraction
+    metric: str  # median_s | p95_s | std_deg | rms_deg | mean_abs_deg | censored_fraction | aligned
     maximum: float
     key: str
 
@@ -119,7 +122,7 @@ class AlignmentLimit:
 
     @property
     def unit(self) -> str:
-        return {"median_s": "s", "p95_s": "s", "std_deg": "deg", "mean_abs_deg": "deg"}.get(self.metric, "")
+        return {"median_s": "s", "p95_s": "s", "std_deg": "deg", "rms_deg": "deg", "mean_abs_deg": "deg"}.get(self.metric, "")
 
 
 @dataclass(frozen=True)
@@ -252,7 +255,8 @@ def _table(value: Any, key: str, src: str) -> Mapping[str, Any]:
 
 def _align_stat_keys() -> list[str]:
     return [f"{c}_{st}_max" for c in ALIGN_CHANNELS
-            for st in ("median_s", "p95_s", "std_deg", "mean_abs_deg", "censored_fraction")]
+            for st in ("median_s", "p95_s", "std_deg", "rms_deg", "mean_abs_deg", "censored_fraction")] + [
+        f"{c}_aligned" for c in ALIGN_CHANNELS]
 
 
 def _coefficient_keys(kind: str) -> list[str]:
@@ -362,22 +366,27 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         unseen = a.get("unseen", "bound")
         if unseen not in ("bound", "zero"):
             raise InputDataError(f"{src}: alignment.unseen must be \"bound\" or \"zero\", got {unseen!r}")
-        def limit(aligner: str, key: str, value: Any, full: str) -> AlignmentLimit:
+        def limit(aligner: str, key: str, value: Any, full: str) -> AlignmentLimit | None:
             m = _ALIGN_KEY.match(key)
             if not m:
                 raise _unknown(f"alignment.{aligner}.", key, _align_stat_keys(), src)
+            if m.group(3):  # <channel>_aligned = true: the verdict must be "aligned"
+                if not _bool(value, full, src):
+                    return None
+                return AlignmentLimit(aligner, m.group(1), "aligned", 1.0, full)
             v = _number(value, full, src, positive=m.group(2) != "censored_fraction")
             if m.group(2) == "censored_fraction" and not 0.0 <= v <= 1.0:
                 raise InputDataError(f"{src}: {full} must be a fraction in [0, 1], got {value!r}")
             return AlignmentLimit(aligner, m.group(1), m.group(2), v, full)
 
         for aligner in ALIGNERS:
-            # [alignment] statistics apply to both aligners; [alignment.<aligner>] overrides them
-            merged = {k: (v, f"alignment.{k}") for k, v in a.items() if _ALIGN_KEY.match(k)}
+            # [alignment] statistics apply to the paper's two aligners; [alignment.<aligner>] overrides them
+            merged = ({k: (v, f"alignment.{k}") for k, v in a.items() if _ALIGN_KEY.match(k)}
+                      if aligner in PAPER_ALIGNERS else {})
             if aligner in a:
                 t = _table(a[aligner], f"alignment.{aligner}", src)
                 merged.update({k: (v, f"alignment.{aligner}.{k}") for k, v in t.items()})
-            align_limits += [limit(aligner, k, v, full) for k, (v, full) in merged.items()]
+            align_limits += [lim for k, (v, full) in merged.items() if (lim := limit(aligner, k, v, full)) is not None]
 
     outlier = 3.5
     if "lot" in data:
@@ -496,9 +505,11 @@ def judge_alignment(alignment: Mapping[str, Any], limit: AlignmentLimit) -> Chec
     """Judge a predicted-alignment statistic (from ``inertia.alignment/1``) against a limit.
 
     Times are the Monte Carlo median / 95th percentile of the enter-and-stay alignment time;
-    ``std_deg`` and ``mean_abs_deg`` are the ensemble std and |mean| of the final error;
-    ``censored_fraction`` the fraction of runs that never stayed in the tolerance tube. A
-    censored time statistic (the percentile falls on censored runs) fails.
+    ``std_deg``, ``rms_deg`` and ``mean_abs_deg`` are the ensemble std, the RMS against the
+    truth and |mean| of the final error; ``censored_fraction`` the fraction of runs that never
+    stayed in the tolerance tube. A censored time statistic (the percentile falls on censored
+    runs) fails. ``aligned`` passes when the channel's verdict is ``aligned`` and fails with the
+    verdict's reason otherwise (``docs/alignment.md``, "Verdicts").
     """
     cid = limit.check_id
     txt = f"{limit.aligner} {limit.channel} {limit.metric.replace('_', ' ')} <= {_fmt(limit.maximum)}"
@@ -507,10 +518,18 @@ def judge_alignment(alignment: Mapping[str, Any], limit: AlignmentLimit) -> Chec
         ch = ali["channels"][limit.channel]
         runs = int(ali.get("runs") or alignment.get("runs") or 0)
         t = ch["alignment_time_s"]
+        if limit.metric == "aligned":
+            verdict = ch["verdict"]
+            ok = verdict == "aligned"
+            return CheckResult(cid, "pass" if ok else "fail",
+                               f"{limit.aligner} {limit.channel} must be aligned: {verdict}: {ch.get('reason', '')}",
+                               None, None, "")
         if limit.metric in ("median_s", "p95_s"):
             value = t[limit.metric[:-2]]
         elif limit.metric == "std_deg":
             value = ch["final_error_deg"]["std"]
+        elif limit.metric == "rms_deg":
+            value = ch["final_error_deg"]["rms"]
         elif limit.metric == "mean_abs_deg":
             value = abs(ch["final_error_deg"]["mean"])
         else:

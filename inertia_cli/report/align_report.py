@@ -11,7 +11,7 @@ from typing import Any
 
 from ..units import RAD_TO_DEG
 
-__all__ = ["alignment_text", "reproduction_markdown", "rows_csv", "verdict_rows", "verdict_text"]
+__all__ = ["alignment_text", "reproduction_markdown", "rows_csv", "verdict_rows", "verdict_text", "verdict_summary"]
 
 _ORDER = ("roll", "pitch", "heading")
 
@@ -66,6 +66,17 @@ def _dominant(dom: dict[str, Any], short: bool = False) -> str:
     share = dom.get("share")
     text = (dom.get("name") or dom["description"]) if short else dom["description"]
     return text + ("" if share is None else f" ({100 * share:.0f} %)")
+
+
+def verdict_summary(alignment: dict[str, Any] | None) -> str:
+    """One line per sensor for lot tables: the channels each aligner does not achieve."""
+    if not alignment or not alignment.get("aligners"):
+        return "not predicted"
+    parts = []
+    for name, a in alignment["aligners"].items():
+        bad = [ch for ch in ("roll", "pitch", "heading") if a["channels"][ch].get("verdict") == "not achievable"]
+        parts.append(f"{name}: " + (", ".join(bad) + " not achievable" if bad else "aligned"))
+    return "; ".join(parts)
 
 
 def verdict_text(d: dict[str, Any]) -> str:

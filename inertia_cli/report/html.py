@@ -20,8 +20,9 @@ from typing import Any
 
 from ..lot.spec import display_unit
 from ..units import RAD_TO_DEG
+from .align_report import verdict_summary
 
-__all__ = ["allan_png", "png_bytes", "render_html", "transients_figure", "verdict_summary"]
+__all__ = ["allan_png", "png_bytes", "render_html", "transients_figure"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:1em auto;max-width:1100px;
@@ -270,17 +271,6 @@ def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
     axs[0].set_title("error transients (tolerance tube dotted, bound dashed; zoomed to +/- 8 tolerances)", fontsize=9)
     axs[-1].set_xlabel("time [s]")
     return png_bytes(fig)
-
-
-def verdict_summary(alignment: Mapping[str, Any] | None) -> str:
-    """One line per sensor for lot tables: the channels each aligner does not achieve."""
-    if not alignment or not alignment.get("aligners"):
-        return "not predicted"
-    parts = []
-    for name, a in alignment["aligners"].items():
-        bad = [ch for ch in ("roll", "pitch", "heading") if a["channels"][ch].get("verdict") == "not achievable"]
-        parts.append(f"{name}: " + (", ".join(bad) + " not achievable" if bad else "aligned"))
-    return "; ".join(parts)
 
 
 def _sensor_section(s: Mapping[str, Any], anchor: str, verdict: bool = False) -> str:

@@ -28,12 +28,17 @@ def _t(t: Mapping[str, Any], stat: str) -> str:
 
 def qualify_text(summary: Mapping[str, Any]) -> str:
     """The sensor table, every check that did not pass, and the lot statistics with outliers."""
+    from .align_report import verdict_summary
+
     rows = []
+    predicted = any(s.get("alignment") for s in summary["sensors"])
     for s in summary["sensors"]:
         st = [c["status"] for c in s["checks"]]
         rows.append([s["id"], s["status"].upper(),
-                     f"{st.count('pass')}/{st.count('marginal')}/{st.count('fail')}/{st.count('error')}"])
-    out = [_grid(["sensor", "result", "checks pass/marginal/fail/error"], rows), ""]
+                     f"{st.count('pass')}/{st.count('marginal')}/{st.count('fail')}/{st.count('error')}"]
+                    + ([verdict_summary(s.get("alignment"))] if predicted else []))
+    out = [_grid(["sensor", "result", "checks pass/marginal/fail/error"] + (["alignment verdict"] if predicted else []),
+                 rows), ""]
     bad = [(s["id"], c) for s in summary["sensors"] for c in s["checks"] if c["status"] != "pass"]
     if bad:
         out.append("checks not passed:")

@@ -61,7 +61,7 @@ def test_per_axis_override_and_kinds() -> None:
         ({"acel": {}}, r"'acel'.*accel"),
         ({"quality": {"min_duration": 1}}, r"'min_duration'.*min_duration_s"),
         ({"alignment": {"two-stage": {"heading_p90_s_max": 1}}}, r"heading_p90_s_max.*heading_p95_s_max"),
-        ({"alignment": {"kalman": {}}}, r"'kalman'.*two-stage"),
+        ({"alignment": {"ekf": {}}}, r"'ekf'.*two-stage"),
         ({"judge": "upper"}, r"judge"),
         ({"gyro": {"N_max_deg_rt_h": -1}}, r"positive"),
         ({"gyro": {"N_max_deg_rt_h": 1, "N_max_rad_s_rt_hz": 1}}, r"one unit only"),
