@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -125,6 +126,7 @@ def run_kalman(
     n_steps: int,
     gyro_noise_rad_s: Array | None = None,
     accel_noise_m_s2: Array | None = None,
+    backend: Literal["auto", "numba", "numpy"] = "auto",
 ) -> KalmanTrajectory:
     """Simulate the Kalman aligner for all runs at once (module docstring).
 
@@ -136,6 +138,9 @@ def run_kalman(
     n_steps : int
     gyro_noise_rad_s, accel_noise_m_s2 : (>= n_steps, runs, 3) or None, time-major
         The same noise arrays the other aligners get (common random numbers).
+    backend : "auto" (numba when installed), "numba" or "numpy"
+        The fused numba kernel (:mod:`.kalman_kernels`) or the vectorised numpy loop; they
+        agree to rounding (tested).
     """
     if abs(model.dt_s - dt_s) > 1e-12 * dt_s or cov.gains.shape[0] < n_steps:
         raise ValueError("run_kalman: the error model and gains must be built for this dt and length")
@@ -154,6 +159,19 @@ def run_kalman(
     u_max = params.rate_max_rad_s
     tau = max(params.tau_c_s, dt_s)
     out = np.empty((runs, n_steps + 1, 3))
+    if _use_numba(backend):
+        from .kalman_kernels import kalman_loop
+
+        zeros = None
+        if gyro_noise_rad_s is None or accel_noise_m_s2 is None:
+            zeros = np.zeros((n_steps, runs, 3))
+        # run-major copies: the kernel walks time within a run (contiguous reads)
+        gn = np.ascontiguousarray((gyro_noise_rad_s[:n_steps] if gyro_noise_rad_s is not None else zeros).transpose(1, 0, 2))
+        an = np.ascontiguousarray((accel_noise_m_s2[:n_steps] if accel_noise_m_s2 is not None else zeros).transpose(1, 0, 2))
+        kalman_loop(c, c_hat, x, out, gn, an, errors.accel_matrix, np.broadcast_to(errors.accel_bias_m_s2, (runs, 3)).copy(),
+                    tg_inv, np.broadcast_to(bias_g, (runs, 3)).copy(), model.phi, h, gains, g, w_ie, earth_step,
+                    tau, u_max, dt_s, n_steps)
+        return _finish(c, c_hat, x, cov, out, n_steps, dt_s)
     out[:, 0] = angles_from_dcm(c)
     for k in range(n_steps):
         na = None if accel_noise_m_s2 is None else accel_noise_m_s2[k]
@@ -175,9 +193,28 @@ def run_kalman(
         c_hat = propagate_torqued(c_hat, w_cmd, earth_step, dt_s)
         x = x @ phi_t
         out[:, k + 1] = angles_from_dcm(c)
+    return _finish(c, c_hat, x, cov, out, n_steps, dt_s)
+
+
+def _finish(c: Array, c_hat: Array, x: Array, cov: CovarianceRun, out: Array, n_steps: int,
+            dt_s: float) -> KalmanTrajectory:
     # consistency: the filter's error of the attitude at t_max against its covariance
     delta = log_so3(c @ np.transpose(c_hat, (0, 2, 1)))
     err = delta - x[:, :3]
     p = cov.p_final[:3, :3]
     nees = np.einsum("ri,ij,rj->r", err, np.linalg.inv(p), err)
     return KalmanTrajectory(time_s=np.arange(n_steps + 1) * dt_s, angles_rad=out, nees=nees)
+
+
+def _use_numba(backend: str) -> bool:
+    if backend == "numpy":
+        return False
+    if backend not in ("auto", "numba"):
+        raise ValueError(f"backend={backend!r}: expected 'auto', 'numba' or 'numpy'")
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # pragma: no cover - numba is a dependency; the numpy loop is the fallback
+        if backend == "numba":
+            raise
+        return False
+    return True
