@@ -12,6 +12,7 @@ import pytest
 from inertia_cli.errors import InputDataError
 from inertia_cli.ins.metrics import alignment_times, quantile_with_ci, summarize_times
 from inertia_cli.ins.scenario import Scenario, apply_overrides
+from inertia_cli.units import DEG_TO_RAD
 
 
 def test_scenario_defaults_are_the_paper_setup() -> None:
@@ -165,3 +166,36 @@ def test_cli_reproduce_refuses_existing_files_before_simulating(cli, tmp_path) -
     r = cli("reproduce", "paper", "-o", str(tmp_path), "--runs", "1", "-q")
     assert r.exit_code == 5 and (tmp_path / "tables.md").read_text() == "keep"
     assert cli("reproduce", "paper", "-o", str(tmp_path), "--runs", "0", "-q").exit_code == 2
+
+
+def test_cli_align_prints_the_verdict_first_and_runs_kalman_with_all(cli, tmp_path) -> None:
+    r = cli("align", "--aligner", "all", "--runs", "2", "--seed", "3", "--t-max-s", "300", "-q",
+            "-o", str(tmp_path / "a.json"))
+    assert r.exit_code == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("VERDICT")
+    names = [ln.split()[0] for ln in lines[2:14]]
+    assert names == ["optimal"] * 3 + ["two-stage"] * 3 + ["optimization"] * 3 + ["kalman"] * 3
+    d = json.loads((tmp_path / "a.json").read_text())
+    assert set(d["aligners"]) == {"two-stage", "optimization", "kalman"}
+    assert d["scenario"]["aligner"] == "all" and d["scenario"]["confidence"] == 0.95
+    r2 = cli("align", "--aligner", "kalman", "--runs", "1", "--seed", "3", "--t-max-s", "60", "--json", "-q")
+    assert set(json.loads(r2.stdout)["aligners"]) == {"kalman"}
+    both = cli("align", "--aligner", "both", "--runs", "1", "--seed", "3", "--t-max-s", "60", "--json", "-q")
+    assert set(json.loads(both.stdout)["aligners"]) == {"two-stage", "optimization"}
+
+
+def test_kalman_and_confidence_scenario_keys(tmp_path) -> None:
+    p = tmp_path / "s.toml"
+    p.write_text("[run]\naligner = 'all'\nconfidence = 0.9\n[kalman]\ntau_c_s = 1.0\nrate_max_deg_s = 0.5\n"
+                 "poles_per_decade = 2\nprior_deg = [1, 1, 5]\n")
+    sc = Scenario.from_toml(p)
+    assert sc.aligners == ("two-stage", "optimization", "kalman") and sc.confidence == 0.9
+    assert sc.kalman.tau_c_s == 1.0 and sc.kalman.rate_max_rad_s == pytest.approx(0.5 * DEG_TO_RAD)
+    assert sc.prior_rad == pytest.approx(tuple(x * DEG_TO_RAD for x in (1, 1, 5)))
+    p.write_text("[kalman]\ntau_c_s = -1\n")
+    with pytest.raises(InputDataError, match=r"s.toml.*kalman.tau_c_s"):
+        Scenario.from_toml(p)
+    p.write_text("[run]\nconfidence = 1.5\n")
+    with pytest.raises(InputDataError, match=r"run.confidence"):
+        Scenario.from_toml(p)

@@ -90,6 +90,10 @@ def test_predict_cli_prints_budget_and_dominant_term_and_refuses_overwrite(recor
     assert r.exit_code == 0, r.stderr
     for word in ("two-stage", "optimization", "heading", "median time", "p95 time", "dominated by"):
         assert word in r.stdout
+    # the verdict first: per aligner and channel, before the statistics
+    first = r.stdout.splitlines()
+    assert first[0].startswith("VERDICT") and first[1].split()[:3] == ["aligner", "channel", "verdict"]
+    assert any(line.startswith("optimal (bound)  heading") for line in first[:6])
     doc = json.loads((out / "predict.json").read_text())
     assert doc["sensor"]["alignment"]["scenario"]["t_max_s"] == 300 and doc["unseen"] == "zero"
     for c in doc["contributions"]["aligners"].values():

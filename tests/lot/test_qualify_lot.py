@@ -235,6 +235,23 @@ def test_alignment_limits_are_judged_on_the_predicted_alignment(lot_dir, tmp_pat
     assert summary["exit_code"] == 1
     page = api.render_report([summary])
     assert "Predicted alignment budget" in page and 'alt="alignment error transients"' in page
+    assert 'class="verdict"' in page and "alignment verdict" in page
+
+
+def test_a_spec_on_the_kalman_aligner_runs_it_and_judges_its_verdict(lot_dir, tmp_path) -> None:
+    from inertia_cli import api
+    from inertia_cli.report.lot_text import qualify_text
+
+    (tmp_path / "short.toml").write_text("[run]\nt_max_s = 300\n")
+    (tmp_path / "spec.toml").write_text(
+        '[alignment]\nruns = 2\nscenario = "short.toml"\nunseen = "zero"\n[alignment.kalman]\nroll_aligned = true\n')
+    summary = api.qualify([lot_dir / "s00.h5"], tmp_path / "spec.toml", seed=1, workers=1)
+    (s,) = summary["sensors"]
+    assert set(s["alignment"]["aligners"]) == {"two-stage", "optimization", "kalman"}
+    check = next(c for c in s["checks"] if c["check"] == "alignment.kalman.roll_aligned")
+    verdict = s["alignment"]["aligners"]["kalman"]["channels"]["roll"]["verdict"]
+    assert check["status"] == ("pass" if verdict == "aligned" else "fail")
+    assert "alignment verdict" in qualify_text(summary)
 
 
 def test_scheduler_without_dask_is_a_usage_error(lot_dir, monkeypatch) -> None:

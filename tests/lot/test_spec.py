@@ -142,3 +142,28 @@ def test_alignment_judging() -> None:
     res["aligners"]["two-stage"]["channels"]["heading"]["alignment_time_s"]["p95_censored"] = True
     cens = judge_alignment(res, AlignmentLimit("two-stage", "heading", "p95_s", 1e6, "k"))
     assert cens.status == "fail" and "censored" in cens.message
+
+
+def test_a_spec_can_require_verdicts_and_judge_the_kalman_aligner() -> None:
+    spec = parse_spec({"alignment": {"heading_aligned": True, "roll_aligned": False, "heading_rms_deg_max": 0.03,
+                                     "kalman": {"heading_aligned": True}}})
+    got = {(lim.aligner, lim.channel, lim.metric) for lim in spec.alignment_limits}
+    # [alignment] applies to the paper's two aligners; false requires nothing; kalman only by its table
+    assert got == {("two-stage", "heading", "aligned"), ("optimization", "heading", "aligned"),
+                   ("two-stage", "heading", "rms_deg"), ("optimization", "heading", "rms_deg"),
+                   ("kalman", "heading", "aligned")}
+    with pytest.raises(InputDataError, match=r"alignment.heading_aligned must be true or false"):
+        parse_spec({"alignment": {"heading_aligned": 1}})
+    res = {"aligners": {"kalman": {"runs": 10, "channels": {"heading": {
+        "alignment_time_s": {"median": 270.0, "p95": 320.0, "censored": 0},
+        "final_error_deg": {"mean": 0.0, "std": 0.01, "rms": 0.011}, "verdict": "aligned", "reason": "r1"}}},
+        "two-stage": {"runs": 10, "channels": {"heading": {
+            "alignment_time_s": {"median": 900.0, "p95": 900.0, "censored": 6},
+            "final_error_deg": {"mean": 0.0, "std": 0.1, "rms": 0.1}, "verdict": "not achievable",
+            "reason": "north cannot be found"}}}}}
+    ok = judge_alignment(res, AlignmentLimit("kalman", "heading", "aligned", 1.0, "k"))
+    assert ok.status == "pass" and ok.check == "alignment.kalman.heading_aligned"
+    bad = judge_alignment(res, AlignmentLimit("two-stage", "heading", "aligned", 1.0, "k"))
+    assert bad.status == "fail" and "north cannot be found" in bad.message
+    assert judge_alignment(res, AlignmentLimit("kalman", "heading", "rms_deg", 0.01, "k")).status == "fail"
+    assert judge_alignment(res, AlignmentLimit("kalman", "heading", "rms_deg", 0.02, "k")).status == "pass"
