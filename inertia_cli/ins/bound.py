@@ -29,7 +29,7 @@ from ..units import DPH_TO_RAD_S, RAD_TO_DEG
 from .error_model import ErrorSource, LinearErrorModel
 
 __all__ = ["CovarianceRun", "covariance_recursion", "error_budget", "AlignmentBound", "confidence_k",
-           "CHANNELS", "BOUND_CURVE_POINTS"]
+           "CHANNELS", "BOUND_CURVE_POINTS", "scenario_bound", "INFORMATION_SETS", "ALIGNER_INFORMATION"]
 
 Array = NDArray[np.float64]
 #: Channel names in state order (delta_E = pitch, delta_N = roll, delta_U = heading).
@@ -53,7 +53,7 @@ class CovarianceRun:
     Attributes
     ----------
     std_rad : (n+1, 3) [rad]  attitude std at t_k = k dt given the readings before t_k
-    gains : (n, 2, n_states)  scalar gains of the East then North update at each step
+    gains : (n, M, n_states)  scalar gains of the row-by-row update at each step (M rows)
     p_final : (n_states, n_states)  covariance at t_n (scaled states)
     """
 
@@ -69,14 +69,15 @@ def covariance_recursion(model: LinearErrorModel, n_steps: int) -> CovarianceRun
     r = model.r.sum(axis=0)
     p = model.p0.sum(axis=0).copy()
     ns = model.n_states
+    rows = h.shape[0]
     std = np.empty((n_steps + 1, 3))
-    gains = np.empty((n_steps, 2, ns))
-    idx = [np.flatnonzero(h[row]) for row in range(2)]
-    hv = [h[row, idx[row]] for row in range(2)]
+    gains = np.empty((n_steps, rows, ns))
+    idx = [np.flatnonzero(h[row]) for row in range(rows)]
+    hv = [h[row, idx[row]] for row in range(rows)]
     phi_t = phi.T.copy()
     std[0] = np.sqrt(np.diag(p)[:3])
     for k in range(n_steps):
-        for row in range(2):
+        for row in range(rows):
             ph = p[:, idx[row]] @ hv[row]
             s = float(ph[idx[row]] @ hv[row]) + r[row]
             kk = ph / s
@@ -102,16 +103,17 @@ def error_budget(model: LinearErrorModel, run: CovarianceRun) -> Array:
     lmat = np.zeros((3, ns))
     lmat[:, :3] = np.eye(3)
     acc = np.zeros((3, ns, ns))  # sum over steps of outer(L[a], L[a])
-    c_r = np.zeros((2, 3))  # sum of squared measurement-noise gains (row, channel)
+    rows = h.shape[0]
+    c_r = np.zeros((rows, 3))  # sum of squared measurement-noise gains (row, channel)
     for k in range(n_steps - 1, -1, -1):
         acc += lmat[:, :, None] * lmat[:, None, :]  # noise w_k driving step k -> k+1
         lmat = lmat @ phi
-        for row in (1, 0):  # undo the North update, then the East one
+        for row in range(rows - 1, -1, -1):  # undo the row updates in reverse order
             a = lmat @ run.gains[k, row]
             c_r[row] += a * a
             lmat = lmat - np.outer(a, h[row])
     var_q = np.einsum("anm,snm->sa", acc, model.qd)
-    var_r = model.r @ c_r  # (S, 2) @ (2, 3)
+    var_r = model.r @ c_r  # (S, M) @ (M, 3)
     var_p0 = np.einsum("an,snm,am->sa", lmat, model.p0, lmat)
     return var_q + var_r + var_p0
 
@@ -150,6 +152,7 @@ class AlignmentBound:
     omega_n_rad_s: float
     screens: dict[str, Any]
     model_info: dict[str, Any]
+    information: str = "torqued"
 
     @property
     def k(self) -> float:
@@ -244,7 +247,7 @@ class AlignmentBound:
             "method": ("covariance of the optimal (Kalman) filter of the linear stationary-platform error model "
                        "with one shaping filter per noise term (flicker as Gauss-Markov poles); the posterior "
                        "Cramer-Rao bound of the torqued platform (accelerometers read, gyros torqued)"),
-            "information_set": "torqued platform, horizontal accelerometers read",
+            "information_set": INFORMATION_SETS[self.information],
             "confidence": self.confidence,
             "k": self.k,
             "tolerance_deg": self.tolerance_rad * RAD_TO_DEG,
@@ -283,11 +286,19 @@ def _key(sc: Any, gyro: list[Any], accel: list[Any], gb: Array, ab: Array) -> tu
 
 
 _CACHE: dict[tuple[Any, ...], tuple[LinearErrorModel, CovarianceRun, Array]] = {}
-_CACHE_SIZE = 4
+_CACHE_SIZE = 6
+#: What each information set reads (the bound of an aligner is the one of its hardware).
+INFORMATION_SETS: dict[str, str] = {
+    "torqued": "torqued platform (stabilised on its gyros), horizontal accelerometers read: two-stage, kalman",
+    "geo-held": "platform held fixed to the base, accelerometers and gyros read: optimization",
+}
+#: The information set of each aligner.
+ALIGNER_INFORMATION: dict[str, str] = {"two-stage": "torqued", "kalman": "torqued", "optimization": "geo-held"}
 
 
-def scenario_bound(sc: Any) -> tuple[LinearErrorModel, CovarianceRun, AlignmentBound]:
-    """Error model, covariance recursion and :class:`AlignmentBound` of a scenario.
+def scenario_bound(sc: Any, information: str = "torqued") -> tuple[LinearErrorModel, CovarianceRun, AlignmentBound]:
+    """Error model, covariance recursion and :class:`AlignmentBound` of a scenario for one
+    information set (:data:`INFORMATION_SETS`).
 
     The recursion depends only on the noise model, the site, the step, the length and the
     prior, so it is cached (the last few scenarios) across calls.
@@ -295,12 +306,12 @@ def scenario_bound(sc: Any) -> tuple[LinearErrorModel, CovarianceRun, AlignmentB
     from .error_model import build_error_model, scenario_channels
 
     gyro, accel, gb, ab, notes = scenario_channels(sc)
-    key = _key(sc, gyro, accel, gb, ab)
+    key = _key(sc, gyro, accel, gb, ab) + (information,)
     hit = _CACHE.get(key)
     if hit is None:
         model = build_error_model(sc.site, dt_s=sc.dt_s, n_steps=sc.n_steps, gyro=gyro, accel=accel,
                                   gyro_bias_sigma_rad_s=gb, accel_bias_sigma_m_s2=ab, prior_rad=sc.prior_rad,
-                                  poles_per_decade=sc.kalman.poles_per_decade)
+                                  poles_per_decade=sc.kalman.poles_per_decade, information=information)
         cov = covariance_recursion(model, sc.n_steps)
         hit = (model, cov, error_budget(model, cov))
         if len(_CACHE) >= _CACHE_SIZE:
@@ -313,5 +324,5 @@ def scenario_bound(sc: Any) -> tuple[LinearErrorModel, CovarianceRun, AlignmentB
     bound = AlignmentBound(time_s=np.arange(sc.n_steps + 1) * sc.dt_s, std_rad=cov.std_rad, budget_var_rad2=budget,
                            sources=model.sources, tolerance_rad=sc.tolerance_rad, confidence=sc.confidence,
                            omega_n_rad_s=sc.site.omega_n, screens=_screens(sc, gyro, accel, gb, ab),
-                           model_info=info)
+                           model_info=info, information=information)
     return model, cov, bound

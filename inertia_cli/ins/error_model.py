@@ -99,8 +99,9 @@ class LinearErrorModel:
     dt_s : float [s]
     phi : (n, n) transition over one step
     qd : (S, n, n) discrete process noise of each source
-    h : (2, n) measurement matrix of z / g (rows: East, North accelerometer)
-    r : (S, 2) measurement-noise variance of each source (per sample; the rows are independent)
+    h : (M, n) measurement matrix, rows scaled to angles: East, North accelerometer (z / g), and
+        for the geo-held information set the x, y, z gyros (z / (Omega cos L))
+    r : (S, M) measurement-noise variance of each source (per sample; the rows are independent)
     p0 : (S, n, n) initial covariance of each source
     sources : tuple of ErrorSource (length S)
     flicker : list of dicts, the Gauss-Markov band of every flicker term (for the JSON)
@@ -185,9 +186,11 @@ def _source(label: str, channel: str, term: str, value_si: float, extra: str = "
 class _Builder:
     """Accumulates states and sources in SI, then scales and discretizes."""
 
-    def __init__(self, site: Site, dt_s: float) -> None:
+    def __init__(self, site: Site, dt_s: float, geo_held: bool) -> None:
         self.site = site
         self.dt = dt_s
+        self.geo_held = geo_held
+        self.rows = 5 if geo_held else 2  # measurement rows: accel E, N (+ gyro x, y, z)
         self.names: list[str] = ["delta_E", "delta_N", "delta_U"]
         self.scale: list[float] = [1.0, 1.0, 1.0]
         # sparse descriptions, filled into matrices at the end
@@ -198,7 +201,7 @@ class _Builder:
         self.sources: list[ErrorSource] = []
         self.qc: list[list[tuple[int, int, float]]] = []  # per source: continuous intensity entries
         self.qd_disc: list[list[tuple[int, int, float]]] = []  # per source: discrete noise entries
-        self.r: list[list[float]] = []  # per source: per-sample measurement variance (SI) E, N
+        self.r: list[list[float]] = []  # per source: per-sample measurement variance (SI) per row
         self.p0: list[list[tuple[int, int, float]]] = []
 
     def state(self, name: str, scale: float) -> int:
@@ -210,16 +213,27 @@ class _Builder:
         self.sources.append(src)
         self.qc.append([])
         self.qd_disc.append([])
-        self.r.append([0.0, 0.0])
+        self.r.append([0.0] * self.rows)
         self.p0.append([])
         return len(self.sources) - 1
 
     def couple(self, channel: str, axis: int, i: int) -> None:
         """Rate-error state i of sensor ``channel`` (axis 0..2) enters the model."""
         if channel.startswith("gyro"):
-            self.f_entries.append((axis, i, -1.0))  # d(delta)/dt = -e_g
+            if self.geo_held:
+                self.h_entries.append((2 + axis, i, 1.0))  # the gyro is read: z_g = ... + e_g
+            else:
+                self.f_entries.append((axis, i, -1.0))  # torqued: d(delta)/dt = -e_g
         else:
             self.h_entries.append((axis, i, 1.0))  # z_axis = ... + e_a
+
+    def white(self, channel: str, axis: int, s: int, n_white: float) -> None:
+        """White noise N of ``channel``: process noise of the torqued attitude, or the variance
+        of a read sensor's sample."""
+        if channel.startswith("gyro") and not self.geo_held:
+            self.qc[s].append((axis, axis, n_white**2))
+        else:
+            self.r[s][axis + (2 if channel.startswith("gyro") else 0)] = n_white**2 / self.dt
 
 
 def build_error_model(
@@ -234,6 +248,7 @@ def build_error_model(
     prior_rad: Sequence[float] = (0.0, 0.0, 0.0),
     poles_per_decade: float = 1.0,
     t_ref_s: float | None = None,
+    information: str = "torqued",
 ) -> LinearErrorModel:
     """Build the discrete error model of the torqued platform (module docstring).
 
@@ -248,8 +263,18 @@ def build_error_model(
     prior_rad : (3,) [rad]  initial attitude std (pitch, roll, heading)
     poles_per_decade : float  flicker approximation
     t_ref_s : float, optional  time scale of the ramp states' scaling (default n_steps dt)
+    information : "torqued" or "geo-held"
+        The information set. ``torqued`` (two-stage, Kalman): the platform is stabilised on its
+        gyros, gyro errors drive the attitude, the horizontal accelerometers are read (2
+        measurement rows). ``geo-held`` (optimization aligner): the platform is held fixed to
+        the base, so the attitude error is constant, and the gyros are read too: rows 3..5 are
+        ``(w~ - C^T w_ie) / (Omega cos L) = (omega_ie x delta + e_g) / (Omega cos L)`` (research
+        note 4.2): white gyro noise moves from the process to the measurement noise, the gyro
+        states from F to H.
     """
-    b = _Builder(site, dt_s)
+    if information not in ("torqued", "geo-held"):
+        raise ValueError(f"information must be 'torqued' or 'geo-held', got {information!r}")
+    b = _Builder(site, dt_s, information == "geo-held")
     om_n = site.omega_n
     g = site.g
     t_ref = float(t_ref_s or n_steps * dt_s)
@@ -264,10 +289,7 @@ def build_error_model(
         n_white = value("N")
         if n_white > 0:
             s = b.source(_source(f"{name} N", name, "N", n_white))
-            if is_gyro:
-                b.qc[s].append((axis, axis, n_white**2))
-            else:
-                b.r[s][axis] = n_white**2 / dt_s
+            b.white(name, axis, s, n_white)
         bb = value("B")
         if bb > 0:
             sig, tau, band = flicker_poles(bb, n_white, dt_s, n_steps, poles_per_decade)
@@ -307,7 +329,7 @@ def build_error_model(
         qq = value("Q")
         if qq > 0:
             s = b.source(_source(f"{name} Q", name, "Q", qq))
-            if is_gyro:
+            if is_gyro and not b.geo_held:
                 # platform jitter: delta_(k+1) = ... - theta_k + theta_(k-1); register a = theta_(k-1)
                 i = b.state(f"{name}_q_prev", 1.0)
                 b.reg.add(i)
@@ -315,13 +337,14 @@ def build_error_model(
                 b.qd_disc[s] += [(axis, axis, qq * qq), (i, i, qq * qq), (axis, i, -qq * qq), (i, axis, -qq * qq)]
                 b.p0[s].append((i, i, qq * qq))
             else:
-                # z_k = ... + (theta_k - theta_(k-1)) f_s; registers c = theta_k, c' = theta_(k-1)
+                # a read sensor: z_k = ... + (theta_k - theta_(k-1)) f_s; registers c = theta_k, c' = theta_(k-1)
                 fs = 1.0 / dt_s
-                i = b.state(f"{name}_q", g * dt_s)
-                j = b.state(f"{name}_q_prev", g * dt_s)
+                i = b.state(f"{name}_q", unit * dt_s)
+                j = b.state(f"{name}_q_prev", unit * dt_s)
                 b.reg.update((i, j))
                 b.disc.append((j, i, 1.0))
-                b.h_entries += [(axis, i, fs), (axis, j, -fs)]
+                row = axis + (2 if is_gyro else 0)
+                b.h_entries += [(row, i, fs), (row, j, -fs)]
                 b.qd_disc[s].append((i, i, qq * qq))
                 b.p0[s] += [(i, i, qq * qq), (j, j, qq * qq)]
         if bias_sigma > 0:
@@ -334,7 +357,7 @@ def build_error_model(
                              "numerical white-noise floor (regularisation, negligible)", "numerical floor"))
     for axis in range(3):
         b.qc[s].append((axis, axis, NUMERICAL_FLOOR["gyro_N"] ** 2))
-    b.r[s] = [NUMERICAL_FLOOR["accel_N"] ** 2 / dt_s] * 2
+    b.r[s] = [NUMERICAL_FLOOR["accel_N"] ** 2 / dt_s] * 2 + [NUMERICAL_FLOOR["gyro_N"] ** 2 / dt_s] * (b.rows - 2)
     s = b.source(ErrorSource("initial attitude", None, "prior", float(max(prior_rad)),
                              "initial attitude error (the aligner's prior)", "initial attitude error"))
     for axis in range(3):
@@ -348,16 +371,20 @@ def _assemble(b: _Builder, site: Site, flicker: list[dict[str, Any]]) -> LinearE
     scale = np.asarray(b.scale)
     inv = 1.0 / scale
     f = np.zeros((n, n))
-    f[:3, :3] = -skew(site.omega_ie_n)
+    if not b.geo_held:  # held fixed to the base, the attitude error is constant
+        f[:3, :3] = -skew(site.omega_ie_n)
     for i, j, v in b.f_entries:
         f[i, j] += v
     f = f * inv[:, None] * scale[None, :]  # scaled: x_si = S x  ->  F_s = S^-1 F S
-    h = np.zeros((2, n))
+    h = np.zeros((b.rows, n))
     h[0, 1] = -site.g  # z_E = -g delta_N
     h[1, 0] = site.g  # z_N = +g delta_E
+    row_unit = np.array([site.g, site.g] + [site.omega_n] * (b.rows - 2))  # rows scaled to angles
+    if b.geo_held:
+        h[2:5, :3] = skew(site.omega_ie_n)  # w~ - C^T w_ie = omega_ie x delta + e_g
     for i, j, v in b.h_entries:
         h[i, j] += v
-    h = h * scale[None, :] / site.g
+    h = h * scale[None, :] / row_unit[:, None]
     dt = b.dt
 
     def mat(entries: list[tuple[int, int, float]]) -> Array:
@@ -373,7 +400,7 @@ def _assemble(b: _Builder, site: Site, flicker: list[dict[str, Any]]) -> LinearE
     for i, j, v in b.disc:
         phi[i, j] = v * scale[j] / scale[i]
     qd = qd + np.stack([mat(e) for e in b.qd_disc])
-    r = np.asarray(b.r) / site.g**2
+    r = np.asarray(b.r) / row_unit[None, :] ** 2
     p0 = np.stack([mat(e) for e in b.p0])
     return LinearErrorModel(state_names=tuple(b.names), scale=scale, dt_s=dt, phi=phi, qd=qd, h=h, r=r, p0=p0,
                             sources=tuple(b.sources), flicker=flicker)

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from ..errors import UsageError
 from ..units import RAD_TO_DEG
 from .earth import Site
-from .bound import AlignmentBound, scenario_bound
+from .bound import ALIGNER_INFORMATION, AlignmentBound, scenario_bound
 from .kalman import run_kalman
 from .metrics import TimeSummary, alignment_times, heading_information_limit_rad, summarize_times, total_std, window_stats
 from .optimization import max_cycles, run_optimization
@@ -183,11 +183,18 @@ class AlignmentResult:
 
     @property
     def bound(self) -> AlignmentBound:
-        """The bound of the scenario (:func:`inertia_cli.ins.bound.scenario_bound`), computed on
-        first use (a simulation that only reads final errors never pays for it)."""
+        """The bound of the torqued platform (two-stage and Kalman aligners;
+        :func:`inertia_cli.ins.bound.scenario_bound`), computed on first use (a simulation that
+        only reads final errors never pays for it)."""
         if self._bound is None:
             object.__setattr__(self, "_bound", scenario_bound(self.scenario)[2])
         return self._bound  # type: ignore[return-value]
+
+    def bound_for(self, aligner: str) -> AlignmentBound:
+        """The bound of the aligner's information set: geo-held (gyros read) for the
+        optimization aligner, torqued for the others."""
+        info = ALIGNER_INFORMATION.get(aligner, "torqued")
+        return self.bound if info == "torqued" else scenario_bound(self.scenario, info)[2]
 
     def information_limit(self) -> dict[str, Any]:
         """Heading information limit N / (Omega cos L sqrt(t)) against each aligner's steady std."""
@@ -227,11 +234,13 @@ class AlignmentResult:
             "schema": SCHEMA,
             "scenario": {**sc.to_dict(), "seed": self.seed},
             "aligners": {name: res.to_dict(sc.window_s, self.history_time_s,
-                                           res.verdicts(self.bound, sc.tolerance_rad, sc.confidence))
+                                           res.verdicts(self.bound_for(name), sc.tolerance_rad, sc.confidence))
                          for name, res in self.aligners.items()},
             "information_limit": self.information_limit(),
         }
         out["bound"] = self.bound.to_dict()
+        if "optimization" in self.aligners:  # the optimization aligner reads its gyros: its own bound
+            out["bound_geo_held"] = self.bound_for("optimization").to_dict()
         return out
 
 

@@ -65,7 +65,8 @@ def aligner_verdict(
     i = CHANNELS.index(channel)
     b_std = None if bound is None else float(bound.final_std_rad[i]) * RAD_TO_DEG
     ratio = None if not b_std else rms / b_std
-    vs_bound = "" if ratio is None else f", {ratio:.2f} x the bound {_g(b_std)} deg"  # type: ignore[arg-type]
+    which = "" if bound is None or bound.information == "torqued" else " of the geo-held platform (gyros read)"
+    vs_bound = "" if ratio is None else f", {ratio:.2f} x the bound{which} {_g(b_std)} deg"  # type: ignore[arg-type]
     if aligned:
         t = times.p95_s if confidence <= 0.95 else None
         when = f" by {t:.0f} s (p95)" if t is not None else ""

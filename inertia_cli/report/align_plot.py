@@ -55,7 +55,7 @@ def plot_transients(result: Any, path: str | os.PathLike[str], *, force: bool = 
                 ax.axvline(ts.median_s, color="tab:red", lw=0.8, ls="--", label=f"t_align {ts.median_s:.0f} s (median)")
             else:
                 ax.plot([], [], " ", label=f"median run not aligned ({ts.censored}/{ar.runs} censored)")
-            bound = getattr(result, "bound", None)
+            bound = result.bound_for(name) if hasattr(result, "bound_for") else None
             if bound is not None:
                 bs = bound.std_rad[:, ch] * RAD_TO_DEG
                 k = bound.k

@@ -101,7 +101,8 @@ def verdict_text(d: dict[str, Any]) -> str:
         out.append("why not:")
         out += [f"  {r['aligner']} {r['channel']}: {r['reason']}" for r in bad]
     out.append("(bound row: time = when an optimal aligner is inside the tube with probability 50 % / 95 %; "
-               "final RMS = its std at t_max; '+' = the quantile falls on runs not aligned by t_max)")
+               "final RMS = its std at t_max; x bound: against the bound of the aligner's own information set "
+               "(optimization: geo-held, gyros read); '+' = the quantile falls on runs not aligned by t_max)")
     return "\n".join(out) + "\n"
 
 

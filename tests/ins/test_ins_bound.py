@@ -154,3 +154,22 @@ def test_scenario_bound_is_cached_and_reports_the_white_special_case() -> None:
     assert h["achievable"] and h["verdict"] == "achievable"
     assert h["dominant_term"]["source"] == "gyro_x N"
     assert len(d["curve"]["t_s"]) == len(d["curve"]["heading"]) and d["curve"]["t_s"][-1] == 900.0
+
+
+def test_geo_held_bound_reads_the_gyros() -> None:
+    # held fixed to the base, the gyros read omega_ie x delta + noise: the heading is the same
+    # constant in white noise (1/sigma^2 = 1/sigma_0^2 + Omega_N^2 t / N^2, note 2), but without
+    # going through the accelerometers, so accelerometer colour does not reach it (note 2:
+    # nav grade 0.145 deg at 20 s against 0.90 deg torqued)
+    s0 = 4.0 * DEG_TO_RAD
+    _, cov = _bound(_ch("gyro", N=N_NAV), None, information="geo-held")
+    for t in (20.0, 300.0, 900.0):
+        expected = 1.0 / math.sqrt(1.0 / s0**2 + SITE.omega_n**2 * t / N_NAV**2)
+        assert cov.std_rad[int(t * 10), 2] == pytest.approx(expected, rel=5e-3), t
+    gyro = _ch("gyro", N=N_NAV, B=0.003 * DPH_TO_RAD_S)
+    accel = _ch("accel", N=10 * UG_TO_M_S2, B=10 * UG_TO_M_S2)
+    (_, geo), (_, torq) = (_bound(gyro, accel, information=i) for i in ("geo-held", "torqued"))
+    assert np.degrees(geo.std_rad[200, 2]) == pytest.approx(0.145, rel=0.03)
+    assert np.all(geo.std_rad[100:, 2] < torq.std_rad[100:, 2])
+    with pytest.raises(ValueError, match="information"):
+        build_error_model(SITE, dt_s=0.1, n_steps=10, gyro=[None] * 3, accel=[None] * 3, information="x")
