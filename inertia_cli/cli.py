@@ -91,6 +91,7 @@ DatasetOpt = Annotated[
     typer.Option("--dataset", help="HDF5 dataset for a channel, e.g. gyro_x=/data/gx (repeatable)."),
 ]
 AllowGapsOpt = Annotated[bool, typer.Option("--allow-gaps", help="Keep sampling gaps (marked) instead of refusing.")]
+OutliersOpt = Annotated[str, typer.Option("--outliers", help="Samples the health screen flags as outliers: keep (default, with a warning) or remove (linear interpolation) before the fit.")]
 
 
 def _joined(values: Optional[list[str]]) -> Optional[str]:
@@ -330,6 +331,7 @@ def fit_cmd(
     n_boot: Annotated[int, typer.Option("--n-boot", help="Bootstrap replicates (--ci bootstrap).")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Bootstrap seed (default: fresh, recorded in the JSON).")] = None,
     read: ReadOptions = _NO_READ,
+    outliers: OutliersOpt = "keep",
     force: ForceOpt = False,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -342,6 +344,9 @@ def fit_cmd(
     from .report.json import dumps_json
     from .report.text import render_fit
 
+    from .health import check_outlier_policy
+
+    check_outlier_policy(outliers)
     if (export is None) != (export_file is None):
         raise UsageError("--export and --export-file go together (e.g. --export kalibr --export-file imu.yaml)")
     outs = (_outputs(force, input).file("-o/--output", output).plot("--plot", plot)
@@ -349,7 +354,7 @@ def fit_cmd(
     with outs:
         run = fit(input, method=method, gauss_markov=gauss_markov, terms=_names(terms, drop_empty=True),
                   channels=_names(channels), diagnostics=plot is not None, ci=ci, n_boot=n_boot, seed=seed,
-                  **read.kwargs(), quiet=quiet)
+                  **read.kwargs(), quiet=quiet, outliers=outliers)
         if output is not None:
             save_noise_model(run.model, output, force=force)
         if plot is not None:
@@ -504,6 +509,7 @@ def predict_cmd(
     unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
     draws: Annotated[Optional[int], typer.Option("--draws", min=1, help="Coefficient draws from the fit's CIs (default: one per run; K: K models, each shared by a group of runs).")] = None,
     read: ReadOptions = _NO_READ,
+    outliers: OutliersOpt = "keep",
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
@@ -515,12 +521,16 @@ def predict_cmd(
     from .report.lot_text import budget_text
     from .report.progress import Progress
 
+    from .health import check_outlier_policy
+
     if unseen not in ("bound", "zero"):
         raise UsageError(f"--unseen must be 'bound' or 'zero', got {unseen!r}")
+    check_outlier_policy(outliers)
     with _outputs(force, recording, scenario).folder("-o/--output", output), \
             Progress(None, "predict: Monte Carlo runs", quiet=quiet) as bar:
         doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force, unseen=unseen,
-                          draws=draws, read_options=read.kwargs(), command=_command_line(), progress=bar)
+                          draws=draws, outliers=outliers, read_options=read.kwargs(), command=_command_line(),
+                          progress=bar)
     _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
     return 0
@@ -538,6 +548,7 @@ def qualify_cmd(
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Lot seed (default: fresh, printed).")] = None,
     read: ReadOptions = _NO_READ,
+    outliers: OutliersOpt = "keep",
     quiet: QuietOpt = False,
     force: ForceOpt = False,
 ) -> int:
@@ -549,11 +560,14 @@ def qualify_cmd(
     from .report.lot_text import qualify_text
     from .report.progress import Progress
 
+    from .health import check_outlier_policy
+
+    check_outlier_policy(outliers)
     json_path = None if json_file in (None, "-") else Path(json_file)
     outs = _outputs(force, spec, *inputs).file("--junit", junit).file("--json", json_path).file("--report", report)
     with outs, Progress(None, "qualify", quiet=quiet) as bar:
         summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler, command=_command_line(),
-                              progress=bar, read_options=read.kwargs())
+                              progress=bar, read_options=read.kwargs(), outliers=outliers)
         for path, render in ((junit, junit_xml), (json_path, dumps_json),
                              (report, lambda s: api.render_report([s], command=s["command"]))):
             if path is not None:
