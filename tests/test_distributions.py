@@ -5,17 +5,12 @@ from __future__ import annotations
 import pytest
 from scipy import stats
 
-from inertia_cli.distributions import MAD_TO_SIGMA, betainc, f_sf, normal_isf, t_isf, t_sf
+from inertia_cli.distributions import betainc, f_sf, normal_isf, t_isf, t_sf
 
 
 @pytest.mark.parametrize("p", [0.25, 1e-3, 1e-7, 2.5e-9, 1e-14])
 def test_normal_isf(p: float) -> None:
     assert normal_isf(p) == pytest.approx(stats.norm.isf(p), rel=1e-12)
-
-
-def test_mad_to_sigma() -> None:
-    # the MAD of N(0, 1) is Phi^-1(3/4) (closed form); scipy's normal quantile is the oracle
-    assert MAD_TO_SIGMA == pytest.approx(1.0 / stats.norm.ppf(0.75), rel=1e-15)
 
 
 @pytest.mark.parametrize("dof", [1.0, 3.0, 31.0, 1405.0, 1e5])
