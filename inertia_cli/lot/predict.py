@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -205,6 +205,21 @@ UNCERTAINTY_DRAWS: int | None = None
 ATTRIBUTION_RUNS = 20
 
 
+#: Memory of one drawn six-channel model [bytes] (measured with tracemalloc: about 11 kB).
+DRAWN_MODEL_BYTES = 12_000
+
+
+def check_prediction_size(scenario: str | Path | Any | None, runs: int, draws: int | None = None) -> None:
+    """Refuse, before any work, a prediction that cannot fit in memory (the Monte Carlo and the
+    drawn models; :class:`~inertia_cli.errors.ResourceError`, exit 4)."""
+    from ..ins.simulate import check_alignment_size
+
+    runs = max(1, int(runs))
+    n_draws = runs if draws is None else max(1, min(int(draws), runs))
+    check_alignment_size(replace(_scenario(scenario), runs=runs),
+                         extra_per_run_bytes=DRAWN_MODEL_BYTES * n_draws / runs)
+
+
 def _scenario(scenario: str | Path | Any | None) -> Any:
     from ..ins.scenario import Scenario
 
@@ -238,12 +253,19 @@ def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
         q = np.percentile(h, [5.0, 50.0, 95.0], axis=0)  # (3, m, 3)
         out["aligners"][name] = {ch: {"p05": q[0, :, i].tolist(), "p50": q[1, :, i].tolist(), "p95": q[2, :, i].tolist()}
                                  for i, ch in enumerate(CHANNELS)}
+    bound = getattr(result, "bound", None)
+    if bound is not None:  # +/- k sigma of the optimal estimator, drawn on the transients
+        tb = np.asarray(bound.time_s)
+        sel = slice(0, None, max(1, int(round(step_s / (tb[1] - tb[0])))) if tb.size > 1 else 1)
+        out["bound"] = {"k": bound.k, "time_s": tb[sel].tolist(),
+                        **{ch: (bound.std_rad[sel, i] * u.RAD_TO_DEG).tolist() for i, ch in enumerate(CHANNELS)}}
     return out
 
 
 def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, runs: int = 100, seed: int,
                       propagate_uncertainty: bool = True, attribute: bool = False,
-                      draws: int | None = UNCERTAINTY_DRAWS, unseen: str = "bound", progress: Any = None) -> Prediction:
+                      draws: int | None = UNCERTAINTY_DRAWS, unseen: str = "bound", progress: Any = None,
+                      aligner: str | None = None) -> Prediction:
     """Monte Carlo prediction of both aligners driven by noise from a fitted ``model``.
 
     Parameters
@@ -271,10 +293,17 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         (conservative, default) or ignored (optimistic). Either way a note says which.
     progress : object with ``advance(k)``, optional
         Advanced by the number of simulated runs (attribution re-runs included).
+    aligner : str, optional
+        Replaces the scenario's ``run.aligner`` (e.g. ``"all"`` when a spec judges the Kalman
+        aligner).
     """
     from ..ins.simulate import simulate_alignment
 
     sc0 = _scenario(scenario)
+    if aligner is not None:
+        from dataclasses import replace
+
+        sc0 = replace(sc0, aligner=aligner)
     fallback = sc0.noise.model if sc0.noise.kind == "model" else None
     if unseen not in ("bound", "zero"):
         raise UsageError(f"unseen must be 'bound' or 'zero', got {unseen!r}")
@@ -299,6 +328,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     sc = _with_model(sc0, full, runs)
     if propagate_uncertainty:
         n_draws = runs if draws is None else max(1, min(int(draws), runs))
+        check_prediction_size(sc, runs, draws)  # before drawing the models
         models = draw_models(full, n_draws, rng=np.random.default_rng(draw_ss))
         sizes = [runs // n_draws + (1 if i < runs % n_draws else 0) for i in range(n_draws)]
         per_run = [m for m, k in zip(models, sizes) for _ in range(k)]
@@ -320,7 +350,23 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
         pred.contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed,
                                                    progress=progress)
+        apply_attribution(alignment, pred.contributions)
     return pred
+
+
+def apply_attribution(alignment: dict[str, Any], contributions: Mapping[str, Any]) -> None:
+    """Name each aligner's dominant heading noise term from the Monte Carlo attribution (in
+    place): it replaces the bound budget's term in the verdict, which is the optimal
+    estimator's, not the aligner's."""
+    for name, c in (contributions.get("aligners") or {}).items():
+        dom = c.get("dominant")
+        ch = alignment.get("aligners", {}).get(name, {}).get("channels", {}).get("heading")
+        if not dom or ch is None:
+            continue
+        share = next((t.get("share") for t in c.get("terms", []) if t["term"] == dom), None)
+        ch["dominant_term"] = {"source": dom, "description": f"{dom} (Monte Carlo re-run with that term only)",
+                               "name": f"{dom} (Monte Carlo re-runs)", "share": share,
+                               "from": "Monte Carlo attribution"}
 
 
 def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, progress: Any = None) -> dict[str, Any]:

@@ -41,7 +41,9 @@ Judge = Literal["value", "ci"]
 TERM_NAMES: tuple[str, ...] = ("Q", "N", "B", "K", "R")
 AXES: tuple[str, ...] = ("x", "y", "z")
 KINDS: tuple[str, ...] = ("gyro", "accel")
-ALIGNERS: tuple[str, ...] = ("two-stage", "optimization")
+ALIGNERS: tuple[str, ...] = ("two-stage", "optimization", "kalman")
+#: The aligners that statistics given directly in [alignment] apply to (the paper's two).
+PAPER_ALIGNERS: tuple[str, ...] = ("two-stage", "optimization")
 ALIGN_CHANNELS: tuple[str, ...] = ("roll", "pitch", "heading")
 
 
@@ -67,9 +69,11 @@ def display_unit(kind: str, term: str) -> tuple[str, float]:
 
 
 _COEF_KEY = re.compile(r"^([QNBKR])_max_([a-z0-9_]+)$")
-_ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(median_s|p95_s|std_deg|mean_abs_deg|censored_fraction)_max$")
+_ALIGN_KEY = re.compile(r"^(roll|pitch|heading)_(?:(median_s|p95_s|std_deg|rms_deg|mean_abs_deg|censored_fraction)_max"
+                        r"|(aligned))$")
 
-_TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit")
+_TOP_KEYS = ("name", "judge", "marginal_is_failure", "gyro", "accel", "quality", "alignment", "lot", "fit", "health")
+_HEALTH_KEYS = ("max_outlier_rate", "max_steps", "require_stationary")
 _QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required_channels", "max_reduced_chi2",
                  "require_adequate_fit")
 _ALIGNMENT_KEYS = ("runs", "draws", "scenario", "unseen") + ALIGNERS
@@ -110,7 +114,7 @@ class AlignmentLimit:
 
     aligner: str
     channel: str
-    metric: str  # median_s | p95_s | std_deg | mean_abs_deg | censored_fraction
+    metric: str  # median_s | p95_s | std_deg | rms_deg | mean_abs_deg | censored_fraction | aligned
     maximum: float
     key: str
 
@@ -120,7 +124,7 @@ class AlignmentLimit:
 
     @property
     def unit(self) -> str:
-        return {"median_s": "s", "p95_s": "s", "std_deg": "deg", "mean_abs_deg": "deg"}.get(self.metric, "")
+        return {"median_s": "s", "p95_s": "s", "std_deg": "deg", "rms_deg": "deg", "mean_abs_deg": "deg"}.get(self.metric, "")
 
 
 @dataclass(frozen=True)
@@ -133,6 +137,23 @@ class QualitySpec:
     required_channels: tuple[str, ...] = ()
     max_reduced_chi2: float | None = None
     require_adequate_fit: bool = False
+
+
+@dataclass(frozen=True)
+class HealthSpec:
+    """Limits on the recording health screen (``docs/health.md``), per channel; all optional.
+
+    ``max_outlier_rate``: flagged samples / samples at most this (0 ... 1); ``max_steps``: at
+    most this many bias steps; ``require_stationary``: no segment test flagged.
+    """
+
+    max_outlier_rate: float | None = None
+    max_steps: int | None = None
+    require_stationary: bool = False
+
+    @property
+    def any(self) -> bool:
+        return self.max_outlier_rate is not None or self.max_steps is not None or self.require_stationary
 
 
 @dataclass(frozen=True)
@@ -152,6 +173,7 @@ class QualificationSpec:
     outlier_threshold: float = 3.5
     fit_method: str = "weighted"
     source: str | None = None
+    health: HealthSpec = field(default_factory=HealthSpec)
 
     @property
     def needs_alignment(self) -> bool:
@@ -201,6 +223,8 @@ class QualificationSpec:
             },
             "lot": {"outlier_threshold": self.outlier_threshold},
             "fit": {"method": self.fit_method},
+            "health": {"max_outlier_rate": self.health.max_outlier_rate, "max_steps": self.health.max_steps,
+                       "require_stationary": self.health.require_stationary},
         }
 
 
@@ -253,9 +277,19 @@ def _table(value: Any, key: str, src: str) -> Mapping[str, Any]:
     return value
 
 
+def _keyed_table(data: Mapping[str, Any], name: str, allowed: tuple[str, ...], src: str) -> Mapping[str, Any]:
+    """The top-level table ``name``, refusing keys other than ``allowed``."""
+    table = _table(data[name], name, src)
+    for key in table:
+        if key not in allowed:
+            raise _unknown(f"{name}.", key, allowed, src)
+    return table
+
+
 def _align_stat_keys() -> list[str]:
     return [f"{c}_{st}_max" for c in ALIGN_CHANNELS
-            for st in ("median_s", "p95_s", "std_deg", "mean_abs_deg", "censored_fraction")]
+            for st in ("median_s", "p95_s", "std_deg", "rms_deg", "mean_abs_deg", "censored_fraction")] + [
+        f"{c}_aligned" for c in ALIGN_CHANNELS]
 
 
 def _coefficient_keys(kind: str) -> list[str]:
@@ -317,10 +351,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
 
     quality = QualitySpec()
     if "quality" in data:
-        q = _table(data["quality"], "quality", src)
-        for key in q:
-            if key not in _QUALITY_KEYS:
-                raise _unknown("quality.", key, _QUALITY_KEYS, src)
+        q = _keyed_table(data, "quality", _QUALITY_KEYS, src)
         required = q.get("required_channels", [])
         all_channels = [f"{k}_{a}" for k in KINDS for a in AXES]
         if not isinstance(required, list) or any(c not in all_channels for c in required):
@@ -366,41 +397,53 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         unseen = a.get("unseen", "bound")
         if unseen not in ("bound", "zero"):
             raise InputDataError(f"{src}: alignment.unseen must be \"bound\" or \"zero\", got {unseen!r}")
-        def limit(aligner: str, key: str, value: Any, full: str) -> AlignmentLimit:
+        def limit(aligner: str, key: str, value: Any, full: str) -> AlignmentLimit | None:
             m = _ALIGN_KEY.match(key)
             if not m:
                 raise _unknown(f"alignment.{aligner}.", key, _align_stat_keys(), src)
+            if m.group(3):  # <channel>_aligned = true: the verdict must be "aligned"
+                if not _bool(value, full, src):
+                    return None
+                return AlignmentLimit(aligner, m.group(1), "aligned", 1.0, full)
             v = _number(value, full, src, positive=m.group(2) != "censored_fraction")
             if m.group(2) == "censored_fraction" and not 0.0 <= v <= 1.0:
                 raise InputDataError(f"{src}: {full} must be a fraction in [0, 1], got {value!r}")
             return AlignmentLimit(aligner, m.group(1), m.group(2), v, full)
 
         for aligner in ALIGNERS:
-            # [alignment] statistics apply to both aligners; [alignment.<aligner>] overrides them
-            merged = {k: (v, f"alignment.{k}") for k, v in a.items() if _ALIGN_KEY.match(k)}
+            # [alignment] statistics apply to the paper's two aligners; [alignment.<aligner>] overrides them
+            merged = ({k: (v, f"alignment.{k}") for k, v in a.items() if _ALIGN_KEY.match(k)}
+                      if aligner in PAPER_ALIGNERS else {})
             if aligner in a:
                 t = _table(a[aligner], f"alignment.{aligner}", src)
                 merged.update({k: (v, f"alignment.{aligner}.{k}") for k, v in t.items()})
-            align_limits += [limit(aligner, k, v, full) for k, (v, full) in merged.items()]
+            align_limits += [lim for k, (v, full) in merged.items() if (lim := limit(aligner, k, v, full)) is not None]
 
     outlier = 3.5
     if "lot" in data:
-        lot = _table(data["lot"], "lot", src)
-        for key in lot:
-            if key not in _LOT_KEYS:
-                raise _unknown("lot.", key, _LOT_KEYS, src)
+        lot = _keyed_table(data, "lot", _LOT_KEYS, src)
         if "outlier_threshold" in lot:
             outlier = _number(lot["outlier_threshold"], "lot.outlier_threshold", src)
 
     fit_method = "weighted"
     if "fit" in data:
-        f = _table(data["fit"], "fit", src)
-        for key in f:
-            if key not in _FIT_KEYS:
-                raise _unknown("fit.", key, _FIT_KEYS, src)
+        f = _keyed_table(data, "fit", _FIT_KEYS, src)
         fit_method = f.get("method", "weighted")
         if fit_method not in _FIT_METHODS:
             raise InputDataError(f"{src}: fit.method must be one of {', '.join(_FIT_METHODS)}, got {fit_method!r}")
+
+    health = HealthSpec()
+    if "health" in data:
+        h = _keyed_table(data, "health", _HEALTH_KEYS, src)
+        rate = None
+        if "max_outlier_rate" in h:
+            rate = _number(h["max_outlier_rate"], "health.max_outlier_rate", src, positive=False)
+            if not 0 <= rate <= 1:
+                raise InputDataError(f"{src}: health.max_outlier_rate must be a fraction 0 ... 1, got {rate!r}")
+        steps = h.get("max_steps")
+        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 0):
+            raise InputDataError(f"{src}: health.max_steps must be a non-negative integer, got {steps!r}")
+        health = HealthSpec(rate, steps, _bool(h.get("require_stationary", False), "health.require_stationary", src))
 
     return QualificationSpec(
         name=name,
@@ -416,6 +459,7 @@ def parse_spec(data: Mapping[str, Any], *, source: str = "spec", base_dir: Path 
         outlier_threshold=outlier,
         fit_method=fit_method,
         source=source,
+        health=health,
     )
 
 
@@ -500,9 +544,11 @@ def judge_alignment(alignment: Mapping[str, Any], limit: AlignmentLimit) -> Chec
     """Judge a predicted-alignment statistic (from ``inertia.alignment/1``) against a limit.
 
     Times are the Monte Carlo median / 95th percentile of the enter-and-stay alignment time;
-    ``std_deg`` and ``mean_abs_deg`` are the ensemble std and |mean| of the final error;
-    ``censored_fraction`` the fraction of runs that never stayed in the tolerance tube. A
-    censored time statistic (the percentile falls on censored runs) fails.
+    ``std_deg``, ``rms_deg`` and ``mean_abs_deg`` are the ensemble std, the RMS against the
+    truth and |mean| of the final error; ``censored_fraction`` the fraction of runs that never
+    stayed in the tolerance tube. A censored time statistic (the percentile falls on censored
+    runs) fails. ``aligned`` passes when the channel's verdict is ``aligned`` and fails with the
+    verdict's reason otherwise (``docs/alignment.md``, "Verdicts").
     """
     cid = limit.check_id
     txt = f"{limit.aligner} {limit.channel} {limit.metric.replace('_', ' ')} <= {_fmt(limit.maximum)}"
@@ -511,10 +557,18 @@ def judge_alignment(alignment: Mapping[str, Any], limit: AlignmentLimit) -> Chec
         ch = ali["channels"][limit.channel]
         runs = int(ali.get("runs") or alignment.get("runs") or 0)
         t = ch["alignment_time_s"]
+        if limit.metric == "aligned":
+            verdict = ch["verdict"]
+            ok = verdict == "aligned"
+            return CheckResult(cid, "pass" if ok else "fail",
+                               f"{limit.aligner} {limit.channel} must be aligned: {verdict}: {ch.get('reason', '')}",
+                               None, None, "")
         if limit.metric in ("median_s", "p95_s"):
             value = t[limit.metric[:-2]]
         elif limit.metric == "std_deg":
             value = ch["final_error_deg"]["std"]
+        elif limit.metric == "rms_deg":
+            value = ch["final_error_deg"]["rms"]
         elif limit.metric == "mean_abs_deg":
             value = abs(ch["final_error_deg"]["mean"])
         else:

@@ -70,6 +70,7 @@ __all__ = [
     "expected_avar",
     "expected_color_avar",
     "SynthResult",
+    "flicker_grid_length",
 ]
 
 Color = Literal["violet", "blue", "white", "pink", "red"]
@@ -131,6 +132,16 @@ def _size_cached(fn: Any) -> Any:
 def _grid_len(n: int) -> int:
     """Even FFT length >= 2 n that is fast for scipy.fft."""
     return 2 * scipy.fft.next_fast_len(n, real=True)
+
+
+def flicker_grid_length(n_samples: int) -> int:
+    """Length M of the FFT grid on which an ``n_samples`` series of flicker (B, pink) is drawn.
+
+    The series is stationary with spectral lines at ``j / (M dt)``, j >= 1 (no power below
+    ``1 / (M dt)``); the alignment bound matches its Gauss-Markov flicker states to this band
+    (:func:`inertia_cli.ins.error_model.flicker_poles`).
+    """
+    return _grid_len(int(n_samples))
 
 
 @_size_cached
@@ -538,6 +549,14 @@ def _generate_channels(
     progress: Any = None,
 ) -> dict[str, NDArray[np.float64]]:
     rngs = _channel_rngs(_check_rng(rng))
+    if lat_rad is not None and not (math.isfinite(lat_rad) and abs(lat_rad) <= math.pi / 2):
+        raise UsageError(f"latitude {math.degrees(lat_rad):g} deg: expected a value within -90..90 deg")
+    if color is not None:
+        _check_color(color)
+        for key, lv in (level.items() if isinstance(level, Mapping) else [(None, level)]):
+            if lv is not None and not (math.isfinite(lv) and lv >= 0):
+                shown = f"{lv!r}" if key is None else f"{key}={lv!r}"
+                raise UsageError(f"level {shown}: expected a finite value >= 0 (SI units)")
     if model is not None:
         names = tuple(channels) if channels is not None else model.channel_names
         allowed = model.channel_names
@@ -550,6 +569,13 @@ def _generate_channels(
     if bad:
         where = "the noise model" if model is not None else "the canonical channels"
         raise UsageError(f"channels: {', '.join(map(repr, bad))} not among {where}: expected some of {', '.join(allowed)}")
+    from ..resources import check_memory
+
+    # kept: 8 bytes per sample and channel, a second copy in a Recording, the time axis; about
+    # 50 bytes per sample while one channel is built (write_synthesized's docstring)
+    check_memory(f"synthesis of {n:,} samples x {len(names)} channels ({n / fs:g} s at {fs:g} Hz)",
+                 per_item_bytes=16.0 * len(names) + 58.0, items=n, item="sample",
+                 fewer="lower the duration or the sample rate")
     if color is not None:
         _check_color(color)
         if level is None:
