@@ -550,16 +550,7 @@ def fit_avar(
     tau, y, m_arr = tau[good], y[good], m_arr[good]
     order = np.argsort(tau)
     tau, y, m_arr = tau[order], y[order], m_arr[order]
-    # points whose overlapping sum holds less than one averaging length of terms
-    # (n + 1 - 2m < m): one or two effectively independent differences, a chi^2 with about
-    # one degree of freedom whose log is far from normal and whose weight rests entirely on
-    # the record length assumed; left out and reported
-    few = (int(n_samples) + 1 - 2 * m_arr) < min_terms * m_arr
-    excluded = tuple({"tau_s": float(t_), "reason": (
-        f"fewer than {min_terms:g} averaging length of terms in the overlapping sum (n + 1 - 2m = "
-        f"{int(n_samples) + 1 - 2 * int(mm)} < {min_terms:g} m): about one degree of freedom, too few for a "
-        "log-normal weight")} for t_, mm in zip(tau[few], m_arr[few]))
-    tau, y, m_arr = tau[~few], y[~few], m_arr[~few]
+    tau, y, m_arr, excluded = _usable_points(tau, y, m_arr, int(n_samples), min_terms)
     unknown = set(terms) - set(FIT_TERMS)
     if unknown:
         raise UsageError(f"terms: unknown {', '.join(sorted(unknown))}; expected a subset of Q, N, B, K, R")
@@ -584,6 +575,22 @@ def fit_avar(
     return dataclasses.replace(fit, excluded=excluded) if excluded else fit
 
 
+def _usable_points(tau: NDArray[np.float64], y: NDArray[np.float64], m: NDArray[np.int64], n: int,
+                   min_terms: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
+                                              tuple[dict[str, Any], ...]]:
+    """Leave out the points whose overlapping sum holds fewer than ``min_terms`` averaging
+    lengths of terms (n + 1 - 2m < min_terms m): one or two effectively independent
+    differences, a chi^2 with about one degree of freedom whose log is far from normal and
+    whose weight rests entirely on the record length assumed. Returns the kept points and
+    the reasons for the others."""
+    few = (n + 1 - 2 * m) < min_terms * m
+    excluded = tuple({"tau_s": float(t_), "reason": (
+        f"fewer than {min_terms:g} averaging length of terms in the overlapping sum (n + 1 - 2m = "
+        f"{n + 1 - 2 * int(mm)} < {min_terms:g} m): about one degree of freedom, too few for a "
+        "log-normal weight")} for t_, mm in zip(tau[few], m[few]))
+    return tau[~few], y[~few], m[~few], excluded
+
+
 def point_estimate(
     tau_s: NDArray[np.float64],
     avar: NDArray[np.float64],
@@ -598,9 +605,8 @@ def point_estimate(
     by column name) of :func:`fit_avar` without its bounds and intervals: covariance passes,
     discrepancy floor, selection, fit.
     For resampling (:func:`~.bootstrap.bootstrap_intervals`)."""
-    tau = np.asarray(tau_s, dtype=np.float64)
-    m_arr = np.asarray(m, dtype=np.int64)
-    y = np.asarray(avar, dtype=np.float64)
+    tau, y, m_arr, _ = _usable_points(np.asarray(tau_s, dtype=np.float64), np.asarray(avar, dtype=np.float64),
+                                      np.asarray(m, dtype=np.int64), int(n_samples), 1.0)
     ch = _Channel(tau, m_arr, y, float(m_arr[0] / tau[0]), int(n_samples), kind, tuple(terms), (), 0,
                   AvarProblem(tau, y, m_arr, n_samples, default_edf(), kind, correlated), correlated, True)
     full, _ = _prepare(ch, True)
