@@ -148,7 +148,7 @@ def test_finite_record_correlation_at_the_longest_taus() -> None:
     records (se ~0.04; 0.12 allowed, 3 se), for white noise and a random walk; the undamped
     large-record form is off by 0.24-0.29 at the last pair."""
     from inertia_cli.noise.fit import AvarProblem
-    from inertia_cli.noise.fit.allan_gls import _finite_record_correlation
+    from inertia_cli.noise.fit.log_gls import finite_record_correlation
     from inertia_cli.noise.fit.common import default_edf
 
     n = 2**13
@@ -157,7 +157,7 @@ def test_finite_record_correlation_at_the_longest_taus() -> None:
     for name, gen in (("N", lambda: g.standard_normal(n)), ("K", lambda: np.cumsum(g.standard_normal(n)))):
         prob = AvarProblem(m / 1.0, np.ones(m.size), m, n, default_edf(), "gyro", True)
         P = prob.correlation((name,), np.array([1.0]), ())
-        Pw = _finite_record_correlation(P, m, n)
+        Pw = finite_record_correlation(P, m, n)
         Y = np.array([np.log(allan_deviation(gen(), 1.0, m)[0] ** 2) for _ in range(600)])
         E = np.corrcoef(Y.T)
         np.testing.assert_allclose(np.diag(Pw, 1)[-4:], np.diag(E, 1)[-4:], atol=0.12)

@@ -16,8 +16,11 @@ Layout
 ``common``             term names, noise exponents, closed forms, option checks
 ``spectral``           covariance model of overlapping AVAR points (EDF, correlation)
 ``allan_gls``          the Allan-variance fit (``method="weighted"``): log-AVAR GLS
+``log_gls``            its solver (Gauss-Newton over NNLS steps) and the log-point statistics
 ``adequacy``           does the model explain the measured curve (verdict, ratios)
 ``readoffs``           the classic single-point read-offs (``method="ieee-points"``)
+``psd``                the log-PSD regression (``method="psd"``, issue 10)
+``cross_check``        the Allan / PSD estimates side by side
 ``bootstrap``          parametric-bootstrap intervals for the weighted fit
 ``observability``      why a term is an ``upper-bound`` (message wording)
 ``orchestrate``        which method, which channels, intervals: :func:`fit_noise_model`,
