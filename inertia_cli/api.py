@@ -318,8 +318,8 @@ def fit(
     datasets: Mapping[str, str] | str | None = None,
     allow_gaps: bool = False,
     quiet: bool = True,
-    samples: int | None = None,
     outliers: str = "keep",
+    samples: int | None = None,
 ) -> Any:
     """IEEE Std 952 noise-model fit of a recording or an Allan table (``inertia fit``).
 
@@ -353,22 +353,22 @@ def fit(
     if not isinstance(recording, (_Recording, AllanTable)) and is_allan_table(recording):
         data = read_allan_table(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
                                 samples=samples, rate_hz=rate_hz)
+    outlier_records: dict[str, Any] | None = None  # the health screen runs on recordings only
     if isinstance(data, AllanTable):
         if diagnostics:
             raise UsageError("--plot needs the recording (a fit from an Allan table has no PSD); drop --plot")
         source = data.path
     elif samples is not None:
         raise UsageError("--samples gives the record length of an Allan table; a recording has its own")
-    elif isinstance(recording, _Recording):
-        source = recording.meta.source if recording.meta is not None else None
     else:
-        from .io import read_recording
+        if isinstance(recording, _Recording):
+            source = recording.meta.source if recording.meta is not None else None
+        else:
+            from .io import read_recording
 
-        data = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
-                              rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
-        source = str(recording)
-    outlier_records: dict[str, Any] = {}
-    if not isinstance(data, AllanTable):  # the health screen needs the samples
+            data = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
+                                  rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
+            source = str(recording)
         data, _, outlier_records = screen_for_fit(data, outliers, source=source)
     rng = None
     if ci == "bootstrap":
@@ -380,7 +380,7 @@ def fit(
                         diagnostics=diagnostics, source=source, ci=ci, n_boot=n_boot, rng=rng)
     for name, ch in run.model.channels.items():
         if ch.fit is not None:
-            if not isinstance(data, AllanTable):
+            if outlier_records is not None:
                 ch.fit["outliers"] = outlier_records.get(name)
             if rng is not None:
                 ch.fit["seed"] = seed

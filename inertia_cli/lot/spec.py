@@ -79,7 +79,7 @@ _QUALITY_KEYS = ("min_duration_s", "allow_gaps", "min_sample_rate_hz", "required
 _ALIGNMENT_KEYS = ("runs", "draws", "scenario", "unseen") + ALIGNERS
 _LOT_KEYS = ("outlier_threshold",)
 _FIT_KEYS = ("method",)
-_FIT_METHODS = ("weighted", "ieee-points")
+_FIT_METHODS = ("weighted", "ieee-points", "psd")
 
 
 # =========================================================================================
