@@ -251,8 +251,8 @@ def test_six_hours_n_b_k_bias_and_coverage_over_20_seeds() -> None:
     """Survey 6.2 case: 6 h at 100 Hz, N = 2e-3, B = 5e-4, K = 3e-5 (SI), all visible.
 
     Default fitter (log-AVAR GLS, covariance frozen after pass 2, docs/fit.md). Over 60 other
-    seeds (benchmarks/fit_synthetic.py, 1000-1059) we measured mean ratios 1.000 / 1.014 /
-    0.983 (sd 0.0012 / 0.043 / 0.165) and 68 % coverage 63 / 68 / 63 % for N / B / K (the
+    seeds (benchmarks/fit_synthetic.py, 1000-1059) we measured mean ratios 1.000 / 1.016 /
+    0.980 (sd 0.0013 / 0.043 / 0.166) and 68 % coverage 63 / 65 / 63 % for N / B / K (the
     replaced model-reweighted fit: 1.000 / 1.012 / 0.951, coverage 65 / 77 / 73 %).
 
     Mean ratios: the issue's 2 / 5 / 10 % (4.5 / 2.3 / 2.1 standard errors of a 20-seed mean).
