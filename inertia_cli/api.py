@@ -341,8 +341,8 @@ def fit(
     NoiseModel; with ``diagnostics`` also the ADEV with CIs and the PSD the plot shows). See
     :func:`inertia_cli.noise.fit.fit_noise_model` for the method.
     """
-    from .health import check_outlier_policy, screen_for_fit
     from .errors import UsageError
+    from .health import check_outlier_policy, screen_for_fit
     from .io.allan_table import AllanTable, is_allan_table, read_allan_table
     from .model import Recording as _Recording
     from .noise.fit import check_fit_options, fit_recording
