@@ -32,8 +32,16 @@ def _big_csv(path: Path, blocks: int = 2000) -> Path:
     return path
 
 
+def _default_signals() -> None:
+    """In the child: SIGINT and SIGTERM at their defaults, as in a terminal. A test suite run as a
+    background job (``pytest &``, nohup) inherits SIGINT ignored, and a command then rightly keeps
+    ignoring it (tested below), which is not what these tests are about."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _signal_when_temporary_appears(args: list[str], folder: Path, signum: int) -> tuple[int, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "inertia_cli", *args], cwd=folder,
+    proc = subprocess.Popen([sys.executable, "-m", "inertia_cli", *args], cwd=folder, preexec_fn=_default_signals,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     try:
@@ -117,7 +125,7 @@ def test_signal_stops_qualify_workers_at_once(tmp_path, signum, code) -> None:
     mark = f"{os.getpid()}-{signum}"
     proc = subprocess.Popen([sys.executable, "-m", "inertia_cli", "qualify", str(lot), "--spec", str(spec),
                              "--workers", "2", "-q", "--seed", "1", "--json", str(tmp_path / "q.json")],
-                            env={**os.environ, "INERTIA_TEST_MARK": mark},
+                            env={**os.environ, "INERTIA_TEST_MARK": mark}, preexec_fn=_default_signals,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60
