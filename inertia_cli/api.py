@@ -409,9 +409,16 @@ def align(
     *,
     noise_model_path: "str | os.PathLike[str] | None" = None,
     progress: "Any" = None,
+    attribute: bool = False,
     **overrides: "Any",
 ) -> "AlignmentResult":
     """Simulate platform-INS alignment (``inertia align``); returns an :class:`AlignmentResult`.
+
+    With a noise model that has terms the record could not see (``upper-bound``), the result
+    also carries the optimistic end of the range (:func:`inertia_cli.ins.unseen.unseen_range`:
+    the bound with them at zero, and a short Monte Carlo when an aligner channel is not
+    aligned). ``attribute`` adds the Monte Carlo attribution of the heading error
+    (:func:`inertia_cli.lot.predict.heading_contributions`, as ``inertia predict``).
 
     Parameters
     ----------
@@ -419,6 +426,8 @@ def align(
     noise_model_path : path, optional
         A NoiseModel JSON file (``inertia.noise-model/1``) driving the sensor noise.
     progress : object with ``advance(k)``, optional
+    attribute : bool
+        Re-run the Monte Carlo with the model reduced to each noise term (noise model only).
     **overrides
         Keyword arguments of :func:`inertia_cli.ins.scenario.apply_overrides` (SI units:
         ``lat_rad``, ``initial_rad`` = (pitch, roll, heading), ``tolerance_rad``, ``t_max_s``,
@@ -440,7 +449,21 @@ def align(
         overrides["noise_model"] = load_noise_model(noise_model_path)
         overrides["noise_model_path"] = str(noise_model_path)
     sc = apply_overrides(sc, **overrides)
-    return simulate_alignment(sc, progress=progress)
+    if attribute and (sc.noise.kind != "model" or sc.noise.model is None):
+        from .errors import UsageError
+
+        raise UsageError("--attribute: the attribution re-runs the Monte Carlo per term of a noise model; give one "
+                         f"(--noise-model or noise.model in the scenario), not noise kind {sc.noise.kind!r}")
+    res = simulate_alignment(sc, progress=progress)
+    from .ins.unseen import unseen_range
+
+    rng = unseen_range(res)  # the progress bar counts the main runs only
+    contributions = None
+    if attribute and sc.noise.kind == "model" and sc.noise.model is not None:
+        from .lot.predict import ATTRIBUTION_RUNS, heading_contributions
+
+        contributions = heading_contributions(sc.noise.model, sc, runs=min(sc.runs, ATTRIBUTION_RUNS), seed=res.seed)
+    return res.annotated(unseen=rng, contributions=contributions) if (rng is not None or contributions) else res
 
 
 def reproduce_paper(*, runs: int = 30, seed: int | None = None, progress: "Any" = None) -> "PaperReproduction":

@@ -446,6 +446,7 @@ def align_cmd(
     accel_bias_m_s2: Annotated[Optional[str], typer.Option("--accel-bias-m-s2", help="Accelerometer biases X,Y,Z [m/s^2].")] = None,
     output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Write the inertia.alignment/1 JSON here.")] = None,
     plot: Annotated[Optional[Path], typer.Option("--plot", help="Write the transients figure (PNG, PDF or SVG).")] = None,
+    attribute: Annotated[bool, typer.Option("--attribute", help="Also attribute the heading error by Monte Carlo re-runs per noise term (as inertia predict; noise model only).")] = False,
     force: ForceOpt = False,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -476,7 +477,7 @@ def align_cmd(
         res = align(
             scenario, noise_model_path=noise_model, progress=prog, aligner=aligner, optimizer=optimizer,
             priority=priority, noise_color=noise_color, noise_level=noise_level, **si, t_max_s=t_max_s,
-            sample_rate_hz=sample_rate_hz, runs=runs, seed=seed,
+            sample_rate_hz=sample_rate_hz, runs=runs, seed=seed, attribute=attribute,
             gyro_bias_rad_s=None if gb is None else [v * DPH_TO_RAD_S for v in gb], accel_bias_m_s2=ab,
         )
         text = dumps_json(res.to_dict())

@@ -29,7 +29,8 @@ from ..units import DPH_TO_RAD_S, RAD_TO_DEG
 from .error_model import ErrorSource, LinearErrorModel
 
 __all__ = ["CovarianceRun", "covariance_recursion", "error_budget", "AlignmentBound", "confidence_k",
-           "CHANNELS", "BOUND_CURVE_POINTS", "scenario_bound", "INFORMATION_SETS", "ALIGNER_INFORMATION"]
+           "CHANNELS", "BOUND_CURVE_POINTS", "scenario_bound", "INFORMATION_SETS", "ALIGNER_INFORMATION",
+           "share_text", "dominant_dict", "UNSEEN_WORDS"]
 
 Array = NDArray[np.float64]
 #: Channel names in state order (delta_E = pitch, delta_N = roll, delta_U = heading).
@@ -39,6 +40,32 @@ _JSON_ORDER = ("roll", "pitch", "heading")
 BOUND_CURVE_POINTS = 120
 #: z of the "median" time: P(|e| <= tol) = 1/2 when 0.6745 sigma = tol (Gaussian error).
 _Z_MEDIAN = float(norm.ppf(0.75))
+
+
+#: A noise source is named in a reason when it holds at least this share of the variance ...
+CONTRIBUTOR_SHARE = 0.05
+#: ... and at most this many are named.
+CONTRIBUTORS_MAX = 3
+#: The bound is numerically zero when the error model's numerical floor holds this share.
+DEGENERATE_SHARE = 0.5
+#: Said after a term the record could not see (used at its 95 % upper bound).
+UNSEEN_WORDS = " (unseen: at its 95 % upper bound)"
+
+
+def share_text(share: float) -> str:
+    """A share of variance in words: "74 %", "2.6 %", "0.03 %" (never a bare "0 %")."""
+    p = 100.0 * share
+    if p >= 9.5:
+        return f"{p:.0f} %"
+    if p >= 0.01:
+        return f"{p:.2g} %"
+    return "< 0.01 %"
+
+
+def dominant_dict(src: ErrorSource, share: float, origin: str = "bound budget") -> dict[str, Any]:
+    """JSON of a dominant term: ``{"source", "description", "name", "share", "status", "from"}``."""
+    return {"source": src.label, "description": src.description, "name": src.name, "share": share,
+            "status": src.status, "from": origin}
 
 
 def confidence_k(confidence: float) -> float:
@@ -170,47 +197,125 @@ class AlignmentBound:
         """First time after which ``z * std`` stays inside the tube (None: not by t_max)."""
         return _time_below(self.time_s, self.std_rad[:, channel], self.tolerance_rad / z)
 
-    def dominant(self, channel: int) -> tuple[ErrorSource | None, float, float]:
-        """The noise source with the largest share at t_max (prior and floor excluded), its
-        share of the total variance and the prior's share."""
-        var = self.budget_var_rad2[:, channel]
+    @property
+    def label(self) -> str:
+        """Row label of the verdict tables: ``"bound (torqued)"`` or ``"bound (geo-held)"``."""
+        return f"bound ({self.information})"
+
+    def shares(self, channel: int) -> list[tuple[ErrorSource, float]]:
+        """Every source with its share of the variance at t_max, largest first."""
+        var = np.maximum(self.budget_var_rad2[:, channel], 0.0)
         total = float(var.sum())
-        best, best_v, prior = None, -1.0, 0.0
-        for src, v in zip(self.sources, var):
-            if src.term == "prior":
-                prior = float(v)
-            elif src.term != "floor" and v > best_v:
-                best, best_v = src, float(v)
-        if total <= 0:
-            return best, 0.0, 0.0
-        return best, max(best_v, 0.0) / total, prior / total
+        out = [(src, float(v) / total if total > 0 else 0.0) for src, v in zip(self.sources, var)]
+        return sorted(out, key=lambda e: -e[1])
+
+    def degenerate(self, channel: int) -> bool:
+        """The bound is numerically zero: the error model's numerical white floor (added to keep
+        the covariance regular, :data:`~inertia_cli.ins.error_model.NUMERICAL_FLOOR`) holds at
+        least :data:`DEGENERATE_SHARE` of its variance, i.e. the scenario has (almost) no sensor
+        noise in this channel. No ratio to it is meaningful."""
+        return any(src.term == "floor" and share >= DEGENERATE_SHARE for src, share in self.shares(channel))
+
+    def prior_share(self, channel: int) -> float:
+        return sum(share for src, share in self.shares(channel) if src.term == "prior")
+
+    def unseen_share(self, channel: int) -> float:
+        """Share of the variance at t_max from terms the record could not see (used at their 95 %
+        upper bounds, ``status = "upper-bound"``)."""
+        return sum(share for src, share in self.shares(channel) if src.unseen)
+
+    def contributors(self, channel: int) -> list[tuple[ErrorSource, float]]:
+        """The noise sources named by the reason: those holding at least
+        :data:`CONTRIBUTOR_SHARE` of the variance (at most :data:`CONTRIBUTORS_MAX`), or else the
+        largest one; the prior (initial error) and the numerical floor are not noise sources."""
+        noise = [(s, v) for s, v in self.shares(channel) if s.term not in ("prior", "floor") and v > 0]
+        big = [(s, v) for s, v in noise if v >= CONTRIBUTOR_SHARE][:CONTRIBUTORS_MAX]
+        return big or noise[:1]
+
+    def dominant(self, channel: int) -> tuple[ErrorSource | None, float, float]:
+        """The largest share of the variance at t_max, its share and the prior's share.
+
+        The prior (initial error) is a candidate: when the estimate barely improves on its
+        initial error, that, not a noise term with a share of 0 %, is what dominates. None
+        when the bound is numerically zero (:meth:`degenerate`)."""
+        prior = self.prior_share(channel)
+        if self.degenerate(channel):
+            return None, 0.0, prior
+        best = next(((s, v) for s, v in self.shares(channel) if s.term != "floor" and v > 0), None)
+        if best is None:
+            return None, 0.0, prior
+        return best[0], best[1], prior
+
+    def _budget_words(self, channel: int) -> str:
+        """"east gyro rate random walk 0.0104 deg/h/sqrt(h) 45 %, ...; initial error (prior 4 deg) 0.1 %"."""
+        parts = [f"{src.description}{UNSEEN_WORDS if src.unseen else ''} {share_text(v)}"
+                 for src, v in self.contributors(channel)]
+        text = ", ".join(parts) if parts else "no sensor noise"
+        prior = self.prior_share(channel)
+        if prior >= 1e-4:
+            p0 = self.model_info.get("prior_deg")
+            p0_txt = f" (prior {float(p0[channel]):.3g} deg)" if p0 else ""
+            text += f"; initial error{p0_txt} {share_text(prior)}"
+        return text
+
+    def north_sentence(self) -> str | None:
+        """The north-finding screen in words, when it fails (heading only)."""
+        if not self.screens.get("no_north_finding"):
+            return None
+        om = self.omega_n_rad_s
+        drift = [s for s in self.sources if s.channel == "gyro_x" and s.term in ("B", "bias", "GM") and s.value_si >= om]
+        what = (max(drift, key=lambda s: s.value_si).description if drift
+                else "the east gyro's drift")
+        return (f"North cannot be found with this gyro: {what} is not below the horizontal Earth rate "
+                f"{om / DPH_TO_RAD_S:.3g} deg/h, so Earth rate cannot be told apart from the gyro's drift (the "
+                "small-angle bound is then only indicative)")
+
+    def _limits(self, channel: int) -> list[str]:
+        """The sentences after the budget of a failing channel: prior-limited, north-finding."""
+        out = []
+        name = CHANNELS[channel]
+        if self.prior_share(channel) > 0.5:
+            out.append(f"The {name} estimate barely improves on its initial error")
+        if name == "heading":
+            north = self.north_sentence()
+            if north:
+                out.append(north)
+        return out
 
     def reason(self, channel: int) -> str:
-        """Plain-words verdict of the bound for one channel."""
+        """Plain-words verdict of the bound for one channel: where an optimal aligner ends
+        against the tube; the real contributors of its variance with their shares (terms the
+        record could not see marked), the prior separately; the north-finding screen as a
+        sentence of its own."""
         name = CHANNELS[channel]
         tol = self.tolerance_rad * RAD_TO_DEG
         s = float(self.final_std_rad[channel]) * RAD_TO_DEG
         ks = self.k * s
-        src, share, prior = self.dominant(channel)
-        what = src.description if src is not None else "the initial error"
         pct = f"{100 * self.confidence:.0f} %"
+        t_end = float(self.time_s[-1])
+        if self.degenerate(channel):
+            return (f"the bound is numerically zero ({s:.2g} deg): the scenario has no sensor noise in this channel "
+                    "(only the error model's numerical floor), so no ratio to it is given")
+        budget = f"; its {name} variance at {t_end:g} s: {self._budget_words(channel)}"
         if self.achievable()[channel]:
             t = self.time_s_at(channel, self.k)
-            return (f"an optimal aligner reaches {ks:.3g} deg ({pct}) inside the +/-{tol:g} deg tube"
-                    + (f" from {t:.0f} s" if t is not None else "")
-                    + f"; the largest noise term is {what} ({100 * share:.0f} % of the variance)")
+            return (f"an optimal aligner is inside the +/-{tol:g} deg tube with {pct} of runs"
+                    + (f" from {t:.0f} s" if t is not None else "") + f" ({ks:.3g} deg at {pct} at {t_end:g} s)"
+                    + budget)
         far = "far outside" if ks >= 3 * tol else "outside"
-        north = name == "heading" and self.screens.get("no_north_finding")
-        if north:  # name the east gyro's drift: it hides the Earth rate
-            what = next((s.description for s in self.sources if s.channel == "gyro_x" and s.term in ("B", "bias", "GM")),
-                        what)
-        text = f"{what} gives a {name} error of ~{s:.3g} deg ({ks:.3g} deg at {pct}), {far} the +/-{tol:g} deg tube"
-        if north:
-            text += (f": north cannot be found with this gyro (its drift is not below the horizontal Earth rate "
-                     f"{self.omega_n_rad_s / DPH_TO_RAD_S:.3g} deg/h)")
-        elif prior > 0.5:
-            text += f": the {name} estimate barely improves on its initial error"
-        return text
+        head = f"an optimal aligner ends at ~{s:.3g} deg ({ks:.3g} deg at {pct}), {far} the +/-{tol:g} deg tube"
+        return ". ".join([head + budget] + self._limits(channel))
+
+    def limit_reason(self, channel: int) -> str:
+        """Why an aligner of this information set cannot align a channel the bound fails: the
+        same facts as :meth:`reason`, worded for the aligner's row."""
+        tol = self.tolerance_rad * RAD_TO_DEG
+        ks = self.k * float(self.final_std_rad[channel]) * RAD_TO_DEG
+        pct = f"{100 * self.confidence:.0f} %"
+        far = "far outside" if ks >= 3 * tol else "outside"
+        head = (f"The sensor is the limit: an optimal aligner on the same hardware ({self.information} bound) ends at "
+                f"{ks:.3g} deg at {pct}, {far} the tube too; its variance: {self._budget_words(channel)}")
+        return ". ".join([head] + self._limits(channel))
 
     def to_dict(self) -> dict[str, Any]:
         t = self.time_s
@@ -224,29 +329,39 @@ class AlignmentBound:
             curve[name] = [float(x) * RAD_TO_DEG for x in self.std_rad[idx, i]]
             var = self.budget_var_rad2[:, i]
             total = float(var.sum())
-            budget = sorted(({"source": s.label, "description": s.description,
+            budget = sorted(({"source": s.label, "name": s.name, "description": s.description, "status": s.status,
                               "std_deg": math.sqrt(max(float(v), 0.0)) * RAD_TO_DEG,
                               "share": float(v) / total if total > 0 else None}
                              for s, v in zip(self.sources, var)), key=lambda e: -(e["share"] or 0.0))
             src, share, _ = self.dominant(i)
+            unseen = [{"source": s.label, "name": s.name, "description": s.description, "share": v}
+                      for s, v in self.shares(i) if s.unseen]
             chans[name] = {
                 "std_deg": float(self.final_std_rad[i]) * RAD_TO_DEG,
                 "k_std_deg": self.k * float(self.final_std_rad[i]) * RAD_TO_DEG,
                 "achievable": bool(ok[i]),
                 "verdict": "achievable" if ok[i] else "not achievable",
+                "limited_by": None if ok[i] else "sensor",
                 "reason": self.reason(i),
+                "degenerate": self.degenerate(i),
+                "prior_share": self.prior_share(i),
+                "unseen_share": sum(e["share"] for e in unseen),
+                "unseen_terms": unseen,
                 "time_median_s": self.time_s_at(i, _Z_MEDIAN),
                 "time_p95_s": self.time_s_at(i, confidence_k(0.95)),
                 "time_s": self.time_s_at(i, self.k),
                 "time_1sigma_s": self.time_s_at(i, 1.0),
-                "dominant_term": None if src is None else {"source": src.label, "description": src.description,
-                                                            "name": src.name, "share": share},
+                "dominant_term": None if src is None else dominant_dict(src, share),
                 "budget": budget,
             }
         return {
             "method": ("covariance of the optimal (Kalman) filter of the linear stationary-platform error model "
                        "with one shaping filter per noise term (flicker as Gauss-Markov poles); the posterior "
-                       "Cramer-Rao bound of the torqued platform (accelerometers read, gyros torqued)"),
+                       "Cramer-Rao bound of the " + ("torqued platform (accelerometers read, gyros torqued)"
+                                                    if self.information == "torqued" else
+                                                    "geo-held platform (accelerometers and gyros read)")),
+            "information": self.information,
+            "label": self.label,
             "information_set": INFORMATION_SETS[self.information],
             "confidence": self.confidence,
             "k": self.k,

@@ -47,7 +47,7 @@ from .earth import Site
 from .rotation import skew
 
 __all__ = ["ErrorSource", "LinearErrorModel", "build_error_model", "flicker_poles", "SENSOR_WORDS",
-           "NUMERICAL_FLOOR"]
+           "NUMERICAL_FLOOR", "noise_term_name", "KIND_WORDS"]
 
 Array = NDArray[np.float64]
 
@@ -65,6 +65,19 @@ _TERM_WORDS = {
     ("gyro", "GM"): "Gauss-Markov drift", ("accel", "GM"): "Gauss-Markov bias",
     ("gyro", "bias"): "constant bias", ("accel", "bias"): "constant bias",
 }
+#: Plain words for a sensor kind (all its axes).
+KIND_WORDS: dict[str, str] = {"gyro": "gyro", "accel": "accelerometer"}
+
+
+def noise_term_name(kind: str, term: str, channel: str | None = None) -> str:
+    """The one plain-words name of a noise term, used by the bound budget, the Monte Carlo
+    attribution and every table: ``"east gyro rate random walk"`` for one channel
+    (``channel="gyro_x"``), ``"gyro rate random walk"`` for all axes of a kind."""
+    words = _TERM_WORDS.get((kind, term), term)
+    who = SENSOR_WORDS[channel] if channel is not None else KIND_WORDS.get(kind, kind)
+    return f"{who} {words}"
+
+
 #: Numerical white-noise floors [SI] added so that the covariance stays regular when a scenario
 #: has no white noise at all (e.g. noise off): gyro ARW 1e-12 rad/sqrt(s), accelerometer VRW
 #: 1e-9 m/s^1.5. Both are many orders below any real sensor; they are a source of their own.
@@ -77,7 +90,10 @@ class ErrorSource:
 
     ``label`` is ``"<channel> <term>"`` (e.g. ``"gyro_x B"``), ``"initial attitude"`` or
     ``"numerical floor"``; ``description`` says it in plain words with the value in display
-    units (``"east gyro bias instability 25 deg/h"``), ``name`` without the value.
+    units (``"east gyro bias instability 25 deg/h"``), ``name`` without the value
+    (:func:`noise_term_name`). ``status`` is the term's fit status in the noise model
+    (``"fitted"``, ``"upper-bound"``: the record could not see it and it is used at its 95 %
+    upper bound, ``"given"``), None for the prior, the floor and scenario biases.
     """
 
     label: str
@@ -86,6 +102,12 @@ class ErrorSource:
     value_si: float
     description: str
     name: str = ""  # the description without the value ("east gyro bias instability")
+    status: str | None = None
+
+    @property
+    def unseen(self) -> bool:
+        """The record could not see this term: it is used at its 95 % upper bound."""
+        return self.status == "upper-bound"
 
 
 @dataclass(frozen=True)
@@ -168,8 +190,7 @@ def flicker_poles(b: float, n_white: float, dt_s: float, n_steps: int,
 
 
 def _words(channel: str, term: str) -> str:
-    kind = "gyro" if channel.startswith("gyro") else "accel"
-    return f"{SENSOR_WORDS[channel]} {_TERM_WORDS[(kind, term)]}"
+    return noise_term_name("gyro" if channel.startswith("gyro") else "accel", term, channel)
 
 
 def _describe(channel: str, term: str, value_si: float, extra: str = "") -> str:
@@ -179,8 +200,13 @@ def _describe(channel: str, term: str, value_si: float, extra: str = "") -> str:
     return f"{_words(channel, term)} {v:.3g} {unit}{extra}"
 
 
-def _source(label: str, channel: str, term: str, value_si: float, extra: str = "") -> ErrorSource:
-    return ErrorSource(label, channel, term, value_si, _describe(channel, term, value_si, extra), _words(channel, term))
+def _source(label: str, channel: str, term: str, value_si: float, extra: str = "", ch: Any = None,
+            status: str | None = None) -> ErrorSource:
+    if status is None and ch is not None:
+        t = ch.terms.get(term)
+        status = t.status if t is not None else "given"
+    return ErrorSource(label, channel, term, value_si, _describe(channel, term, value_si, extra), _words(channel, term),
+                       status)
 
 
 class _Builder:
@@ -288,12 +314,12 @@ def build_error_model(
         value = (lambda t: ch.value(t)) if ch is not None else (lambda t: 0.0)
         n_white = value("N")
         if n_white > 0:
-            s = b.source(_source(f"{name} N", name, "N", n_white))
+            s = b.source(_source(f"{name} N", name, "N", n_white, ch=ch))
             b.white(name, axis, s, n_white)
         bb = value("B")
         if bb > 0:
             sig, tau, band = flicker_poles(bb, n_white, dt_s, n_steps, poles_per_decade)
-            s = b.source(_source(f"{name} B", name, "B", bb))
+            s = b.source(_source(f"{name} B", name, "B", bb, ch=ch))
             flicker.append({"channel": name, **band})
             for k, (sk, tk) in enumerate(zip(sig, tau)):
                 i = b.state(f"{name}_flicker{k}", unit)
@@ -303,13 +329,13 @@ def build_error_model(
                 b.p0[s].append((i, i, sk * sk))
         kk = value("K")
         if kk > 0:
-            s = b.source(_source(f"{name} K", name, "K", kk))
+            s = b.source(_source(f"{name} K", name, "K", kk, ch=ch))
             i = b.state(f"{name}_rw", unit)
             b.couple(name, axis, i)
             b.qc[s].append((i, i, kk * kk))
         rr = value("R")
         if rr > 0:
-            s = b.source(_source(f"{name} R", name, "R", rr))
+            s = b.source(_source(f"{name} R", name, "R", rr, ch=ch))
             i = b.state(f"{name}_ramp", unit)
             j = b.state(f"{name}_ramp_slope", unit / t_ref)
             b.couple(name, axis, i)
@@ -320,7 +346,7 @@ def build_error_model(
                 sg = gm.effective_sigma
                 if sg <= 0:
                     continue
-                s = b.source(_source(f"{name} GM{gi}", name, "GM", sg, f", tau_c {gm.tau_c_s:.3g} s"))
+                s = b.source(_source(f"{name} GM{gi}", name, "GM", sg, f", tau_c {gm.tau_c_s:.3g} s", status=gm.status))
                 i = b.state(f"{name}_gm{gi}", unit)
                 b.f_entries.append((i, i, -1.0 / gm.tau_c_s))
                 b.couple(name, axis, i)
@@ -328,7 +354,7 @@ def build_error_model(
                 b.p0[s].append((i, i, sg * sg))
         qq = value("Q")
         if qq > 0:
-            s = b.source(_source(f"{name} Q", name, "Q", qq))
+            s = b.source(_source(f"{name} Q", name, "Q", qq, ch=ch))
             if is_gyro and not b.geo_held:
                 # platform jitter: delta_(k+1) = ... - theta_k + theta_(k-1); register a = theta_(k-1)
                 i = b.state(f"{name}_q_prev", 1.0)

@@ -180,6 +180,20 @@ class AlignmentResult:
     history_time_s: Array
     white_gyro_n_rad_rt_s: float
     _bound: AlignmentBound | None = field(default=None, repr=False, compare=False)
+    #: The optimistic end of the range (:func:`inertia_cli.ins.unseen.unseen_range`), if computed.
+    unseen: Any = field(default=None, repr=False, compare=False)
+    #: The Monte Carlo attribution of the heading error (``inertia_cli.lot.predict.heading_contributions``).
+    contributions: dict[str, Any] | None = field(default=None, repr=False, compare=False)
+
+    def annotated(self, *, unseen: Any = None, contributions: dict[str, Any] | None = None) -> "AlignmentResult":
+        """A copy carrying the optimistic range and / or the Monte Carlo attribution, which
+        :meth:`to_dict` then adds (the bound is shared, not recomputed)."""
+        from dataclasses import replace
+
+        out = replace(self, unseen=unseen if unseen is not None else self.unseen,
+                      contributions=contributions if contributions is not None else self.contributions)
+        object.__setattr__(out, "_bound", self._bound)
+        return out
 
     @property
     def bound(self) -> AlignmentBound:
@@ -241,7 +255,31 @@ class AlignmentResult:
         out["bound"] = self.bound.to_dict()
         if "optimization" in self.aligners:  # the optimization aligner reads its gyros: its own bound
             out["bound_geo_held"] = self.bound_for("optimization").to_dict()
+        warnings = model_warnings(sc)
+        if warnings:
+            out["warnings"] = warnings
+        if self.contributions is not None:
+            from .verdict import attach_mc_attribution
+
+            attach_mc_attribution(out, self.contributions)
+        if self.unseen is not None:
+            from .unseen import apply_unseen
+
+            apply_unseen(out, self.unseen)
         return out
+
+
+def model_warnings(sc: Scenario) -> list[str]:
+    """What the first screen must say about the noise model itself: a POOR fit of the measured
+    Allan deviation (``docs/fit.md``, adequacy) on any channel."""
+    nz = sc.noise
+    if nz.kind != "model" or nz.model is None:
+        return []
+    poor = [n for n, c in nz.model.channels.items() if getattr(c, "verdict", None) == "poor"]
+    if not poor:
+        return []
+    return [f"the noise model is a POOR fit of the measured Allan deviation on {', '.join(sorted(set(poor)))} "
+            "(model.json channels.<ch>.adequacy says why): every verdict below inherits that misfit"]
 
 
 # ----------------------------------------------------------------------------------------

@@ -60,6 +60,8 @@ NOMINAL_ACCEL: Mapping[str, float] = {"N": 1e-5, "B": 1e-5}
 
 _KIND_CHANNELS = {"gyro": ("gyro_x", "gyro_y", "gyro_z"), "accel": ("accel_x", "accel_y", "accel_z")}
 
+from ..ins.unseen import drop_unseen  # noqa: E402  (re-exported: the optimistic model of --unseen zero)
+
 
 def analyse_recording(recording: Any, *, method: str = "weighted", rng: np.random.Generator) -> tuple[Any, Any]:
     """Allan deviation (octave taus, overlapping) and the fitted noise model of a recording.
@@ -153,24 +155,6 @@ def draw_models(model: Any, n_runs: int, *, rng: np.random.Generator) -> list[An
             chans[name] = drawn[id(ch)]
         out.append(NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source))
     return out
-
-
-def drop_unseen(model: Any) -> tuple[Any, list[str]]:
-    """``model`` with every ``upper-bound`` term set to zero (``unseen = "zero"``), and a note."""
-    from ..noise.model import ChannelNoise, NoiseModel, Term
-
-    chans, dropped = {}, set()
-    for name, ch in model.channels.items():
-        terms = {}
-        for t, x in ch.terms.items():
-            if x.status == "upper-bound":
-                dropped.add(f"{ch.kind} {t}")
-                x = Term(0.0, None, "absent", "not seen by the record; ignored (unseen = zero)")
-            terms[t] = x
-        chans[name] = ChannelNoise(ch.kind, terms, ch.gauss_markov, ch.bias, ch.fit)
-    notes = [f"terms the record cannot see ({', '.join(sorted(dropped))}) are ignored (unseen = zero): "
-             "the prediction is optimistic about them"] if dropped else []
-    return NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source), notes
 
 
 def single_term_model(model: Any, kind: str, term: str) -> Any:
@@ -298,6 +282,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         aligner).
     """
     from ..ins.simulate import simulate_alignment
+    from ..ins.unseen import unseen_range
 
     sc0 = _scenario(scenario)
     if aligner is not None:
@@ -312,7 +297,11 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     if poor:
         notes.insert(0, f"the noise model is a POOR fit of the measured Allan deviation on {', '.join(poor)} "
                         "(model.json channels.<ch>.adequacy gives why): the prediction inherits that misfit")
+    dropped: list[str] = []
     if unseen == "zero":
+        from ..ins.unseen import unseen_codes
+
+        dropped = unseen_codes(full)
         full, more = drop_unseen(full)
         notes += more
     else:
@@ -326,6 +315,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     runs = int(runs)
     sim_seed = int(sim_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
     sc = _with_model(sc0, full, runs)
+    zero_models = None
     if propagate_uncertainty:
         n_draws = runs if draws is None else max(1, min(int(draws), runs))
         check_prediction_size(sc, runs, draws)  # before drawing the models
@@ -336,37 +326,55 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
                      + (", one per run" if n_draws == runs else f", each shared by about {runs // n_draws} runs")
                      + " (docs/lot.md)")
         result = simulate_alignment(sc, seed=sim_seed, progress=progress, noise_models=per_run)
+        if unseen == "bound":  # the same draws of the fitted terms, the unseen ones at zero (paired)
+            zero = draw_models(drop_unseen(full)[0], n_draws, rng=np.random.default_rng(draw_ss))
+            zero_models = [m for m, k in zip(zero, sizes) for _ in range(k)]
     else:
         n_draws, sizes = 1, [runs]
         result = simulate_alignment(sc, seed=sim_seed, progress=progress)
-    alignment = result.to_dict()
+    contributions = None
+    if attribute:
+        attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+        contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed,
+                                              progress=progress)
+    rng_zero = unseen_range(result, noise_models=zero_models, progress=progress) if unseen == "bound" else None
+    alignment = result.annotated(unseen=rng_zero, contributions=contributions).to_dict()
+    if unseen == "zero" and dropped:
+        alignment["unseen"] = {"policy": "zero", "terms": dropped,
+                               "zero": {"bound": "the unseen terms are ignored everywhere (optimistic)",
+                                        "aligners": "the unseen terms are ignored everywhere (optimistic)", "runs": 0}}
     alignment["scenario"]["seed"] = int(seed)
     per_run_draws = bool(propagate_uncertainty and n_draws == runs)
     alignment["uncertainty"] = {"propagated": bool(propagate_uncertainty), "draws": n_draws, "per_run": per_run_draws,
                                 "batch_runs": None if per_run_draws else sizes, "simulation_seed": sim_seed}
     pred = Prediction(alignment=alignment, model=full, notes=notes)
     pred.transients = transients_summary(result)
-    if attribute:
-        attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
-        pred.contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed,
-                                                   progress=progress)
-        apply_attribution(alignment, pred.contributions)
+    pred.contributions = contributions
     return pred
 
 
 def apply_attribution(alignment: dict[str, Any], contributions: Mapping[str, Any]) -> None:
-    """Name each aligner's dominant heading noise term from the Monte Carlo attribution (in
-    place): it replaces the bound budget's term in the verdict, which is the optimal
-    estimator's, not the aligner's."""
-    for name, c in (contributions.get("aligners") or {}).items():
-        dom = c.get("dominant")
-        ch = alignment.get("aligners", {}).get(name, {}).get("channels", {}).get("heading")
-        if not dom or ch is None:
-            continue
-        share = next((t.get("share") for t in c.get("terms", []) if t["term"] == dom), None)
-        ch["dominant_term"] = {"source": dom, "description": f"{dom} (Monte Carlo re-run with that term only)",
-                               "name": f"{dom} (Monte Carlo re-runs)", "share": share,
-                               "from": "Monte Carlo attribution"}
+    """Add each aligner's dominant heading noise term from the Monte Carlo attribution (in place)
+    as ``dominant_term_mc``, beside the bound budget's ``dominant_term``
+    (:func:`inertia_cli.ins.verdict.attach_mc_attribution`)."""
+    from ..ins.verdict import attach_mc_attribution
+
+    attach_mc_attribution(alignment, dict(contributions))
+
+
+def _term_name(model: Any, label: str) -> tuple[str, str | None]:
+    """Plain words (:func:`~inertia_cli.ins.error_model.noise_term_name`, all axes of the kind)
+    and fit status of an attribution row ``"gyro K"``: ``upper-bound`` when any channel of that
+    kind has the term only as an upper bound."""
+    from ..ins.error_model import noise_term_name
+
+    if label == "no sensor noise":
+        return "no sensor noise (gimbal execution error)", None
+    kind, term = label.split()
+    statuses = {c.terms[term].status for c in model.channels.values() if c.kind == kind and term in c.terms
+                and c.terms[term].effective > 0}
+    status = "upper-bound" if "upper-bound" in statuses else ("fitted" if "fitted" in statuses else "given")
+    return noise_term_name(kind, term), status
 
 
 def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, progress: Any = None) -> dict[str, Any]:
@@ -402,10 +410,11 @@ def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, pr
                   "'no sensor noise' is the randomness left without sensor noise (gimbal execution error)",
         "runs": int(runs), "seed": int(seed), "aligners": {},
     }
+    names = {label: _term_name(model, label) for label in std}
     for aligner in quiet.aligners:
         var = {label: std[label][aligner] ** 2 for label in std}
         total = sum(var.values())
-        terms = [{"term": label, "heading_std_deg": std[label][aligner],
+        terms = [{"term": label, "name": names[label][0], "status": names[label][1], "heading_std_deg": std[label][aligner],
                   "share": (var[label] / total) if total > 0 else None} for label in std]
         dominant = max(var, key=lambda k: var[k]) if total > 0 else None
         out["aligners"][aligner] = {"dominant": dominant, "terms": terms}

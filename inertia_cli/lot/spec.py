@@ -547,8 +547,10 @@ def judge_alignment(alignment: Mapping[str, Any], limit: AlignmentLimit) -> Chec
     ``std_deg``, ``rms_deg`` and ``mean_abs_deg`` are the ensemble std, the RMS against the
     truth and |mean| of the final error; ``censored_fraction`` the fraction of runs that never
     stayed in the tolerance tube. A censored time statistic (the percentile falls on censored
-    runs) fails. ``aligned`` passes when the channel's verdict is ``aligned`` and fails with the
-    verdict's reason otherwise (``docs/alignment.md``, "Verdicts").
+    runs) fails. ``aligned`` passes when the channel's verdict is ``aligned`` and fails otherwise,
+    saying whether it is ``not achievable`` (sensor-limited) or ``not aligned`` (aligner-limited),
+    whether terms the record could not see drive it, and the verdict's reason
+    (``docs/alignment.md``, "Verdicts").
     """
     cid = limit.check_id
     txt = f"{limit.aligner} {limit.channel} {limit.metric.replace('_', ' ')} <= {_fmt(limit.maximum)}"
@@ -560,9 +562,11 @@ def judge_alignment(alignment: Mapping[str, Any], limit: AlignmentLimit) -> Chec
         if limit.metric == "aligned":
             verdict = ch["verdict"]
             ok = verdict == "aligned"
+            who = {"sensor": " (sensor-limited)", "aligner": " (aligner-limited)"}.get(ch.get("limited_by") or "", "")
+            driven = f"; {ch['driven_by_unseen']}" if ch.get("driven_by_unseen") else ""
             return CheckResult(cid, "pass" if ok else "fail",
-                               f"{limit.aligner} {limit.channel} must be aligned: {verdict}: {ch.get('reason', '')}",
-                               None, None, "")
+                               f"{limit.aligner} {limit.channel} must be aligned: {verdict}{who}{driven}: "
+                               f"{ch.get('reason', '')}", None, None, "")
         if limit.metric in ("median_s", "p95_s"):
             value = t[limit.metric[:-2]]
         elif limit.metric == "std_deg":

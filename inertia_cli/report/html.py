@@ -25,20 +25,22 @@ from .align_report import verdict_summary
 __all__ = ["allan_png", "png_bytes", "render_html", "transients_figure"]
 
 _CSS = """
-body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:1em auto;max-width:1100px;
+body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:1em auto;max-width:1240px;
 color:#222;line-height:1.4;padding:0 1em}
 h1{font-size:1.5em;border-bottom:2px solid #444;margin:.2em 0 .3em}h2{font-size:1.3em;margin-top:2em;border-bottom:1px solid #aaa}
 h3{font-size:1.1em}table{border-collapse:collapse;margin:.5em 0 1em;font-size:.9em}
 th,td{border:1px solid #bbb;padding:.2em .5em;text-align:left;vertical-align:top}th{background:#eee}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
-.pass{background:#d9f2d9}.fail{background:#f7d4d4}.marginal{background:#fcefc7}.error{background:#e3d4f2}
+.pass{background:#d9f2d9}.fail{background:#f7d4d4}.aligner{background:#fde3c4}.marginal{background:#fcefc7}.error{background:#e3d4f2}
 .status{font-weight:bold;text-transform:uppercase}code,pre{font-family:ui-monospace,Consolas,monospace;font-size:.85em}
 pre{background:#f5f5f5;padding:.5em;white-space:pre-wrap;word-break:break-all}
 img{max-width:100%;height:auto}.sensor{page-break-before:always;break-before:page}
 .note{color:#555;font-size:.9em}
-table.verdict td,table.verdict th{padding:.15em .4em;white-space:nowrap}table.verdict td:last-child{white-space:normal}
-table.verdict{font-size:.85em}
-ul.why{font-size:.85em;margin:.2em 0 1em}h2.verdict{margin-top:.5em}p.verdict{margin:.2em 0}
+table.verdict td,table.verdict th{padding:.05em .35em;white-space:nowrap}table.verdict td.w{white-space:normal}
+table.verdict{font-size:.8em;line-height:1.3;margin:.3em 0;width:100%}table.verdict th{white-space:normal}
+p.warn{background:#fcefc7;border-left:4px solid #c90;padding:.1em .5em;margin:.15em 0;font-size:.85em}
+p.driven{font-size:.8em;margin:.1em 0;font-style:italic}p.legend{font-size:.72em;margin:.1em 0 .4em}
+ul.why{font-size:.85em;margin:.2em 0 1em}h2.verdict{margin-top:.3em;font-size:1.15em}p.verdict{margin:.1em 0;font-size:.85em}
 @media print{body{margin:0;max-width:none;font-size:10pt}h2{page-break-after:avoid}
 table,img{page-break-inside:avoid;break-inside:avoid}a{color:inherit;text-decoration:none}
 .noprint{display:none}}
@@ -64,11 +66,13 @@ def _num(x: Any, fmt: str = ".4g") -> str:
     return "&ndash;" if not math.isfinite(f) else format(f, fmt)
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]], row_class: Sequence[str] | None = None) -> str:
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]], row_class: Sequence[str] | None = None,
+           wrap: set[int] | frozenset[int] = frozenset()) -> str:
     out = ["<table><thead><tr>" + "".join(f"<th>{h}</th>" for h in header) + "</tr></thead><tbody>"]
     for i, r in enumerate(rows):
         cls = f' class="{row_class[i]}"' if row_class and row_class[i] else ""
-        out.append(f"<tr{cls}>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>")
+        out.append(f"<tr{cls}>" + "".join(f'<td class="w">{c}</td>' if j in wrap else f"<td>{c}</td>"
+                                          for j, c in enumerate(r)) + "</tr>")
     out.append("</tbody></table>")
     return "".join(out)
 
@@ -223,33 +227,77 @@ def _budget_table(alignment: Mapping[str, Any]) -> str:
     return out
 
 
-def _verdict_section(alignment: Mapping[str, Any], sensor_id: Any, anchor: str) -> str:
-    """The answer first: per aligner and channel aligned or not, time (median / p95), final
-    error against the tube and the bound, the dominant noise term; then why not."""
-    from .align_report import verdict_rows
+def _zero_head(d: Mapping[str, Any]) -> str:
+    runs = ((d.get("unseen") or {}).get("zero") or {}).get("runs")
+    return "unseen = 0" + (f" ({runs}-run MC)" if runs else "")
 
-    rows = verdict_rows(dict(alignment))
-    sc = alignment.get("scenario", {})
-    tol = sc.get("tolerance_rad", 0.0) * RAD_TO_DEG
-    conf = 100 * sc.get("confidence", 0.95)
+
+def _verdict_section(alignment: Mapping[str, Any], sensor_id: Any, anchor: str) -> str:
+    """The answer first: warnings about the noise model (a POOR fit, unseen terms), then per
+    bound, aligner and channel the verdict (and whether terms the record could not see drive
+    it), time (median / p95), final error against the tube and the bound, the verdict with the
+    unseen terms at zero, the dominant noise terms (bound budget; Monte Carlo re-runs); then why not."""
+    from .align_report import VERDICT_LEGEND, _rms, _x, bound_sets, verdict_header, verdict_rows
+    from ..ins.verdict import ratio_text
+
+    d = dict(alignment)
+    rows = verdict_rows(d)
+    zero = any(r["unseen_zero"] != "-" for r in rows)
+    mc = any(r["dominant_mc"] != "-" for r in rows)
     cells, classes = [], []
     for r in rows:
-        ok = r["verdict"] in ("aligned", "achievable")
-        cells.append([_e(r["aligner"]), _e(r["channel"]), f'<span class="status">{_e(r["verdict"])}</span>',
-                      _e(r["time"]), _num(r["final_rms_deg"]), _num(r["x_tube"], ".2f"), _num(r["x_bound"], ".2f"),
-                      _e(r["dominant_short"])])
-        classes.append("pass" if ok else "fail")
-    table = _table(["aligner", "channel", "verdict", "time median / p95 [s]", "final RMS [deg]", "&times; tube",
-                    "&times; bound", "dominant noise term"], cells, classes)
+        v = f'<span class="status">{_e(r["verdict"])}</span>' + (" *" if r["driven"] else "")
+        c = [_e(r["aligner"]), _e(r["channel"]), v, _e(r["time"]), _e(_rms(r["final_rms_deg"])), _e(_x(r["x_tube"])),
+             _e(ratio_text(r["x_bound"]))]
+        dom = _e(r["dominant_short"])
+        if r["dominant_mc"] != "-":  # both attributions, labelled, in one cell
+            dom = f"bound budget: {dom}<br>MC re-runs: {_e(r['dominant_mc'])}"
+        c += ([_e(r["unseen_zero"].split(" (")[0])] if zero else []) + [dom]
+        cells.append(c)
+        classes.append({"aligned": "pass", "achievable": "pass", "not aligned": "aligner"}.get(r["verdict"], "fail"))
+    head = ["aligner", "channel", "verdict", "time median / p95 [s]", "final RMS [deg]", "&times; tube", "&times; bound"]
+    head += ([_zero_head(d)] if zero else []) + ["dominant noise term: bound budget" + (" / MC re-runs" if mc else "")]
+    wrap = set(range(7, len(head)))  # unseen = 0 and the dominant terms may wrap
+    table = _table(head, cells, classes, wrap=wrap)
     table = table.replace("<table>", f'<table class="verdict" id="{_e(anchor)}">', 1)
-    why = [r for r in rows if r["verdict"] == "not achievable"]
+    lines = verdict_header(d)
+    warn = "".join(f'<p class="warn first">{_e(w)}</p>' for w in lines[1:])
+    why = [r for r in rows if r["verdict"] in ("not aligned", "not achievable")]
+    sets = "; ".join(f"{_e(b.get('label', ''))} = {_e(b.get('information_set', ''))}" for b in bound_sets(d))
+    driven = "".join(f'<p class="driven first">* {_e(r["aligner"])} {_e(r["channel"])}: {_e(r["driven"])}; with '
+                     f"--unseen zero: {_e(r['unseen_zero'])}</p>" for r in rows if r["driven"])
     return (f'<h2 class="verdict">Verdict: {_e(sensor_id)}</h2>'
-            f'<p class="note verdict">Aligned: at least {conf:.0f} % of {_e(sc.get("runs"))} Monte Carlo runs enter '
-            f"the &plusmn;{tol:g} deg tube and stay in it until {_num(sc.get('t_max_s'))} s. Bound: the optimal "
-            "estimator with this noise model (time: in the tube with probability 50 % / 95 %; its std at the end)."
-            "</p>" + table
+            f'<p class="note verdict">{_e(lines[0])}</p>' + warn + table + driven
+            + f'<p class="note legend">{_e(VERDICT_LEGEND)} Bound rows: {sets}.</p>'
             + ("<ul class=\"why\">" + "".join(f"<li><b>{_e(r['aligner'])} {_e(r['channel'])}</b>: {_e(r['reason'])}</li>"
                                             for r in why) + "</ul>" if why else ""))
+
+
+def _bound_budget_table(alignment: Mapping[str, Any]) -> str:
+    """The bound budget: per bound (torqued, geo-held) and channel, every source holding at
+    least 1 % of the optimal estimator's variance at t_max (the prior included), with its fit
+    status (unseen terms marked)."""
+    from .align_report import bound_sets
+    from ..ins.bound import share_text
+
+    rows, classes = [], []
+    for b in bound_sets(dict(alignment)):
+        for ch in ("roll", "pitch", "heading"):
+            for e in b["channels"][ch].get("budget", []):
+                if (e.get("share") or 0) < 0.01 or e["source"] == "numerical floor":
+                    continue
+                unseen = e.get("status") == "upper-bound"
+                rows.append([_e(b.get("label", "")), _e(ch), _e(e.get("description") or e["source"]), _e(e["source"]),
+                             "unseen (95 % upper bound)" if unseen else _e(e.get("status") or ""),
+                             _num(e.get("std_deg")), _e(share_text(e["share"]))])
+                classes.append("marginal" if unseen else "")
+    if not rows:
+        return ""
+    return ("<h3>Which noise term limits an optimal aligner (bound budget)</h3>"
+            '<p class="note">Each source\'s share of the bound\'s variance at t_max (exact: the attitude error of the '
+            "optimal filter is linear in the independent sources), sources of at least 1 %.</p>"
+            + _table(["bound", "channel", "source", "code", "fit status", "std alone [deg]", "share of variance"],
+                     rows, classes))
 
 
 def _contributions_table(contrib: Mapping[str, Any] | None) -> str:
@@ -258,13 +306,17 @@ def _contributions_table(contrib: Mapping[str, Any] | None) -> str:
     rows = []
     for aligner, c in contrib.get("aligners", {}).items():
         for item in c.get("terms", []):
-            rows.append([_e(aligner), _e(item["term"]), _num(item.get("heading_std_deg")),
+            rows.append([_e(aligner), _e(item.get("name") or item["term"]), _e(item["term"]),
+                         "unseen (95 % upper bound)" if item.get("status") == "upper-bound" else _e(item.get("status") or ""),
+                         _num(item.get("heading_std_deg")),
                          _num(100 * item["share"], ".1f") if item.get("share") is not None else "&ndash;",
                          "dominant" if item["term"] == c.get("dominant") else ""])
-    return ("<h3>Which noise term drives the heading error</h3>"
-            f'<p class="note">{_e(contrib.get("method", ""))}</p>'
-            + _table(["aligner", "noise term", "heading std with this term only [deg]", "share of variance [%]", ""],
-                     rows))
+    return ("<h3>Which noise term drives the heading error (Monte Carlo re-runs)</h3>"
+            f'<p class="note">{_e(contrib.get("method", ""))}. The bound budget (the optimal estimator\'s variance '
+            "per source) is in alignment.json, <code>bound.channels.heading.budget</code>; both dominant terms are in "
+            "the verdict table.</p>"
+            + _table(["aligner", "noise term", "code", "fit status", "heading std with this term only [deg]",
+                      "share of variance [%]", ""], rows))
 
 
 def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
@@ -348,6 +400,7 @@ def _sensor_section(s: Mapping[str, Any], anchor: str, verdict: bool = False) ->
     parts.append("<h3>Noise coefficients</h3>" + _coefficient_table(s.get("model")))
     if s.get("alignment"):
         parts.append("<h3>Predicted alignment budget</h3>" + _budget_table(s["alignment"]))
+        parts.append(_bound_budget_table(s["alignment"]))
         parts.append(_contributions_table(s.get("contributions")))
         png = transients_figure(s.get("transients"))
         if png is not None:

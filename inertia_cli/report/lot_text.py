@@ -67,6 +67,30 @@ def qualify_text(summary: Mapping[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
+def dominant_lines(alignment: Mapping[str, Any], contributions: Mapping[str, Any] | None) -> list[str]:
+    """Per aligner, the dominant heading noise term by both attributions, labelled: the bound
+    budget (the optimal estimator on the aligner's hardware) and, when run, the Monte Carlo
+    re-runs (this aligner, one term at a time)."""
+    from ..ins.bound import share_text
+
+    out = []
+    for aligner, a in alignment.get("aligners", {}).items():
+        h = a.get("channels", {}).get("heading", {})
+        parts = []
+        for key, label in (("dominant_term", "bound budget"), ("dominant_term_mc", "Monte Carlo re-runs")):
+            dom = h.get(key)
+            if dom:
+                unseen = " (unseen: at its 95 % upper bound)" if dom.get("status") == "upper-bound" else ""
+                share = "" if dom.get("share") is None else f" {share_text(dom['share'])}"
+                parts.append(f"{label}: {dom.get('name') or dom.get('description')} ({dom['source']}){unseen}{share}")
+        if parts:
+            out.append(f"{aligner} heading, dominant noise term: " + "; ".join(parts))
+    if contributions:
+        out.append("(bound budget: share of the optimal estimator's heading variance on the aligner's hardware; Monte "
+                   "Carlo re-runs: share of this aligner's heading variance with one term, all axes, at a time)")
+    return out
+
+
 def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] | None = None,
                 notes: Sequence[str] = ()) -> str:
     """The alignment budget: the verdict first (:func:`~inertia_cli.report.align_report.verdict_text`),
@@ -94,12 +118,6 @@ def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] |
                        f"special case N/(Omega cos L sqrt t) {_g(li['limit_deg'])} deg after "
                        f"{_g(li.get('gyrocompassing_time_s'))} s of gyrocompassing (ratio {_g(li.get('ratio'))}; "
                        "not a bound for coloured noise: see the verdict's bound)")
-    if contributions:
-        for aligner, c in contributions.get("aligners", {}).items():
-            share = {i["term"]: i.get("share") for i in c.get("terms", [])}
-            dom = c.get("dominant")
-            if dom:
-                out.append(f"{aligner}: heading error dominated by {dom} ({100 * (share.get(dom) or 0):.0f} % of the "
-                           "noise variance)")
+    out += dominant_lines(alignment, contributions)
     out += [f"note: {n}" for n in notes]
     return "\n".join(out) + "\n"

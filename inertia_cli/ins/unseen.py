@@ -1,0 +1,194 @@
+"""Terms the record could not see: the range of verdicts the data allow (``docs/alignment.md``,
+"Terms the record could not see").
+
+A fitted noise model marks a term the record is too short (or too quiet) to see as
+``upper-bound``: its value is the 95 % upper bound, and by default (``unseen = "bound"``) the
+simulation and the bound use it there: conservative. When such a term drives a verdict, the
+engineer must see the other end of the range too: the same prediction with the unseen terms set
+to zero (``unseen = "zero"``, optimistic).
+
+* **Bound rows**: the bound with the unseen terms at zero is one more covariance recursion per
+  information set (a fraction of a second), so it is always computed.
+* **Aligner rows**: an aligner's result with the unseen terms at zero needs a Monte Carlo. It
+  is run only when some aligner channel is not aligned (an aligned channel stays aligned with
+  less noise), with :data:`UNSEEN_ZERO_RUNS` runs at most, on the same run seeds as the main
+  simulation (common random numbers) and, in ``predict``, the same coefficient draws. It is an
+  estimate: labelled with its number of runs; its verdict uses the same rule.
+
+A failing verdict is **driven by unseen terms** when it changes with them at zero (also from
+``not achievable`` to ``not aligned``: the sensor limit came from them); the text names the
+unseen terms of the bound's budget in that channel ("driven by unseen east gyro rate random
+walk at its 95 % bound"). A failing verdict that stays with them at zero says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+from ..units import RAD_TO_DEG
+from .bound import ALIGNER_INFORMATION, CHANNELS, AlignmentBound, scenario_bound
+
+__all__ = ["drop_unseen", "unseen_codes", "UnseenRange", "unseen_range", "apply_unseen", "UNSEEN_ZERO_RUNS"]
+
+#: Monte Carlo runs of the aligners with the unseen terms at zero (at most the main runs):
+#: the RMS of 20 runs has a relative standard error of about 1 / sqrt(2 x 20) = 16 %.
+UNSEEN_ZERO_RUNS = 20
+
+
+def drop_unseen(model: Any) -> tuple[Any, list[str]]:
+    """``model`` with every ``upper-bound`` term set to zero (``unseen = "zero"``), and a note."""
+    from ..noise.model import ChannelNoise, NoiseModel, Term
+
+    chans, dropped = {}, set()
+    for name, ch in model.channels.items():
+        terms = {}
+        for t, x in ch.terms.items():
+            if x.status == "upper-bound":
+                dropped.add(f"{ch.kind} {t}")
+                x = Term(0.0, None, "absent", "not seen by the record; ignored (unseen = zero)")
+            terms[t] = x
+        chans[name] = ChannelNoise(ch.kind, terms, ch.gauss_markov, ch.bias, ch.fit)
+    notes = [f"terms the record cannot see ({', '.join(sorted(dropped))}) are ignored (unseen = zero): "
+             "the prediction is optimistic about them"] if dropped else []
+    return NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source), notes
+
+
+def unseen_codes(model: Any) -> list[str]:
+    """The ``"<kind> <term>"`` codes of the model's upper-bound terms with a non-zero bound."""
+    return sorted({f"{c.kind} {t}" for c in model.channels.values() for t, x in c.terms.items()
+                   if x.status == "upper-bound" and x.value > 0})
+
+
+@dataclass(frozen=True)
+class UnseenRange:
+    """The optimistic end of the range: bounds (per information set) and, when run, the
+    aligners' Monte Carlo with the unseen terms at zero."""
+
+    codes: tuple[str, ...]
+    bounds: dict[str, AlignmentBound]
+    result: Any = None  # AlignmentResult of the optimistic Monte Carlo, or None
+    runs: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"policy": "bound", "terms": list(self.codes),
+                "zero": {"bound": "the bound recomputed with the unseen terms at zero (every channel)",
+                         "aligners": (f"Monte Carlo of {self.runs} run(s) with the unseen terms at zero, the same run "
+                                      "seeds (and coefficient draws) as the main simulation: an estimate"
+                                      if self.result is not None else
+                                      "not simulated: every aligner channel is aligned with the unseen terms at "
+                                      "their bounds, so also without them"),
+                         "runs": self.runs if self.result is not None else 0}}
+
+
+def _optimistic_scenario(sc: Any) -> Any:
+    return replace(sc, noise=replace(sc.noise, model=drop_unseen(sc.noise.model)[0]))
+
+
+def unseen_range(result: Any, *, runs: int | None = None, seed: int | None = None, noise_models: Any = None,
+                 progress: Any = None) -> UnseenRange | None:
+    """The optimistic end of ``result`` (an :class:`~inertia_cli.ins.simulate.AlignmentResult`)
+    when its scenario's noise model has upper-bound terms; None otherwise.
+
+    ``runs`` (default :data:`UNSEEN_ZERO_RUNS`, at most the main runs) and ``seed`` (default the
+    main simulation's) set the optimistic Monte Carlo; ``noise_models`` are per-run models with
+    the unseen terms at zero (``predict``'s draws), of which the first ``runs`` are used.
+    """
+    from .simulate import simulate_alignment
+
+    sc = result.scenario
+    if sc.noise.kind != "model" or sc.noise.model is None:
+        return None
+    codes = unseen_codes(sc.noise.model)
+    if not codes:
+        return None
+    opt = _optimistic_scenario(sc)
+    infos = sorted({ALIGNER_INFORMATION.get(a, "torqued") for a in result.aligners} | {"torqued"})
+    bounds = {info: scenario_bound(opt, info)[2] for info in infos}
+    failing = any(v["verdict"] != "aligned"
+                  for name, a in result.aligners.items()
+                  for v in a.verdicts(result.bound_for(name), sc.tolerance_rad, sc.confidence).values())
+    if not failing:
+        return UnseenRange(tuple(codes), bounds)
+    n = max(1, min(int(runs if runs is not None else UNSEEN_ZERO_RUNS), sc.runs))
+    models = list(noise_models)[:n] if noise_models is not None else None
+    res = simulate_alignment(replace(opt, runs=n), seed=result.seed if seed is None else seed, progress=progress,
+                             noise_models=models)
+    return UnseenRange(tuple(codes), bounds, res, n)
+
+
+def _names(bound_ch: dict[str, Any]) -> list[str]:
+    """Names of the unseen terms that matter in one channel of a bound (share >= 5 %, at most 2)."""
+    terms = [t for t in bound_ch.get("unseen_terms") or [] if (t.get("share") or 0) >= 0.05]
+    return [t["name"] for t in terms[:2]]
+
+
+def _driven_text(names: list[str], codes: tuple[str, ...]) -> str:
+    if names:
+        return "driven by unseen " + " and ".join(names) + (" at its 95 % bound" if len(names) == 1
+                                                           else " at their 95 % bounds")
+    return f"driven by unseen terms ({', '.join(codes)}) at their 95 % bounds"
+
+
+def apply_unseen(alignment: dict[str, Any], rng: UnseenRange) -> None:
+    """Annotate an ``inertia.alignment/1`` dict in place with the optimistic end of the range.
+
+    Adds the top-level ``unseen`` block; to every bound channel ``unseen_zero`` (``std_deg``,
+    ``k_std_deg``, ``verdict``) and to every aligner channel ``unseen_zero`` (``verdict``,
+    ``final_rms_deg``, ``aligned_fraction``, ``runs``; None where not simulated, with the
+    optimistic bound of its information set); and ``driven_by_unseen`` (the words, or None) to
+    every failing channel, also appended to its reason.
+    """
+    alignment["unseen"] = rng.to_dict()
+    bound_dicts = {"torqued": alignment.get("bound"), "geo-held": alignment.get("bound_geo_held")}
+    for info, bd in bound_dicts.items():
+        if not bd or info not in rng.bounds:
+            continue
+        ob = rng.bounds[info]
+        ok = ob.achievable()
+        for i, ch in enumerate(CHANNELS):
+            c = bd["channels"][ch]
+            zero = {"std_deg": float(ob.final_std_rad[i]) * RAD_TO_DEG,
+                    "k_std_deg": ob.k * float(ob.final_std_rad[i]) * RAD_TO_DEG,
+                    "verdict": "achievable" if ok[i] else "not achievable"}
+            c["unseen_zero"] = zero
+            driven = None
+            pct = f"{100 * ob.confidence:.0f} %"
+            if c["verdict"] != "achievable" and zero["verdict"] != c["verdict"]:
+                driven = _driven_text(_names(c), rng.codes)
+                c["reason"] += (f". This verdict is {driven}: with them at zero (--unseen zero) an optimal aligner "
+                                f"reaches {zero['k_std_deg']:.3g} deg at {pct} ({zero['verdict']})")
+            elif c["verdict"] != "achievable" and _names(c):
+                c["reason"] += (f". Also not achievable with the unseen terms at zero ({zero['k_std_deg']:.3g} deg at "
+                                f"{pct})")
+            c["driven_by_unseen"] = driven
+    opt = rng.result
+    opt_dict = None
+    if opt is not None:
+        sc = opt.scenario
+        opt_dict = {name: a.verdicts(opt.bound_for(name), sc.tolerance_rad, sc.confidence)
+                    for name, a in opt.aligners.items()}
+    for name, a in alignment.get("aligners", {}).items():
+        info = ALIGNER_INFORMATION.get(name, "torqued")
+        bd = bound_dicts.get(info) or {}
+        ob = rng.bounds.get(info)
+        for i, ch in enumerate(CHANNELS):
+            c = a["channels"][ch]
+            zero: dict[str, Any] = {"verdict": None, "final_rms_deg": None, "aligned_fraction": None, "runs": 0,
+                                    "bound_std_deg": None if ob is None else float(ob.final_std_rad[i]) * RAD_TO_DEG}
+            if opt_dict is not None and name in opt_dict:
+                v = opt_dict[name][ch]
+                zero.update(verdict=v["verdict"], aligned_fraction=v["aligned_fraction"], runs=opt.aligners[name].runs,
+                            final_rms_deg=float(opt.aligners[name].final_rms_rad()[i]) * RAD_TO_DEG)
+            c["unseen_zero"] = zero
+            driven = None
+            bch = (bd.get("channels") or {}).get(ch) or {}
+            if c.get("verdict") != "aligned" and zero["verdict"] is not None:
+                with_zero = (f"with them at zero (--unseen zero) {zero['verdict']}, final RMS "
+                             f"{zero['final_rms_deg']:.3g} deg ({zero['runs']}-run estimate)")
+                if zero["verdict"] != c["verdict"]:
+                    driven = _driven_text(_names(bch), rng.codes)
+                    c["reason"] += f". This verdict is {driven}: {with_zero}"
+                elif _names(bch):
+                    c["reason"] += f". The same verdict {with_zero.replace('with them at zero', 'with the unseen terms at zero')}"
+            c["driven_by_unseen"] = driven
