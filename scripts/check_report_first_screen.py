@@ -10,7 +10,9 @@ page has loaded and laid out, writes the bounding rectangle of every ``table.ver
 viewport size) as JSON into a ``<pre id="inertia-geometry">`` element. Headless Chromium loads
 that copy in a window of the given size and dumps the DOM (``--dump-dom``); the check reads the
 geometry back and requires the first verdict table to lie entirely inside the first screen
-(``0 <= top`` and ``bottom <= innerHeight``). ``--screenshot`` also renders the unmodified
+(``0 <= top``, ``bottom <= innerHeight``, and within the width), and every element of class
+``first`` (the warnings the report puts above or below the table: a POOR noise-model fit,
+terms the record could not see, verdicts they drive) too. ``--screenshot`` also renders the unmodified
 report's first screen to a PNG for a visual check. Each browser run gets a fresh
 ``--user-data-dir`` and no network or sync services.
 
@@ -45,6 +47,11 @@ window.addEventListener("load", function () {
     out.tables.push({id: t.id, top: r.top, bottom: r.bottom, left: r.left, right: r.right,
                      rows: t.rows.length});
   });
+  out.first = [];
+  document.querySelectorAll(".first").forEach(function (e) {
+    var r = e.getBoundingClientRect();
+    out.first.push({text: e.textContent.slice(0, 80), top: r.top, bottom: r.bottom, left: r.left, right: r.right});
+  });
   var pre = document.createElement("pre");
   pre.id = "inertia-geometry";
   pre.textContent = JSON.stringify(out);
@@ -65,13 +72,23 @@ class FirstScreen:
     viewport_width: float
     tables: int
     rows: int
+    left: float | None = None
+    right: float | None = None
+    #: the ``.first`` elements (warnings the first screen must show) that are not inside it
+    outside: tuple[str, ...] = ()
+    first_elements: int = 0
 
     def describe(self) -> str:
         if self.tables == 0:
             return "no verdict table (table.verdict) in the report"
         where = "inside" if self.on_first_screen else "NOT inside"
-        return (f"verdict table ({self.rows} rows) spans y = {self.top:.0f}..{self.bottom:.0f} px: {where} the first "
-                f"screen of {self.viewport_width:.0f} x {self.viewport_height:.0f} px ({self.tables} verdict table(s))")
+        text = (f"verdict table ({self.rows} rows) spans y = {self.top:.0f}..{self.bottom:.0f} px, x = "
+                f"{self.left:.0f}..{self.right:.0f} px: {where} the first screen of {self.viewport_width:.0f} x "
+                f"{self.viewport_height:.0f} px ({self.tables} verdict table(s)); {self.first_elements} first-screen "
+                "note(s)")
+        if self.outside:
+            text += ", not inside: " + "; ".join(repr(t) for t in self.outside)
+        return text
 
 
 def find_chromium(explicit: str | None = None) -> str | None:
@@ -118,8 +135,14 @@ def check_first_screen(report: str | os.PathLike[str], *, chromium: str, width: 
     if not tables:
         return FirstScreen(False, None, None, vh, vw, 0, 0)
     t = tables[0]
-    ok = 0 <= t["top"] and t["bottom"] <= vh
-    return FirstScreen(bool(ok), float(t["top"]), float(t["bottom"]), vh, vw, len(tables), int(t["rows"]))
+
+    def inside(r: dict[str, Any]) -> bool:
+        return bool(0 <= r["top"] and r["bottom"] <= vh and 0 <= r["left"] and r["right"] <= vw)
+
+    outside = tuple(e["text"] for e in geo.get("first", []) if not inside(e))
+    ok = inside(t) and not outside
+    return FirstScreen(bool(ok), float(t["top"]), float(t["bottom"]), vh, vw, len(tables), int(t["rows"]),
+                       float(t["left"]), float(t["right"]), outside, len(geo.get("first", [])))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -237,12 +237,16 @@ def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
         q = np.percentile(h, [5.0, 50.0, 95.0], axis=0)  # (3, m, 3)
         out["aligners"][name] = {ch: {"p05": q[0, :, i].tolist(), "p50": q[1, :, i].tolist(), "p95": q[2, :, i].tolist()}
                                  for i, ch in enumerate(CHANNELS)}
-    bound = getattr(result, "bound", None)
-    if bound is not None:  # +/- k sigma of the optimal estimator, drawn on the transients
+    bounds = [("bound", getattr(result, "bound", None))]
+    if "optimization" in result.aligners and hasattr(result, "bound_for"):
+        bounds.append(("bound_geo_held", result.bound_for("optimization")))
+    for key, bound in bounds:  # +/- k sigma of the optimal estimator, drawn on the transients
+        if bound is None:
+            continue
         tb = np.asarray(bound.time_s)
         sel = slice(0, None, max(1, int(round(step_s / (tb[1] - tb[0])))) if tb.size > 1 else 1)
-        out["bound"] = {"k": bound.k, "time_s": tb[sel].tolist(),
-                        **{ch: (bound.std_rad[sel, i] * u.RAD_TO_DEG).tolist() for i, ch in enumerate(CHANNELS)}}
+        out[key] = {"k": bound.k, "information": bound.information, "time_s": tb[sel].tolist(),
+                    **{ch: (bound.std_rad[sel, i] * u.RAD_TO_DEG).tolist() for i, ch in enumerate(CHANNELS)}}
     return out
 
 

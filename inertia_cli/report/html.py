@@ -232,7 +232,7 @@ def _zero_head(d: Mapping[str, Any]) -> str:
     return "unseen = 0" + (f" ({runs}-run MC)" if runs else "")
 
 
-def _verdict_section(alignment: Mapping[str, Any], sensor_id: Any, anchor: str) -> str:
+def _verdict_section(alignment: Mapping[str, Any], sensor_id: Any, anchor: str, first: bool = True) -> str:
     """The answer first: warnings about the noise model (a POOR fit, unseen terms), then per
     bound, aligner and channel the verdict (and whether terms the record could not see drive
     it), time (median / p95), final error against the tube and the bound, the verdict with the
@@ -261,10 +261,11 @@ def _verdict_section(alignment: Mapping[str, Any], sensor_id: Any, anchor: str) 
     table = _table(head, cells, classes, wrap=wrap)
     table = table.replace("<table>", f'<table class="verdict" id="{_e(anchor)}">', 1)
     lines = verdict_header(d)
-    warn = "".join(f'<p class="warn first">{_e(w)}</p>' for w in lines[1:])
+    fc = " first" if first else ""  # notes the first screen must show (scripts/check_report_first_screen.py)
+    warn = "".join(f'<p class="warn{fc}">{_e(w)}</p>' for w in lines[1:])
     why = [r for r in rows if r["verdict"] in ("not aligned", "not achievable")]
     sets = "; ".join(f"{_e(b.get('label', ''))} = {_e(b.get('information_set', ''))}" for b in bound_sets(d))
-    driven = "".join(f'<p class="driven first">* {_e(r["aligner"])} {_e(r["channel"])}: {_e(r["driven"])}; with '
+    driven = "".join(f'<p class="driven{fc}">* {_e(r["aligner"])} {_e(r["channel"])}: {_e(r["driven"])}; with '
                      f"--unseen zero: {_e(r['unseen_zero'])}</p>" for r in rows if r["driven"])
     return (f'<h2 class="verdict">Verdict: {_e(sensor_id)}</h2>'
             f'<p class="note verdict">{_e(lines[0])}</p>' + warn + table + driven
@@ -326,7 +327,7 @@ def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
         return None
     import numpy as np
 
-    fig, _ = _figure(8.0, 6.5)
+    fig, _ = _figure(8.0, 7.2)
     fig.clf()
     axs = fig.subplots(3, 1, sharex=True)
     t = np.asarray(transients["time_s"], dtype=float)
@@ -336,23 +337,30 @@ def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
             q = d[ch]
             ax.fill_between(t, q["p05"], q["p95"], color=f"C{k}", alpha=0.25, lw=0)
             ax.plot(t, q["p50"], color=f"C{k}", lw=1, label=f"{aligner} median, 5-95 %")
-    bound = transients.get("bound")
-    if bound:
+    for key, style in (("bound", "--"), ("bound_geo_held", "-.")):
+        bound = transients.get(key)
+        if not bound:
+            continue
         tb = np.asarray(bound["time_s"], dtype=float)
+        info = bound.get("information", "torqued")
+        who = "two-stage, kalman" if info == "torqued" else "optimization"
         for ax, ch in zip(axs, ("roll", "pitch", "heading")):
             kb = float(bound["k"]) * np.asarray(bound[ch], dtype=float)
-            ax.plot(tb, kb, color="k", lw=0.9, ls="--", label=f"bound +/-{float(bound['k']):.2g} sigma (optimal)")
-            ax.plot(tb, -kb, color="k", lw=0.9, ls="--")
+            ax.plot(tb, kb, color="k", lw=0.9, ls=style,
+                    label=f"{info} bound +/-{float(bound['k']):.2g} sigma (optimal, {who})")
+            ax.plot(tb, -kb, color="k", lw=0.9, ls=style)
     for ax, ch in zip(axs, ("roll", "pitch", "heading")):
         if tol:
             for sgn in (1, -1):
-                ax.axhline(sgn * tol, color="k", ls=":", lw=0.8)
+                ax.axhline(sgn * tol, color="k", ls=":", lw=0.8, label="tolerance tube" if sgn > 0 else None)
             ax.set_ylim(-8 * tol, 8 * tol)
         ax.set_ylabel(f"{ch} error [deg]")
         ax.grid(True, alpha=0.3)
-    axs[0].legend(fontsize=7)
-    axs[0].set_title("error transients (tolerance tube dotted, bound dashed; zoomed to +/- 8 tolerances)", fontsize=9)
+    h, lab = axs[0].get_legend_handles_labels()
+    fig.legend(h, lab, loc="lower center", ncol=2, fontsize=7, frameon=False)  # under the panels: covers no trace
+    axs[0].set_title("error transients (zoomed to +/- 8 tolerances)", fontsize=9)
     axs[-1].set_xlabel("time [s]")
+    fig.tight_layout(rect=(0.0, 0.1, 1.0, 1.0))
     return png_bytes(fig)
 
 
@@ -383,7 +391,8 @@ def _sensor_section(s: Mapping[str, Any], anchor: str, verdict: bool = False) ->
              + (f' &mdash; <span class="status {_e(s.get("status"))}">{_e(s.get("status"))}</span>'
                 if s.get("status") else "") + "</h2>"]
     if verdict and s.get("alignment"):
-        parts.append(_verdict_section(s["alignment"], s["id"], f"verdict-{anchor}").replace("<h2>", "<h3>", 1)
+        parts.append(_verdict_section(s["alignment"], s["id"], f"verdict-{anchor}", first=False)
+                     .replace('<h2 class="verdict">', '<h3 class="verdict">', 1)
                      .replace("</h2>", "</h3>", 1))
     rec = s.get("recording") or {}
     info = [["file", f"<code>{_e(s.get('file'))}</code>"], ["SHA-256", f"<code>{_e(s.get('sha256'))}</code>"],
