@@ -88,7 +88,8 @@ def test_cli_align_json_schema_and_outputs(cli, tmp_path) -> None:
             t = a["channels"][ch]["alignment_time_s"]
             assert set(t) >= {"median", "p95", "ci95_median", "censored"}
             assert set(a["channels"][ch]["final_error_deg"]) == {"mean", "std", "rms"}
-            assert a["channels"][ch]["verdict"] in ("aligned", "not achievable") and a["channels"][ch]["reason"]
+            assert a["channels"][ch]["verdict"] in ("aligned", "not aligned", "not achievable")
+            assert a["channels"][ch]["reason"]
     assert "information_limit" in d
     assert set(d["bound"]["channels"]["heading"]) >= {"std_deg", "verdict", "reason", "budget", "dominant_term"}
     assert set(d["bound"]["curve"]) == {"t_s", "roll", "pitch", "heading"}
@@ -174,8 +175,12 @@ def test_cli_align_prints_the_verdict_first_and_runs_kalman_with_all(cli, tmp_pa
     assert r.exit_code == 0, r.stderr
     lines = r.stdout.splitlines()
     assert lines[0].startswith("VERDICT")
-    names = [ln.split()[0] for ln in lines[2:14]]
-    assert names == ["optimal"] * 3 + ["two-stage"] * 3 + ["optimization"] * 3 + ["kalman"] * 3
+    rows = [ln.split() for ln in lines[2:17]]
+    names = [r[0] if r[0] != "bound" else " ".join(r[:2]) for r in rows]
+    # the bound of each information set is a row of its own: torqued (two-stage, kalman), geo-held (optimization)
+    assert names == (["bound (torqued)"] * 3 + ["bound (geo-held)"] * 3 + ["two-stage"] * 3 + ["optimization"] * 3
+                     + ["kalman"] * 3)
+    assert "x bound" in lines[1] and "dominant: bound budget" in lines[1]
     d = json.loads((tmp_path / "a.json").read_text())
     assert set(d["aligners"]) == {"two-stage", "optimization", "kalman"}
     assert d["scenario"]["aligner"] == "all" and d["scenario"]["confidence"] == 0.95

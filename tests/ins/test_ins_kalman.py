@@ -73,10 +73,11 @@ def test_white_noise_kalman_sits_at_the_bound_and_beats_the_paper_aligners() -> 
     assert d["aligners"]["kalman"]["channels"]["heading"]["verdict"] == "aligned"
     nees = d["aligners"]["kalman"]["nees_t_max"]["mean"]
     assert abs(nees - 3.0) < 3.3 * math.sqrt(6.0 / 200)  # 99.9 % band
-    # the paper's loops forget data: aligner-limited, and said so
+    # the paper's loops forget data: aligner-limited ("not aligned", not "not achievable"), and said so
     for name in ("two-stage", "optimization"):
         ch = d["aligners"][name]["channels"]["heading"]
-        assert ch["verdict"] == "not achievable" and "the aligner, not the sensor, is the limit" in ch["reason"]
+        assert ch["verdict"] == "not aligned" and ch["limited_by"] == "aligner"
+        assert "The aligner is the limit, not the sensor" in ch["reason"]
         assert ch["final_error_deg"]["rms"] > 2.5 * math.degrees(b)
     # tilts: the platform carries the estimate (dead-beat torquing), at the bound too
     assert res.aligners["kalman"].final_rms_rad()[:2] == pytest.approx(res.bound.final_std_rad[:2], rel=0.25)
@@ -99,8 +100,12 @@ def test_mems_heading_is_not_achievable_for_every_aligner_with_a_reason() -> Non
     assert d["bound"]["screens"]["no_north_finding"]  # B = 25 deg/h > Omega cos L = 10.6 deg/h
     for name, a in d["aligners"].items():
         h = a["channels"]["heading"]
-        assert h["verdict"] == "not achievable", name
-        assert "east gyro bias instability 25 deg/h" in h["reason"] and "north cannot be found" in h["reason"], name
+        assert h["verdict"] == "not achievable" and h["limited_by"] == "sensor", name
+        # the budget's real contributors with their shares, the north-finding screen a sentence of its own
+        assert "its variance:" in h["reason"] and " %" in h["reason"], name
+        assert "North cannot be found with this gyro: east gyro bias instability 25 deg/h" in h["reason"], name
+        if h["dominant_term"]["share"] < 0.01:  # never a "dominant" term with a 0 % share
+            raise AssertionError(h["dominant_term"])
         # no run counts as aligned, and a run stuck at its initial error never shows as a small std
         assert h["aligned_fraction"] == 0.0
         assert h["final_error_deg"]["rms"] >= h["final_error_deg"]["std"] * 0.99

@@ -99,12 +99,18 @@ def test_predict_cli_prints_budget_and_dominant_term_and_refuses_overwrite(recor
     r = cli("predict", recording_path, "-o", out, "--runs", "2", "--seed", "1", "--scenario", scenario,
             "--unseen", "zero", "--quiet")
     assert r.exit_code == 0, r.stderr
-    for word in ("two-stage", "optimization", "heading", "median time", "p95 time", "dominated by"):
+    for word in ("two-stage", "optimization", "heading", "median time", "p95 time", "dominant noise term"):
         assert word in r.stdout
-    # the verdict first: per aligner and channel, before the statistics
+    # the verdict first: per aligner and channel, before the statistics; with --unseen zero it says so
     first = r.stdout.splitlines()
-    assert first[0].startswith("VERDICT") and first[1].split()[:3] == ["aligner", "channel", "verdict"]
-    assert any(line.startswith("optimal (bound)  heading") for line in first[:6])
+    assert first[0].startswith("VERDICT")
+    assert first[1].startswith("NOTE: terms the record could not see") and "--unseen zero" in first[1]
+    assert first[2].split()[:3] == ["aligner", "channel", "verdict"]
+    assert any(line.startswith("bound (torqued)   heading") for line in first[:7])
+    assert any(line.startswith("bound (geo-held)  heading") for line in first[:10])
+    # both attributions of the heading term, labelled, with one naming
+    both = [ln for ln in first if ln.startswith("two-stage heading, dominant noise term:")]
+    assert len(both) == 1 and "bound budget: east gyro" in both[0] and "Monte Carlo re-runs: gyro " in both[0]
     doc = json.loads((out / "predict.json").read_text())
     assert doc["sensor"]["alignment"]["scenario"]["t_max_s"] == 300 and doc["unseen"] == "zero"
     for c in doc["contributions"]["aligners"].values():

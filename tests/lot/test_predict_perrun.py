@@ -46,7 +46,8 @@ def _predict(**kw):
 
 def test_each_run_draws_its_own_coefficients_in_one_simulation(calls) -> None:
     pred = _predict()
-    assert len(calls) == 1 and calls[0]["runs"] == RUNS
+    # one simulation of all runs; a second, shorter one only for the unseen terms at zero (below)
+    assert len(calls) <= 2 and calls[0]["runs"] == RUNS
     models = calls[0]["models"]
     assert len(models) == RUNS
     n = [m.channels[c].value("N") for m in models for c in ("gyro_x", "gyro_y", "gyro_z")]
@@ -61,9 +62,27 @@ def test_each_run_draws_its_own_coefficients_in_one_simulation(calls) -> None:
     assert any("one per run" in note for note in pred.notes)
 
 
+def test_the_unseen_zero_monte_carlo_pairs_the_draws_of_the_main_one(calls) -> None:
+    """The optimistic end (unseen terms at zero) is simulated only when a channel is not aligned,
+    with at most UNSEEN_ZERO_RUNS runs, on the same draws of the fitted terms (paired)."""
+    from inertia_cli.ins.unseen import UNSEEN_ZERO_RUNS
+
+    pred = _predict()
+    failing = any(c["verdict"] != "aligned" for a in pred.alignment["aligners"].values()
+                  for c in a["channels"].values())
+    assert len(calls) == (2 if failing else 1)
+    assert pred.alignment["unseen"]["terms"] == ["gyro K"]
+    if failing:
+        main, zero = calls
+        assert zero["runs"] == min(RUNS, UNSEEN_ZERO_RUNS) == len(zero["models"])
+        for m0, m1 in zip(main["models"], zero["models"]):
+            assert m1.channels["gyro_x"].value("K") == 0.0  # unseen: at zero
+            assert m1.channels["gyro_x"].value("N") == m0.channels["gyro_x"].value("N")  # same draw
+
+
 def test_draws_groups_runs_under_fewer_models(calls) -> None:
     pred = _predict(draws=4)
-    assert len(calls) == 1
+    assert len(calls) in (1, 2)  # the second: the unseen terms at zero
     n = np.array([m.channels["gyro_x"].value("N") for m in calls[0]["models"]])
     # 9 runs over 4 draws: contiguous groups of 3, 2, 2, 2 runs
     groups = np.split(n, np.cumsum([3, 2, 2])[:])
@@ -74,5 +93,5 @@ def test_draws_groups_runs_under_fewer_models(calls) -> None:
 
 def test_without_propagation_the_fit_is_used_as_is(calls) -> None:
     pred = _predict(propagate_uncertainty=False)
-    assert len(calls) == 1 and calls[0]["models"] is None
+    assert calls[0]["models"] is None and all(c["models"] is None for c in calls)
     assert pred.alignment["uncertainty"]["draws"] == 1
