@@ -1,15 +1,16 @@
 """Equivalent degrees of freedom, noise identification and chi-square confidence intervals.
 
 * :func:`equivalent_dof` - Greenhall's EDF algorithm (C. A. Greenhall and W. J. Riley,
-  "Uncertainty of stability variances based on finite differences", PTTI 2003), through
-  ``allantools.edf_greenhall``; where that routine gives up (white PM, unmodified variance,
-  fewer than d + 1 strides: it raises ``NotImplementedError``) we evaluate the same
-  paper's exact basic sum, eq. (13) (``allantools.ci.edf_greenhall_simple``).
+  "Uncertainty of stability variances based on finite differences", PTTI 2003), implemented
+  here (:func:`greenhall_edf`, tested against ``allantools.edf_greenhall``); where the
+  algorithm gives up (white PM, unmodified variance, fewer than d + 1 strides) we evaluate the
+  same paper's exact basic sum, eq. (13) (:func:`greenhall_edf_simple`). A run imports
+  neither allantools nor scipy.stats (their import is ~1 s); allantools is the tests' oracle.
 * :func:`noise_id_lag1` - dominant power-law exponent alpha from the lag-1 autocorrelation
   of the m-averaged rate (W. J. Riley and C. A. Greenhall, "Power law noise identification
   using the lag 1 autocorrelation", EFTF 2004), needing at least 30 averages.
 * :func:`noise_id_b1` - Barnes' B1 ratio (standard variance / Allan variance of the
-  averages; D. A. Howe et al., 2000, table 3, via ``allantools.ci.b1_theory``), the
+  averages; D. A. Howe et al., 2000, table 3, :func:`b1_theory`), the
   fallback for 8 to 29 averages.
 * :func:`chi2_interval` - the chi-square interval of a variance with ``edf`` degrees of
   freedom (NIST SP 1065 eq. (43)), identical to ``allantools.confidence_interval``.
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -83,22 +85,180 @@ def clamp_alpha(alpha: int, estimator: str) -> int:
     return int(min(max(int(alpha), lo), hi))
 
 
+# --- Greenhall's EDF algorithm -------------------------------------------------------------
+# C. A. Greenhall and W. J. Riley, "Uncertainty of stability variances based on finite
+# differences", 35th PTTI Meeting, 2003 (the same algorithm as NIST's and allantools'
+# ``edf_greenhall``, which the tests use as the oracle). Equation numbers are the paper's.
+# Written here so that a run never imports allantools or scipy.stats (about 1 s of start-up).
+
+#: J_max of the paper: longest basic sum evaluated before switching to the asymptotic tables.
+_J_MAX = 100
+
+#: Table 1 (modified variances): (a0, a1) by alpha = 2 .. -4 (rows) and d = 1, 2, 3 (columns).
+_TABLE1 = (
+    ((2.0 / 3.0, 1.0 / 3.0), (7.0 / 9.0, 1.0 / 2.0), (22.0 / 25.0, 2.0 / 3.0)),
+    ((0.840, 0.345), (0.997, 0.616), (1.141, 0.843)),
+    ((1.079, 0.368), (1.033, 0.607), (1.184, 0.848)),
+    (None, (1.048, 0.534), (1.180, 0.816)),
+    (None, (1.302, 0.535), (1.175, 0.777)),
+    (None, None, (1.194, 0.703)),
+    (None, None, (1.489, 0.702)),
+)
+#: Table 2 (unmodified variances, alpha <= 1): (a0, a1), same layout.
+_TABLE2 = (
+    ((3.0 / 2.0, 1.0 / 2.0), (35.0 / 18.0, 1.0), (231.0 / 100.0, 3.0 / 2.0)),
+    ((78.6, 25.2), (790.0, 410.0), (9950.0, 6520.0)),
+    ((2.0 / 3.0, 1.0 / 6.0), (2.0 / 3.0, 1.0 / 3.0), (7.0 / 9.0, 1.0 / 2.0)),
+    (None, (0.852, 0.375), (0.997, 0.617)),
+    (None, (1.079, 0.368), (1.033, 0.607)),
+    (None, None, (1.053, 0.553)),
+    (None, None, (1.302, 0.535)),
+)
+#: Table 3 (unmodified, alpha = +1): (b0, b1) by d.
+_TABLE3 = ((6.0, 4.0), (15.23, 12.0), (47.8, 40.0))
+#: Binomial weights of the d-th difference, centre first: sz(t) = sum_k c_k (sx(t-k) + sx(t+k)).
+_DIFF_WEIGHTS = {1: (2.0, -1.0), 2: (6.0, -4.0, 1.0), 3: (20.0, -15.0, 6.0, -1.0)}
+
+
+def _table(table: tuple[Any, ...], alpha: int, d: int) -> tuple[float, float]:
+    entry = table[2 - alpha][d - 1]
+    if entry is None:  # pragma: no cover - excluded by ALPHA_RANGE / alpha + 2d > 1
+        raise UsageError(f"no Greenhall table entry for alpha={alpha}, d={d}")
+    return entry
+
+
+def _sw(t: float, alpha: int) -> float:
+    """Eq. (7): the generalised autocovariance of the phase-integrated noise."""
+    if alpha == 2:
+        return -abs(t)
+    if alpha == 0:
+        return abs(t) ** 3
+    if alpha == -2:
+        return abs(t) ** 5
+    if alpha == -4:
+        return abs(t) ** 7
+    if alpha not in (1, -1, -3):  # pragma: no cover - excluded by ALPHA_RANGE
+        raise UsageError(f"alpha={alpha}: expected an integer in [-4, 2]")
+    if t == 0.0:
+        return 0.0
+    return t ** (3 - alpha) * math.log(abs(t))  # t^2, t^4, t^6 times log|t|
+
+
+def _sx(t: float, f: float, alpha: int) -> float:
+    """Eq. (8); f = inf is the limit used for unmodified variances at large m."""
+    if math.isinf(f):
+        return _sw(t, alpha + 2)
+    return f * f * (2.0 * _sw(t, alpha) - _sw(t - 1.0 / f, alpha) - _sw(t + 1.0 / f, alpha))
+
+
+def _sz(t: float, f: float, alpha: int, d: int) -> float:
+    """Eq. (9): the d-th difference of sx."""
+    w = _DIFF_WEIGHTS[d]
+    out = w[0] * _sx(t, f, alpha)
+    for k in range(1, d + 1):
+        out += w[k] * (_sx(t - k, f, alpha) + _sx(t + k, f, alpha))
+    return out
+
+
+def _basic_sum(j: float, m_terms: float, s: float, f: float, alpha: int, d: int) -> float:
+    """Eq. (10): BasicSum(J, M, S, F)."""
+    total = _sz(0.0, f, alpha, d) ** 2 + (1.0 - j / m_terms) * _sz(j / s, f, alpha, d) ** 2
+    for k in range(1, int(j)):
+        total += 2.0 * (1.0 - k / m_terms) * _sz(k / s, f, alpha, d) ** 2
+    return total
+
+
+def greenhall_edf_simple(alpha: int, d: int, m: int, s: float, f: float, n_phase: int) -> float:
+    """Eq. (13): the exact EDF of the basic sum (no asymptotic shortcut), for any stride S and
+    filter factor F."""
+    length = m / f + m * d
+    m_terms = 1.0 + math.floor(s * (n_phase - length) / m)
+    j = min(m_terms, (d + 1) * s)
+    inv = _basic_sum(j, m_terms, s, f, alpha, d) / (_sz(0.0, f, alpha, d) ** 2 * m_terms)
+    return 1.0 / inv
+
+
+def greenhall_edf(alpha: int, d: int, m: int, n_phase: int, *, overlapping: bool, modified: bool) -> float:
+    """Greenhall's EDF (section 3 of the paper, cases 1-4) of a variance with d-th differences.
+
+    Raises NotImplementedError for white PM (alpha = 2) on an unmodified variance with fewer
+    than d + 1 strides (case 4.1, for which the paper gives no formula), like allantools.
+    """
+    f = 1.0 if modified else float(m)
+    s = float(m) if overlapping else 1.0
+    length = m / f + m * d
+    m_terms = 1.0 + math.floor(s * (n_phase - length) / m)
+    j = min(m_terms, (d + 1) * s)
+    r = m_terms / s
+    if modified:  # case 1
+        if j <= _J_MAX:
+            return 1.0 / (_basic_sum(j, m_terms, s, 1.0, alpha, d) / (_sz(0.0, 1.0, alpha, d) ** 2 * m_terms))
+        if r > d + 1:
+            a0, a1 = _table(_TABLE1, alpha, d)
+            return 1.0 / ((a0 - a1 / r) / r)
+        mp = _J_MAX / r
+        return 1.0 / (_basic_sum(_J_MAX, _J_MAX, mp, 1.0, alpha, d) / (_sz(0.0, f, alpha, d) ** 2 * _J_MAX))
+    if alpha <= 0:  # case 2
+        if j <= _J_MAX:
+            fp = float(m) if m * (d + 1) <= _J_MAX else math.inf
+            return 1.0 / (_basic_sum(j, m_terms, s, fp, alpha, d) / (_sz(0.0, fp, alpha, d) ** 2 * m_terms))
+        if r > d + 1:
+            a0, a1 = _table(_TABLE2, alpha, d)
+            return 1.0 / ((a0 - a1 / r) / r)
+        mp = _J_MAX / r
+        return 1.0 / (_basic_sum(_J_MAX, _J_MAX, mp, math.inf, alpha, d) / (_sz(0.0, math.inf, alpha, d) ** 2 * _J_MAX))
+    if alpha == 1:  # case 3
+        if j <= _J_MAX:
+            return 1.0 / (_basic_sum(j, m_terms, s, float(m), 1, d) / (_sz(0.0, float(m), 1, d) ** 2 * m_terms))
+        b0, b1 = _TABLE3[d - 1]
+        if r > d + 1:
+            a0, a1 = _table(_TABLE2, alpha, d)
+            return 1.0 / ((a0 - a1 / r) / ((b0 + b1 * math.log(m)) ** 2 * r))
+        mp = _J_MAX / r
+        return 1.0 / (_basic_sum(_J_MAX, _J_MAX, mp, mp, 1, d) / ((b0 + b1 * math.log(m)) ** 2 * _J_MAX))
+    # case 4: alpha = 2, unmodified
+    if math.ceil(r) <= d:
+        raise NotImplementedError("Greenhall case 4.1 (white PM, fewer than d + 1 strides)")
+    a0 = math.comb(4 * d, 2 * d) / math.comb(2 * d, d) ** 2
+    return 1.0 / ((a0 - (d / 2.0) / r) / m_terms)
+
+
+def edf_simple(n_phase: int, m: int, alpha: int) -> float:
+    """NIST SP 1065 table 5: simple EDF approximations of the overlapping ADEV (Stein 1985);
+    any other alpha gets N - 1 (uncorrelated)."""
+    n = float(n_phase)
+    mm = float(m)
+    if alpha == 2:
+        return (n + 1.0) * (n - 2.0 * mm) / (2.0 * (n - mm))
+    if alpha == 0:
+        return ((3.0 * (n - 1.0) / (2.0 * mm)) - (2.0 * (n - 2.0) / n)) * ((4.0 * mm * mm) / (4.0 * mm * mm + 5.0))
+    if alpha == 1:
+        a = (n - 1.0) / (2.0 * mm)
+        b = (2.0 * mm + 1.0) * (n - 1.0) / 4.0
+        return math.exp(math.sqrt(math.log(a) * math.log(b)))
+    if alpha == -1:
+        if mm == 1.0:
+            return 2.0 * (n - 2.0) / (2.3 * n - 4.9)
+        return 5.0 * n * n / (4.0 * mm * (n + 3.0 * mm))
+    if alpha == -2:
+        return (n - 2.0) / (mm * (n - 3.0) ** 2) * ((n - 1.0) ** 2 - 3.0 * mm * (n - 1.0) + 4.0 * mm * mm)
+    return n - 1.0
+
+
 @functools.lru_cache(maxsize=4096)
 def _edf_cached(alpha: int, m: int, n_phase: int, estimator: str) -> float:
-    from allantools.ci import edf_greenhall, edf_greenhall_simple, edf_simple
-
     d, overlapping, modified = _greenhall_params(estimator)
     try:
-        edf = float(edf_greenhall(alpha, d, m, n_phase, overlapping=overlapping, modified=modified))
+        edf = float(greenhall_edf(alpha, d, m, n_phase, overlapping=overlapping, modified=modified))
     except NotImplementedError:
         # Greenhall's algorithm has no formula for white PM (alpha = 2) on an unmodified
-        # variance with fewer than d + 1 strides (allantools raises). Where the exact basic
-        # sum of the same paper (eq. 13) is short we evaluate it; otherwise (its cost grows
-        # with m) NIST SP 1065 table 5's white-PM approximation.
+        # variance with fewer than d + 1 strides. Where the exact basic sum of the same paper
+        # (eq. 13) is short we evaluate it; otherwise (its cost grows with m) NIST SP 1065
+        # table 5's white-PM approximation.
         s = m if overlapping else 1
         f = 1 if modified else m
         if (d + 1) * s <= _EXACT_SUM_MAX:
-            edf = float(edf_greenhall_simple(alpha, d, m, s, f, n_phase))
+            edf = float(greenhall_edf_simple(alpha, d, m, s, f, n_phase))
         else:
             edf = float(edf_simple(n_phase, m, alpha))
     if not (math.isfinite(edf) and edf > 0):  # pragma: no cover - defensive
@@ -158,15 +318,15 @@ def chi2_interval(
     ci_level : float
         Two-sided coverage probability p in (0, 1); 0.683 is Stable32's "1 sigma".
     """
-    from scipy.stats import chi2
+    from scipy.special import chdtri  # chi2.ppf(q, k) = chdtri(k, 1 - q), without scipy.stats
 
     if not 0.0 < float(ci_level) < 1.0:
         raise UsageError(f"ci_level={ci_level!r}: expected a probability in (0, 1)")
     dev = np.asarray(dev, dtype=np.float64)
     edf = np.asarray(edf, dtype=np.float64)
     p = float(ci_level)
-    lo = dev * np.sqrt(edf / chi2.ppf(0.5 + p / 2.0, edf))
-    hi = dev * np.sqrt(edf / chi2.ppf(0.5 - p / 2.0, edf))
+    lo = dev * np.sqrt(edf / chdtri(edf, 0.5 - p / 2.0))
+    hi = dev * np.sqrt(edf / chdtri(edf, 0.5 + p / 2.0))
     return lo, hi
 
 
@@ -222,16 +382,32 @@ def lag1_alpha_from_averages(ybar: NDArray[np.float64], *, dmax: int = 2) -> tup
         d += 1
 
 
+def b1_theory(n: int, mu: int) -> float:
+    """Expected B1 ratio of ``n`` averages for AVAR ~ tau^mu (Howe, Beard, Greenhall and Riley,
+    "Enhancements to GPS operations and clock evaluations using a total Hadamard deviation",
+    2000, table 3; the same values as ``allantools.ci.b1_theory``)."""
+    nf = float(n)
+    if mu == 2:
+        return nf * (nf + 1.0) / 6.0
+    if mu == 1:
+        return nf / 2.0
+    if mu == 0:
+        return nf * math.log(nf) / (2.0 * (nf - 1.0) * math.log(2.0))
+    if mu == -1:
+        return 1.0
+    if mu == -2:
+        return (nf * nf - 1.0) / (1.5 * nf * (nf - 1.0))
+    return nf * (1.0 - nf**mu) / (2.0 * (nf - 1.0) * (1.0 - 2.0**mu))
+
+
 def b1_alpha_from_averages(ybar: NDArray[np.float64]) -> int:
     """Noise ID from Barnes' B1 ratio of the averages (for 8 to 29 averages).
 
     B1 = sample variance / Allan variance of the L averages; its expectation for the tau
-    exponent mu of AVAR ~ tau^mu is ``allantools.ci.b1_theory(L, mu)``. The measured ratio
+    exponent mu of AVAR ~ tau^mu is :func:`b1_theory` ``(L, mu)``. The measured ratio
     is assigned to the nearest mu on a geometric-mean boundary; mu = 1, 0, -1 map to
     alpha = -2, -1, 0 and mu = -2 (white or flicker PM, which B1 cannot separate) to +2.
     """
-    from allantools.ci import b1_theory
-
     z = np.asarray(ybar, dtype=np.float64)
     n = z.size
     if n < B1_MIN_AVERAGES:
