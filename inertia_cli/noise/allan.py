@@ -241,6 +241,34 @@ def phase_from_rates(
     return x
 
 
+#: Largest taus x channels of one result: beyond it the result arrays and their JSON/CSV text
+#: (~220 bytes per tau and channel) approach a gigabyte (``--taus all`` on long records).
+MAX_RESULT_POINTS = 2_000_000
+#: Largest point-taus of one computation (~1e9 per second on two cores: about 15 minutes).
+MAX_WORK_POINT_TAUS = 1e12
+
+
+def check_tau_count(m: NDArray[np.int64], n_samples: int, c_count: int, estimator: str) -> None:
+    """Refuse (exit 4) a grid whose result or work would not fit a workstation (``--taus all``).
+
+    Raises
+    ------
+    InsufficientDataError
+        Stating the memory the results would need and the work of the sums.
+    """
+    k = int(m.size)
+    result_bytes = 220.0 * k * c_count
+    work = float(n_samples) * k * c_count if estimator not in ("adev", "hdev") else float(n_samples) * c_count * math.log(max(k, 2))
+    if k * c_count > MAX_RESULT_POINTS or work > MAX_WORK_POINT_TAUS:
+        hours = work / 1e9 / 3600.0
+        raise InsufficientDataError(
+            f"taus: {k} averaging times x {c_count} channel(s) on {n_samples} samples: the results alone would need "
+            f"about {result_bytes / 1e9:.1f} GB of memory and the sums about {work:.1e} point operations "
+            f"(~{hours:.1f} h); at most {MAX_RESULT_POINTS} taus x channels and {MAX_WORK_POINT_TAUS:.0e} operations "
+            "are computed. Use --taus log:N (N per decade, e.g. log:100) or an explicit list"
+        )
+
+
 def _n_terms(n_phase: int, m: NDArray[np.int64], estimator: str) -> NDArray[np.int64]:
     if estimator == "oadev":
         return n_phase - 2 * m
@@ -283,15 +311,12 @@ def _sums_numpy(x: NDArray[np.float64], m: NDArray[np.int64], estimator: str) ->
 
 
 def _sums_numba(x: NDArray[np.float64], m: NDArray[np.int64], estimator: str) -> NDArray[np.float64]:
-    from . import allan_kernels as ak
+    """The engine over the whole in-memory phase, in pieces of bounded work (Ctrl-C between)."""
+    from .allan_engine import AllanEngine
 
-    d = _ORDER[estimator]
-    m = np.ascontiguousarray(m, dtype=np.int64)
-    if estimator == "mdev":
-        return ak.modified_sums(x, m)
-    if _OVERLAPPING[estimator]:
-        return ak.overlapping_sums(x, m, d, ak.TILE_POINTS)
-    return ak.strided_sums(x, m, d)
+    eng = AllanEngine(m, estimator, x.shape[1], x.shape[0], history_points=x.shape[1], id_rows=[], tau0_s=1.0)
+    eng.update(np.ascontiguousarray(x), 0, x.shape[1])
+    return eng.finish()[0]
 
 
 def deviations_from_phase(
@@ -321,6 +346,13 @@ def deviations_from_phase(
     work = n_phase * c_count * m.size
     sums = _sums_numba(x, m, estimator) if _use_numba(backend, work) else _sums_numpy(x, m, estimator)
     terms = _n_terms(n_phase, m, estimator)
+    return dev_from_sums(sums, m, terms, tau0_s, estimator), terms
+
+
+def dev_from_sums(
+    sums: NDArray[np.float64], m: NDArray[np.int64], terms: NDArray[np.int64], tau0_s: float, estimator: str
+) -> NDArray[np.float64]:
+    """Deviations (K, C) from the kernels' sums of squares (normalisations of NIST SP 1065)."""
     tau = m.astype(np.float64) * float(tau0_s)
     if estimator == "mdev":
         norm = 2.0 * (m.astype(np.float64) ** 2) * tau**2 * terms
@@ -328,8 +360,7 @@ def deviations_from_phase(
         norm = 2.0 * tau**2 * terms
     else:
         norm = 6.0 * tau**2 * terms
-    dev = np.sqrt(sums / norm[:, None])
-    return dev, terms
+    return np.sqrt(sums / norm[:, None])
 
 
 def allan_deviation(
@@ -536,20 +567,55 @@ def compute_allan(
             stacklevel=2,
         )
     m = tau_grid(taus, n, fs, estimator)
+    check_tau_count(m, n, len(names), estimator)
     x = phase_from_rates([recording.channels[nm] for nm in names], tau0, backend=backend)
-    dev, terms = deviations_from_phase(x, tau0, m, estimator, backend=backend)
     tau_s = m.astype(np.float64) * tau0
+    given = {nm: _model_alphas(noise_model, nm, tau_s, estimator) for nm in names}
+    if _use_numba(backend, x.shape[1] * len(names) * m.size):
+        from .allan_engine import AllanEngine
+
+        id_rows = [c for c, nm in enumerate(names) if given[nm] is None]
+        eng = AllanEngine(m, estimator, n + 1, len(names), history_points=n + 1, id_rows=id_rows, tau0_s=tau0)
+        eng.update(x, 0, n + 1)
+        sums, ids = eng.finish()
+        terms = _n_terms(n + 1, m, estimator)
+        dev = dev_from_sums(sums, m, terms, tau0, estimator)
+    else:
+        dev, terms = deviations_from_phase(x, tau0, m, estimator, backend=backend)
+        ids = {c: _identify_alphas(x, c, m, tau0, estimator) for c, nm in enumerate(names) if given[nm] is None}
+    del x
+    units = {nm: recording.unit_of(nm) for nm in names}
+    return assemble_result(names, units, m, fs, n, estimator, ci_level, dev, terms, ids, given)
+
+
+def assemble_result(
+    names: Sequence[str],
+    units: Mapping[str, str],
+    m: NDArray[np.int64],
+    sample_rate_hz: float,
+    n: int,
+    estimator: str,
+    ci_level: float,
+    dev: NDArray[np.float64],
+    terms: NDArray[np.int64],
+    ids: Mapping[int, tuple[NDArray[np.int64], tuple[str, ...]]],
+    given: Mapping[str, tuple[NDArray[np.int64], str] | None],
+) -> AllanResult:
+    """The :class:`AllanResult` of deviations ``dev`` (K, C): alphas (identified per channel row
+    in ``ids``, or ``given``), Greenhall EDFs and chi-square intervals."""
+    fs = float(sample_rate_hz)
+    tau_s = m.astype(np.float64) / fs
     out: dict[str, ChannelAllan] = {}
     for c, nm in enumerate(names):
-        given = _model_alphas(noise_model, nm, tau_s, estimator)
-        if given is None:
-            alpha, sources = _identify_alphas(x, c, m, tau0, estimator)
+        g = given.get(nm)
+        if g is None:
+            alpha, sources = ids[c]
         else:
-            alpha, sources = given[0], (given[1],) * m.size
+            alpha, sources = g[0], (g[1],) * m.size
         edf = np.array([_edf.equivalent_dof(int(a), int(mk), n, estimator) for a, mk in zip(alpha, m)])
         lo, hi = _edf.chi2_interval(dev[:, c], edf, ci_level)
         out[nm] = ChannelAllan(
-            unit=recording.unit_of(nm),
+            unit=units[nm],
             tau_s=_ro(tau_s),
             dev=_ro(dev[:, c]),
             dev_lo=_ro(lo),
@@ -559,6 +625,4 @@ def compute_allan(
             edf=_ro(edf),
             alpha_source=sources,
         )
-    return AllanResult(
-        estimator=estimator, ci_level=float(ci_level), sample_rate_hz=fs, n_samples=n, channels=out
-    )
+    return AllanResult(estimator=estimator, ci_level=float(ci_level), sample_rate_hz=fs, n_samples=n, channels=out)
