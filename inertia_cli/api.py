@@ -110,6 +110,16 @@ def _read_for_allan(recording, reading):  # type: ignore[no-untyped-def]
     return read_recording(recording, **reading)
 
 
+def _streams(recording: Any) -> bool:
+    """Whether ``recording`` is a file read in one bounded-memory pass (HDF5: its length is known
+    and it has random access); CSV is read into memory (``inertia ingest`` it first if it is big)."""
+    if not isinstance(recording, (str, os.PathLike)):
+        return False
+    from .io.reader import input_format
+
+    return input_format(recording) == "hdf5"
+
+
 def _noise_model_arg(noise_model: Any) -> Any:
     """A path to an ``inertia.noise-model/1`` JSON is loaded; anything else passes through."""
     if isinstance(noise_model, (str, os.PathLike)):
@@ -143,12 +153,19 @@ def allan(
     :func:`inertia_cli.noise.allan.compute_allan` for the other parameters. Returns an
     :class:`~inertia_cli.noise.allan.AllanResult` (SI units).
     """
+    reading = dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz, datasets=datasets,
+                   allow_gaps=allow_gaps, quiet=quiet)
+    opts = dict(taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
+                noise_model=_noise_model_arg(noise_model))
+    if _streams(recording):
+        from .io.stream import ChunkStream
+        from .noise.allan import compute_allan_streamed
+
+        with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+            return compute_allan_streamed(st, **opts)
     from .noise.allan import compute_allan
 
-    rec = _read_for_allan(recording, dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
-                                          rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet))
-    return compute_allan(rec, taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
-                         noise_model=_noise_model_arg(noise_model))
+    return compute_allan(_read_for_allan(recording, reading), **opts)
 
 
 def psd(
@@ -164,12 +181,19 @@ def psd(
     allow_gaps: bool = False,
     quiet: bool = True,
 ) -> Any:
-    """Two-sided Welch PSD with per-decade log-log slopes (:func:`inertia_cli.noise.psd.compute_psd`)."""
+    """Two-sided Welch PSD with per-decade log-log slopes (:func:`inertia_cli.noise.psd.compute_psd`);
+    an HDF5 path is read in one bounded-memory pass."""
+    reading = dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz, datasets=datasets,
+                   allow_gaps=allow_gaps, quiet=quiet)
+    if _streams(recording):
+        from .io.stream import ChunkStream
+        from .noise.psd import compute_psd_streamed
+
+        with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+            return compute_psd_streamed(st, channels=channels, segment_samples=segment_samples)
     from .noise.psd import compute_psd
 
-    rec = _read_for_allan(recording, dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
-                                          rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet))
-    return compute_psd(rec, channels=channels, segment_samples=segment_samples)
+    return compute_psd(_read_for_allan(recording, reading), channels=channels, segment_samples=segment_samples)
 
 
 __all__ += ["allan", "psd"]

@@ -170,7 +170,9 @@ def allan_cmd(
 ) -> int:
     """Allan / Hadamard / modified deviation of every channel with confidence intervals."""
     from .api import allan, psd
+    from .io import read_recording
     from .io.output import atomic_write_text, check_plot_path, check_writable
+    from .io.reader import input_format
     from .noise.taus import parse_tau_spec
     from .report.allan_text import allan_csv, psd_csv, render_allan
     from .report.json import dumps_json
@@ -183,14 +185,15 @@ def allan_cmd(
     chans = [c.strip() for c in channels.split(",") if c.strip()] if channels else None
     reading = dict(columns=_joined(columns), gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate,
                    datasets=_joined(dataset), allow_gaps=allow_gaps, quiet=quiet)
-    from .io import read_recording
-
-    rec = read_recording(input, **reading)  # type: ignore[arg-type]
-    res = allan(rec, taus=parse_tau_spec(taus), estimator=estimator, ci_level=ci, channels=chans, noise_model=noise_model)
+    # an HDF5 file is streamed (bounded memory); CSV is read once into memory for both results
+    src = input if input_format(input) == "hdf5" else read_recording(input, **reading)  # type: ignore[arg-type]
+    more = reading if src is input else {}
+    res = allan(src, taus=parse_tau_spec(taus), estimator=estimator, ci_level=ci, channels=chans,
+                noise_model=noise_model, **more)  # type: ignore[arg-type]
     if output is not None:
         atomic_write_text(output, allan_csv(res), force=force)
     if psd_out is not None:
-        atomic_write_text(psd_out, psd_csv(psd(rec, channels=chans)), force=force)
+        atomic_write_text(psd_out, psd_csv(psd(src, channels=chans, **more)), force=force)  # type: ignore[arg-type]
     if plot is not None:
         from .report.allan_plot import plot_allan
 

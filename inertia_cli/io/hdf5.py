@@ -170,19 +170,62 @@ def _open(
     meta_kw, rate, gap_count = meta_from_attrs(attrs, where=where)
     ordered = [c for c in ALL_CHANNELS if c in dsets]
 
-    def read(src: tuple[h5py.Dataset, int | None], s: int, e: int) -> NDArray[np.float64]:
+    from .hdf5_chunks import FastDataset
+
+    try:
+        fd: int | None = os.open(f.filename, os.O_RDONLY)
+    except OSError:  # pragma: no cover - h5py opened it, so can we
+        fd = None
+    fast: dict[str, FastDataset | None] = {}
+    for name, src in [*dsets.items(), *([("time_s", time_ds)] if time_ds is not None else [])]:
+        ds, col = src  # type: ignore[misc]
+        fast[name] = FastDataset.open(ds, fd) if fd is not None and col is None else None
+    names = ([("time_s", time_ds)] if time_ds is not None else []) + [(c, dsets[c]) for c in ordered]
+
+    def read(name: str, src: tuple[h5py.Dataset, int | None], s: int, e: int) -> NDArray[np.float64]:
         ds, col = src
         a = ds[s:e] if col is None else ds[s:e, col]
         return np.asarray(a, dtype=np.float64)
 
-    def chunks() -> Iterator[tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]]:
+    def submit(s: int, e: int) -> list[Any]:
+        out: list[Any] = []
+        for name, src in names:
+            fr = fast[name]
+            out.append(fr.submit(s, e) if fr is not None else None)
+        return out
+
+    def gather(s: int, e: int, futs: list[Any]) -> tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]:
+        vals: dict[str, NDArray[np.float64]] = {}
+        for (name, src), fu in zip(names, futs):
+            fr = fast[name]
+            vals[name] = fr.gather(s, e, fu) if fr is not None else read(name, src, s, e)  # type: ignore[arg-type]
+        t = vals.pop("time_s", None)
+        return t, vals
+
+    def read_rows(s: int, e: int) -> tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]:
+        """Rows [s, e) in the file's units (random access, for passes after the first)."""
         try:
-            for s in range(0, n, chunk_rows):
-                e = min(n, s + chunk_rows)
-                t = read(time_ds, s, e) if time_ds is not None else None
-                yield t, {c: read(dsets[c], s, e) for c in ordered}
+            return gather(s, e, submit(s, e))
         except OSError as exc:
             raise InputDataError(f"{where}: cannot read the data ({exc})") from None
+
+    def chunks() -> Iterator[tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]]:
+        try:
+            pending = submit(0, min(n, chunk_rows)) if n > 0 else None
+            for s in range(0, n, chunk_rows):
+                e = min(n, s + chunk_rows)
+                futs = pending
+                nxt = e
+                # start decoding the next block while this one is being used
+                pending = submit(nxt, min(n, nxt + chunk_rows)) if nxt < n else None
+                yield gather(s, e, futs)  # type: ignore[arg-type]
+        except OSError as exc:
+            raise InputDataError(f"{where}: cannot read the data ({exc})") from None
+
+    def close() -> None:
+        f.close()
+        if fd is not None:
+            os.close(fd)
 
     return RawSource(
         where=where,
@@ -196,7 +239,8 @@ def _open(
         total_rows=int(n),
         row_name=lambda r: f"sample {r}",
         chunks=chunks(),
-        close=f.close,
+        close=close,
+        read_rows=read_rows,
     )
 
 

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InertiaWarning, InputDataError, InsufficientDataError, UsageError
-from ..model import Recording
+from ..model import SI_UNIT, Recording, channel_kind
 from . import edf as _edf
 from .taus import ESTIMATORS, max_m, tau_grid
 
@@ -48,6 +48,10 @@ __all__ = [
     "AllanResult",
     "allan_deviation",
     "compute_allan",
+    "compute_allan_streamed",
+    "AllanAccumulator",
+    "assemble_result",
+    "check_tau_count",
     "phase_from_rates",
 ]
 
@@ -221,9 +225,10 @@ def phase_from_rates(
         if not math.isfinite(mean):
             raise InputDataError(f"rate channel {c} contains NaN or Inf values")
         if use_nb:
-            from .allan_kernels import phase_from_rate
+            from .allan_kernels import phase_continue
 
-            phase_from_rate(y, mean, float(tau0_s), x, c)
+            x[c, 0] = 0.0
+            phase_continue(y, mean, float(tau0_s), 0.0, 0.0, x[c, 1:])
         else:
             x[c, 0] = 0.0
             np.cumsum(y - mean, out=x[c, 1:])
@@ -270,15 +275,9 @@ def check_tau_count(m: NDArray[np.int64], n_samples: int, c_count: int, estimato
 
 
 def _n_terms(n_phase: int, m: NDArray[np.int64], estimator: str) -> NDArray[np.int64]:
-    if estimator == "oadev":
-        return n_phase - 2 * m
-    if estimator == "ohdev":
-        return n_phase - 3 * m
-    if estimator == "mdev":
-        return n_phase - 3 * m + 1
-    if estimator == "adev":
-        return (n_phase - 1) // m - 1
-    return (n_phase - 1) // m - 2  # hdev
+    from .allan_engine import n_terms
+
+    return n_terms(n_phase, m, estimator)
 
 
 def _diff(x: NDArray[np.float64], lo: int, hi: int, m: int, d: int) -> NDArray[np.float64]:
@@ -626,3 +625,131 @@ def assemble_result(
             alpha_source=sources,
         )
     return AllanResult(estimator=estimator, ci_level=float(ci_level), sample_rate_hz=fs, n_samples=n, channels=out)
+
+
+# =========================================================================================
+# the streamed entry point: bounded memory over a ChunkStream
+# =========================================================================================
+
+#: Memory for a streamed record's phase history, and then for each far pass [bytes]: taus whose
+#: span (d m points) fits half of it are summed in the pass, longer ones afterwards from
+#: random-access windows (:mod:`.allan_engine`). A record that fits whole is done in the pass.
+STREAM_MEMORY_BYTES = 128 * 2**20
+
+
+class AllanAccumulator:
+    """:func:`compute_allan` over one pass of a :class:`~inertia_cli.io.stream.ChunkStream`.
+
+    Memory is ``memory_bytes`` (plus a chunk and the noise-identification decimations, at most
+    2^15 values per tau and channel), whatever the length of the record. The stream must know
+    its length (HDF5 or in-memory) and, for taus longer than the history, allow random access.
+    Parameters are those of :func:`compute_allan`; :meth:`finish` returns the same
+    :class:`AllanResult` (numbers equal to the in-memory path to rounding, ~1e-12).
+    """
+
+    def __init__(self, stream: Any, *, taus: str | Sequence[float] = "octave", estimator: str = "oadev",
+                 ci_level: float = 0.683, channels: Sequence[str] | None = None, noise_model: Any = None,
+                 memory_bytes: int = STREAM_MEMORY_BYTES) -> None:
+        from .allan_engine import AllanEngine
+
+        if estimator not in ESTIMATORS:
+            raise UsageError(f"estimator={estimator!r}: expected one of {', '.join(ESTIMATORS)}")
+        if not 0.0 < float(ci_level) < 1.0:
+            raise UsageError(f"ci_level={ci_level!r}: expected a probability in (0, 1)")
+        if stream.n_samples is None:
+            raise UsageError("AllanAccumulator needs a stream of known length (HDF5 or in-memory)")
+        names = list(stream.channels) if channels is None else list(channels)
+        missing = [nm for nm in names if nm not in stream.channels]
+        if missing or not names:
+            raise UsageError(f"channels={names!r}: not in the recording (it has {', '.join(stream.channels)})")
+        self.names = [nm for nm in stream.channels if nm in names]
+        self.stream = stream
+        self.estimator = estimator
+        self.ci_level = float(ci_level)
+        self.fs = float(stream.sample_rate_hz)
+        self.tau0 = 1.0 / self.fs
+        n = int(stream.n_samples)
+        if n < 2:
+            raise InsufficientDataError(f"{n} samples: the Allan deviation needs at least 2")
+        self.n = n
+        self.m = tau_grid(taus, n, self.fs, estimator)
+        c_count = len(self.names)
+        check_tau_count(self.m, n, c_count, estimator)
+        tau_s = self.m.astype(np.float64) * self.tau0
+        self.given = {nm: _model_alphas(noise_model, nm, tau_s, estimator) for nm in self.names}
+        id_rows = [c for c, nm in enumerate(self.names) if self.given[nm] is None]
+        n_phase = n + 1
+        self.memory_bytes = int(memory_bytes)
+        cap = max(4 * stream.chunk_rows, self.memory_bytes // (8 * c_count))
+        if n_phase <= cap:  # the whole phase fits: every tau is summed in the pass
+            cap, history = n_phase, n_phase
+        else:
+            history = cap // 2
+        self.cap = cap
+        self.engine = AllanEngine(self.m, estimator, n_phase, c_count, history_points=history, id_rows=id_rows,
+                                  tau0_s=self.tau0)
+        self.buf: NDArray[np.float64] | None = None
+        self.p0 = 0
+        self.fill = 0
+        self.integ: Any = None
+
+    def update(self, chunk: Any) -> None:
+        from .allan_engine import PhaseIntegrator
+
+        y = np.ascontiguousarray(chunk.rates(self.names))
+        if y.shape[1] == 0:
+            return
+        if self.integ is None:
+            mean0 = np.mean(y, axis=1)
+            if not np.all(np.isfinite(mean0)):
+                raise InputDataError("rate channel contains NaN or Inf values")
+            self.integ = PhaseIntegrator(len(self.names), self.tau0, mean0, self.n + 1,
+                                         read_rates=lambda s, e: self.stream.read_rates(s, e, self.names))
+            self.buf = np.empty((len(self.names), self.cap))
+            self.buf[:, 0] = 0.0
+            self.fill = 1
+        buf = self.buf
+        assert buf is not None
+        keep = self.engine.history
+        pos = 0
+        while pos < y.shape[1]:
+            if self.fill == self.cap:  # keep the history the near taus still need
+                k = min(keep, self.fill)
+                buf[:, :k] = buf[:, self.fill - k : self.fill]
+                self.p0 += self.fill - k
+                self.fill = k
+            step = min(y.shape[1] - pos, self.cap - self.fill)
+            self.integ.push(y[:, pos : pos + step], buf[:, self.fill : self.fill + step])
+            self.fill += step
+            pos += step
+            self.engine.update(buf, self.p0, self.p0 + self.fill)
+
+    def finish(self, stream: Any = None) -> AllanResult:
+        """Far passes (random access to the stream), EDFs and intervals: the :class:`AllanResult`."""
+        if self.integ is None or self.p0 + self.fill != self.n + 1:
+            raise InsufficientDataError(f"the stream ended after {self.p0 + max(self.fill - 1, 0)} of {self.n} samples")
+        gaps = self.stream.gaps
+        if gaps:
+            warnings.warn(
+                f"the recording has {len(gaps)} sampling gap(s); the deviations treat the "
+                "samples as contiguous, which biases taus spanning a gap",
+                InertiaWarning,
+                stacklevel=2,
+            )
+        self.buf = None  # the history is not needed by the far passes
+        self.engine.far_pass(self.integ.window, self.memory_bytes // 8)
+        sums, ids = self.engine.finish()
+        terms = _n_terms(self.n + 1, self.m, self.estimator)
+        dev = dev_from_sums(sums, self.m, terms, self.tau0, self.estimator)
+        units = {nm: SI_UNIT[channel_kind(nm)] for nm in self.names}
+        return assemble_result(self.names, units, self.m, self.fs, self.n, self.estimator, self.ci_level, dev,
+                               terms, ids, self.given)
+
+
+def compute_allan_streamed(stream: Any, **kw: Any) -> AllanResult:
+    """:class:`AllanAccumulator` alone over one pass of ``stream`` (see :func:`compute_allan`)."""
+    from ..io.stream import run_pass
+
+    acc = AllanAccumulator(stream, **kw)
+    run_pass(stream, [acc])
+    return acc.finish(stream)

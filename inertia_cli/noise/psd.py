@@ -24,7 +24,8 @@ from numpy.typing import NDArray
 from ..errors import InsufficientDataError, UsageError
 from ..model import Recording
 
-__all__ = ["PSD_SCHEMA", "ChannelPsd", "PsdResult", "welch_psd", "decade_slopes", "compute_psd"]
+__all__ = ["PSD_SCHEMA", "ChannelPsd", "PsdResult", "welch_psd", "decade_slopes", "compute_psd", "WelchAccumulator",
+           "compute_psd_streamed"]
 
 #: JSON schema name of :meth:`PsdResult.to_dict`.
 PSD_SCHEMA = "inertia.psd/1"
@@ -88,9 +89,15 @@ class PsdResult:
         }
 
 
+#: Longest default Welch segment (samples): keeps the PSD's memory (and its output, seg / 2 + 1
+#: bins per channel) bounded on long records; 2^20 at 400 Hz resolves 0.4 mHz.
+MAX_DEFAULT_SEGMENT = 1 << 20
+
+
 def _default_segment(n: int) -> int:
-    """Largest power of two <= n / 8 (about 15 half-overlapping Hann segments), >= 16."""
-    return int(max(16, 2 ** int(math.floor(math.log2(max(n / 8.0, 16.0))))))
+    """Largest power of two <= n / 8 (about 15 half-overlapping Hann segments), >= 16, and at most
+    :data:`MAX_DEFAULT_SEGMENT` (more segments on long records)."""
+    return int(min(MAX_DEFAULT_SEGMENT, max(16, 2 ** int(math.floor(math.log2(max(n / 8.0, 16.0)))))))
 
 
 def welch_psd(
@@ -170,9 +177,90 @@ def compute_psd(
         raise UsageError(f"channels={channels!r}: not in the recording (it has {', '.join(recording.channel_names)})")
     fs = recording.sample_rate_hz
     seg = _default_segment(recording.n_samples) if segment_samples is None else int(segment_samples)
+    spectra: dict[str, NDArray[np.float64]] = {}
+    f = np.zeros(0)
+    for nm in names:
+        f, spectra[nm] = welch_psd(recording.channels[nm], fs, segment_samples=seg)
+    units = {nm: recording.unit_of(nm) for nm in names}
+    return psd_result(names, units, fs, recording.n_samples, seg, f, spectra)
+
+
+class WelchAccumulator:
+    """:func:`welch_psd` of several channels over one pass of a :class:`~inertia_cli.io.stream.ChunkStream`.
+
+    The same estimate as ``scipy.signal.welch`` (Hann window, 50 % overlap, mean removed per
+    segment, segments from the start of the record, an incomplete last one dropped), two-sided,
+    holding one segment per channel. Chunks need no overlap: the half segment carried from one
+    segment to the next is kept here.
+    """
+
+    def __init__(self, names: Sequence[str], sample_rate_hz: float, n_samples: int, *,
+                 segment_samples: int | None = None) -> None:
+        from scipy.signal import get_window
+
+        self.names = list(names)
+        self.fs = float(sample_rate_hz)
+        self.n = int(n_samples)
+        seg = _default_segment(self.n) if segment_samples is None else int(segment_samples)
+        if seg < 8 or seg > self.n:
+            raise InsufficientDataError(f"segment_samples={seg}: need 8 <= segment <= n = {self.n}")
+        self.seg = seg
+        self.step = seg - seg // 2  # scipy: noverlap = seg // 2
+        self.win = get_window("hann", seg)
+        self.scale = 1.0 / (self.fs * float(np.sum(self.win**2)))
+        self.buf = np.empty((len(self.names), seg))
+        self.fill = 0
+        self.total = np.zeros((len(self.names), seg // 2 + 1))
+        self.count = 0
+
+    def update(self, chunk: Any) -> None:
+        y = chunk.rates(self.names)
+        pos = 0
+        k = y.shape[1]
+        while pos < k:
+            take = min(self.seg - self.fill, k - pos)
+            self.buf[:, self.fill : self.fill + take] = y[:, pos : pos + take]
+            self.fill += take
+            pos += take
+            if self.fill == self.seg:
+                seg = self.buf - self.buf.mean(axis=1, keepdims=True)
+                spec = np.fft.rfft(seg * self.win, axis=1)
+                self.total += spec.real**2 + spec.imag**2
+                self.count += 1
+                keep = self.seg - self.step
+                self.buf[:, :keep] = self.buf[:, self.step :]
+                self.fill = keep
+
+    def finish(self, stream: Any = None) -> tuple[NDArray[np.float64], dict[str, NDArray[np.float64]]]:
+        """``(f_hz, {channel: two-sided psd})``."""
+        if self.count == 0:
+            raise InsufficientDataError(f"segment_samples={self.seg}: no complete segment in {self.n} samples")
+        f = np.fft.rfftfreq(self.seg, 1.0 / self.fs)
+        p = self.total * (self.scale / self.count)
+        return f, {nm: p[i] for i, nm in enumerate(self.names)}
+
+
+def psd_result(names: Sequence[str], units: dict[str, str], fs: float, n: int, seg: int,
+               f: NDArray[np.float64], spectra: dict[str, NDArray[np.float64]]) -> PsdResult:
+    """A :class:`PsdResult` with the per-decade slopes of each spectrum."""
     out: dict[str, ChannelPsd] = {}
     for nm in names:
-        f, p = welch_psd(recording.channels[nm], fs, segment_samples=seg)
-        lo, hi, sl = decade_slopes(f, p)
-        out[nm] = ChannelPsd(f"({recording.unit_of(nm)})^2/Hz", f, p, lo, hi, sl)
-    return PsdResult(sample_rate_hz=fs, n_samples=recording.n_samples, segment_samples=seg, channels=out)
+        lo, hi, sl = decade_slopes(f, spectra[nm])
+        out[nm] = ChannelPsd(f"({units[nm]})^2/Hz", f, spectra[nm], lo, hi, sl)
+    return PsdResult(sample_rate_hz=fs, n_samples=n, segment_samples=seg, channels=out)
+
+
+def compute_psd_streamed(stream: Any, *, channels: Sequence[str] | None = None,
+                         segment_samples: int | None = None) -> PsdResult:
+    """:func:`compute_psd` over one pass of a stream of known length (bounded memory)."""
+    from ..io.stream import run_pass
+    from ..model import SI_UNIT, channel_kind
+
+    names = list(stream.channels) if channels is None else [c for c in stream.channels if c in channels]
+    if not names or (channels is not None and set(channels) - set(names)):
+        raise UsageError(f"channels={channels!r}: not in the recording (it has {', '.join(stream.channels)})")
+    acc = WelchAccumulator(names, stream.sample_rate_hz, stream.n_samples, segment_samples=segment_samples)
+    run_pass(stream, [acc])
+    f, spectra = acc.finish(stream)
+    units = {nm: SI_UNIT[channel_kind(nm)] for nm in names}
+    return psd_result(names, units, stream.sample_rate_hz, int(stream.n_samples), acc.seg, f, spectra)
