@@ -111,12 +111,60 @@ def startup() -> str:
     return f"fresh process, import + first oadev call on 2e6 samples (numba cache warm): {float(out.stdout):.2f} s"
 
 
+_AT_CHILD = """
+import sys, time, h5py, numpy as np, allantools
+path, taus = sys.argv[1], np.array([float(v) for v in sys.argv[2].split(",")])
+with h5py.File(path, "r") as f:
+    y = f["imu/gyro_x"][:]
+    fs = float(f["imu"].attrs["sample_rate_hz"])
+t, dev, err, n = allantools.oadev(y, rate=fs, data_type="freq", taus=taus)
+print(len(t))
+"""
+
+
+def whole_process(n: int, repeat: int, folder: Path) -> list[str]:
+    """``inertia allan FILE.h5 --taus <100 taus> --json`` against a python process that reads the
+    same HDF5 with h5py and runs ``allantools.oadev``: both whole processes (interpreter start,
+    imports, read, compute), alternated in one run, best of ``repeat``."""
+    from inertia_cli.io.writer import write_hdf5
+
+    fs = 100.0
+    path = folder / f"white_{n:.0e}.h5"
+    if not path.exists():
+        rec = Recording.from_uniform({"gyro_x": 1e-5 * np.random.default_rng(3).normal(size=n)}, fs)
+        write_hdf5(rec, path, force=True)
+    m = _log_m(n)
+    taus = ",".join(repr(float(v) / fs) for v in m)
+    ours = [sys.executable, "-m", "inertia_cli", "allan", str(path), "--taus", taus, "--json", "--quiet"]
+    theirs = [sys.executable, "-c", _AT_CHILD, str(path), taus]
+    subprocess.run(ours, cwd=ROOT, check=True, capture_output=True)  # numba cache, page cache
+    t_ours, t_at = [], []
+    for _ in range(repeat):
+        for cmd, acc in ((ours, t_ours), (theirs, t_at)):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+            acc.append(time.perf_counter() - t0)
+    row = (f"| {n:.0e} | {m.size} | {min(t_ours):.2f} | {min(t_at):.2f} | {min(t_at) / min(t_ours):.1f}x "
+           f"| {os.getloadavg()[0]:.2f} |")
+    print(row, flush=True)
+    return ["| N | #tau | inertia allan, whole process [s] | allantools, whole process [s] | ratio | load |",
+            "|---|---|---|---|---|---|", row]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="10^6 only, no allantools at 10^7")
+    ap.add_argument("--whole-process-only", action="store_true", help="only the whole-process comparison")
     args = ap.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="inertia-bench-") as tmp:
+        for line in whole_process(10**6 if args.quick else 10**7, max(args.repeat, 2), Path(tmp)):
+            print(line)
+    if args.whole_process_only:
+        return
     sizes = [10**6] if args.quick else [10**6, 10**7]
     single_channel(args.repeat, sizes, 10**7)
     six_channels(args.repeat)

@@ -710,7 +710,7 @@ class AllanAccumulator:
             self.fill = 1
         buf = self.buf
         assert buf is not None
-        keep = self.engine.history
+        keep = self.engine.history + 1  # the next modified window slides from x[j - 1]
         pos = 0
         while pos < y.shape[1]:
             if self.fill == self.cap:  # keep the history the near taus still need

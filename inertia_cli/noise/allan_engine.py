@@ -226,7 +226,8 @@ class AllanEngine:
     # --- the pass -------------------------------------------------------------------------
     def update(self, xb: NDArray[np.float64], p0: int, e1: int) -> None:
         """Add every term of the near taus whose phase points are all below global index ``e1``;
-        ``xb`` (C, >= e1 - p0) holds the phase from global index ``p0`` (>= e1 - history)."""
+        ``xb`` (C, >= e1 - p0) holds the phase from global index ``p0``; between calls the caller
+        keeps at least the last ``history + 1`` points."""
         e_prev = self._e1
         if e1 <= e_prev:
             return
@@ -255,10 +256,10 @@ class AllanEngine:
             return
         ms = self.m[sel]
         lo = self.done[sel]
-        if self.kind == "modified":
-            hi = np.minimum(e - 3 * ms + 1, self.terms[sel])
-        else:
-            hi = np.minimum(e - self.d * ms, self.target[sel])
+        # Terms are added in the order of their first index, the same range for every tau (all
+        # of it available once the longest near span has arrived): the stream x[i] is then read
+        # once for all taus, and the far streams of neighbouring taus share cache lines.
+        hi = self.target[sel] if e >= self.n_phase else np.minimum(e - self.history, self.target[sel])
         hi = np.maximum(hi, lo)
         if not np.any(hi > lo):
             return
