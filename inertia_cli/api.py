@@ -341,22 +341,31 @@ def fit(
     from .noise.fit import check_fit_options, fit_recording
 
     check_fit_options(method=method, gauss_markov=gauss_markov, terms=terms, ci=ci, n_boot=n_boot)  # before reading
-    if isinstance(recording, _Recording):
-        rec, source = recording, recording.meta.source if recording.meta is not None else None
-    else:
-        from .io import read_recording
-
-        rec = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
-                             rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
-        source = str(recording)
     rng = None
     if ci == "bootstrap":
         import numpy as np
 
         seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)  # type: ignore[arg-type]
         rng = np.random.default_rng(seed)
-    run = fit_recording(rec, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
-                        diagnostics=diagnostics, source=source, ci=ci, n_boot=n_boot, rng=rng)
+    opts = dict(method=method, gauss_markov=gauss_markov, terms=terms, channels=channels, diagnostics=diagnostics,
+                ci=ci, n_boot=n_boot, rng=rng)
+    reading = dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz, datasets=datasets,
+                   allow_gaps=allow_gaps, quiet=quiet)
+    if _streams(recording):  # HDF5: one bounded-memory pass (noise/fit_stream.py)
+        from .io.stream import ChunkStream
+        from .noise.fit_stream import fit_streamed
+
+        with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+            run = fit_streamed(st, source=str(recording), **opts)  # type: ignore[arg-type]
+    else:
+        if isinstance(recording, _Recording):
+            rec, source = recording, recording.meta.source if recording.meta is not None else None
+        else:
+            from .io import read_recording
+
+            rec = read_recording(recording, **reading)  # type: ignore[arg-type]
+            source = str(recording)
+        run = fit_recording(rec, source=source, **opts)  # type: ignore[arg-type]
     if rng is not None:
         for ch in run.model.channels.values():
             ch.fit["seed"] = seed  # type: ignore[index]

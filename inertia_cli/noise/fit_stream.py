@@ -1,0 +1,98 @@
+"""The noise-model fit of a record too long for memory: one streamed pass, then the fit.
+
+:func:`fit_streamed` computes everything :func:`~inertia_cli.noise.fit.fit_recording` reads
+from the raw samples - the overlapping Allan deviation (octave taus for the weighted fit,
+10 per decade with intervals for the read-offs), the channel means, and with ``diagnostics``
+the Welch PSD of the plot - with accumulators over one pass of a
+:class:`~inertia_cli.io.stream.ChunkStream`, then fits from the Allan result
+(:func:`~inertia_cli.noise.fit.fit_noise_model`). Memory is bounded by the accumulators'
+budgets; the numbers equal the in-memory path to rounding (tested).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..errors import UsageError
+from ..model import SI_UNIT, channel_kind
+
+__all__ = ["fit_streamed"]
+
+
+def fit_psd_segment(n_samples: int) -> int:
+    """The diagnostic PSD's segment of :func:`~inertia_cli.noise.fit.fit_recording` (~64
+    half-overlapping segments), capped like every default segment (bounded memory)."""
+    from .psd import MAX_DEFAULT_SEGMENT
+
+    return min(MAX_DEFAULT_SEGMENT, int(2 ** max(4, math.floor(math.log2(max(n_samples // 64, 16))))))
+
+
+def fit_streamed(
+    stream: Any,
+    *,
+    method: str = "weighted",
+    gauss_markov: int = 0,
+    terms: Sequence[str] = ("Q", "N", "B", "K", "R"),
+    channels: Sequence[str] | None = None,
+    diagnostics: bool = False,
+    source: str | None = None,
+    ci: str = "covariance",
+    n_boot: int = 100,
+    rng: np.random.Generator | None = None,
+    memory_bytes: int | None = None,
+) -> Any:
+    """:func:`~inertia_cli.noise.fit.fit_recording` of a stream of known length (HDF5 or in memory).
+
+    Parameters are those of ``fit_recording``; ``memory_bytes`` is the Allan accumulators'
+    budget (default :data:`~inertia_cli.noise.allan.STREAM_MEMORY_BYTES`). Returns a ``FitRun``.
+    """
+    from ..io.stream import run_pass
+    from .allan import STREAM_MEMORY_BYTES, AllanAccumulator, _model_alphas, assemble_result
+    from .fit import FitRun, check_fit_options, fit_noise_model
+    from .psd import WelchAccumulator
+
+    check_fit_options(method=method, gauss_markov=gauss_markov, terms=terms, ci=ci, n_boot=n_boot,
+                      have_rng=rng is not None)
+    names = [c for c in stream.channels if channels is None or c in channels]
+    if channels is not None and set(channels) - set(names):
+        raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the recording")
+    budget = STREAM_MEMORY_BYTES if memory_bytes is None else int(memory_bytes)
+    main_taus = "octave" if method == "weighted" else "log:10"
+    need_octave = diagnostics and method != "weighted"
+    share = budget // 2 if need_octave else budget
+    main = AllanAccumulator(stream, taus=main_taus, estimator="oadev", channels=names, memory_bytes=share)
+    accs: list[Any] = [main]
+    octave = AllanAccumulator(stream, taus="octave", estimator="oadev", channels=names, memory_bytes=share) if need_octave else None
+    if octave is not None:
+        accs.append(octave)
+    welch = None
+    if diagnostics:
+        welch = WelchAccumulator(names, stream.sample_rate_hz, int(stream.n_samples),
+                                 segment_samples=fit_psd_segment(int(stream.n_samples)))
+        accs.append(welch)
+    checks = run_pass(stream, accs)
+    allan = main.finish(stream)
+    model = fit_noise_model(allan, method=method, gauss_markov=gauss_markov, terms=terms, rng=rng,
+                            source=source, ci=ci, n_boot=n_boot)
+    for name, ch in model.channels.items():
+        ch.fit["mean"] = float(checks.channels[name].mean)  # type: ignore[index]
+    if not diagnostics:
+        return FitRun(model)
+    base = octave.finish(stream) if octave is not None else allan
+    fitted = list(model.channels)
+    first = base.channels[fitted[0]]
+    m = np.rint(np.asarray(first.tau_s) * base.sample_rate_hz).astype(np.int64)
+    dev = np.stack([np.asarray(base.channels[c].dev) for c in fitted], axis=1)
+    tau_s = m.astype(np.float64) / base.sample_rate_hz
+    given = {c: _model_alphas(model, c, tau_s, "oadev") for c in fitted}
+    units = {c: SI_UNIT[channel_kind(c)] for c in fitted}
+    diag = assemble_result(fitted, units, m, base.sample_rate_hz, base.n_samples, "oadev", 0.683, dev,
+                           np.asarray(first.n_terms), {}, given)
+    assert welch is not None
+    f, spectra = welch.finish(stream)
+    psd = {c: (f[1:-1], spectra[c][1:-1]) for c in fitted}
+    return FitRun(model, diag, psd)
