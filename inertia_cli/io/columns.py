@@ -170,5 +170,6 @@ class RawSource:
     row_name: Callable[[int], str]
     chunks: Iterator[tuple[Any, dict[str, Any]]]
     close: Callable[[], None] = lambda: None
-    #: Random access to rows [s, e) (same form as a chunk); None when the format has none (CSV).
-    read_rows: Callable[[int, int], tuple[Any, dict[str, Any]]] | None = None
+    #: Random access to rows [s, e) of some channels (``(None, {channel: values})``); None when
+    #: the format has none (CSV).
+    read_rows: Callable[..., tuple[Any, dict[str, Any]]] | None = None

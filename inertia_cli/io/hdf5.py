@@ -202,10 +202,15 @@ def _open(
         t = vals.pop("time_s", None)
         return t, vals
 
-    def read_rows(s: int, e: int) -> tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]:
-        """Rows [s, e) in the file's units (random access, for passes after the first)."""
+    def read_rows(s: int, e: int, only: list[str] | None = None) -> tuple[None, dict[str, NDArray[np.float64]]]:
+        """Channels ``only`` (default all) of rows [s, e) in the file's units (random access, for
+        passes after the first; the last decoded chunks are kept)."""
         try:
-            return gather(s, e, submit(s, e))
+            want = [(name, src) for name, src in names if name != "time_s" and (only is None or name in only)]
+            futs = [fast[nm].submit(s, e, cache=True) if fast[nm] is not None else None for nm, _ in want]  # type: ignore[union-attr]
+            out = {nm: (fast[nm].gather(s, e, fu, cache=True) if fast[nm] is not None else read(nm, src, s, e))  # type: ignore[union-attr]
+                   for (nm, src), fu in zip(want, futs)}
+            return None, out
         except OSError as exc:
             raise InputDataError(f"{where}: cannot read the data ({exc})") from None
 

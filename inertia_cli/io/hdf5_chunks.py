@@ -29,6 +29,8 @@ except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fall
     _inflate = zlib.decompress
     _InflateError = zlib.error
 
+#: Decoded chunks kept per dataset for random access (4 x 512 KiB).
+CACHE_CHUNKS = 4
 _SHUFFLE = 2
 _DEFLATE = 1
 _POOL: ThreadPoolExecutor | None = None
@@ -63,6 +65,7 @@ class FastDataset:
         self.sizes = sizes
         self.shuffle = shuffle
         self.deflate = deflate
+        self._cache: dict[int, NDArray[np.float64]] = {}  # the last few decoded chunks (random access)
 
     @classmethod
     def open(cls, ds: Any, fd: int) -> FastDataset | None:
@@ -109,23 +112,33 @@ class FastDataset:
             return _unshuffle(raw, self.chunk)
         return np.frombuffer(raw, dtype="<f8").copy()
 
-    def submit(self, s: int, e: int) -> list[tuple[int, Future[NDArray[np.float64]]]]:
-        """Start decoding the chunks covering samples [s, e)."""
+    def submit(self, s: int, e: int, *, cache: bool = False) -> list[tuple[int, Any]]:
+        """Start decoding the chunks covering samples [s, e) (``cache``: keep the last
+        :data:`CACHE_CHUNKS` decoded chunks, for random access in small windows)."""
         pool = decode_pool()
-        return [(i, pool.submit(self.decode, i)) for i in range(s // self.chunk, -(-e // self.chunk))]
+        out: list[tuple[int, Any]] = []
+        for i in range(s // self.chunk, -(-e // self.chunk)):
+            hit = self._cache.get(i) if cache else None
+            out.append((i, hit if hit is not None else pool.submit(self.decode, i)))
+        return out
 
-    def gather(self, s: int, e: int, futures: list[tuple[int, Future[NDArray[np.float64]]]]) -> NDArray[np.float64]:
+    def gather(self, s: int, e: int, futures: list[tuple[int, Any]], *, cache: bool = False) -> NDArray[np.float64]:
         out = np.empty(e - s, dtype=np.float64)
         for i, fut in futures:
-            a = fut.result()
+            a = fut.result() if isinstance(fut, Future) else fut
+            if cache:
+                self._cache.pop(i, None)
+                self._cache[i] = a
+                while len(self._cache) > CACHE_CHUNKS:
+                    self._cache.pop(next(iter(self._cache)))
             c0 = i * self.chunk
             lo, hi = max(s, c0), min(e, c0 + self.chunk)
             out[lo - s : hi - s] = a[lo - c0 : hi - c0]
         return out
 
-    def read(self, s: int, e: int) -> NDArray[np.float64]:
+    def read(self, s: int, e: int, *, cache: bool = False) -> NDArray[np.float64]:
         """Samples [s, e) as float64."""
-        return self.gather(s, e, self.submit(s, e))
+        return self.gather(s, e, self.submit(s, e, cache=cache), cache=cache)
 
 
 def read_block(readers: Sequence[FastDataset], s: int, e: int) -> list[NDArray[np.float64]]:

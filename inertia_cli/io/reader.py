@@ -201,12 +201,14 @@ class RecordingStream:
         """Whether :meth:`read_rows` works (HDF5 files)."""
         return self._src.read_rows is not None
 
-    def read_rows(self, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
-        """Channels of samples [start, stop) in SI, exactly as the iteration converts them."""
+    def read_rows(self, start: int, stop: int, channels: list[str] | None = None) -> dict[str, NDArray[np.float64]]:
+        """``channels`` (default all) of samples [start, stop) in SI, exactly as the iteration
+        converts them."""
         if self._src.read_rows is None:
             raise UsageError(f"{self._src.where}: no random access to this format")
-        _, vals = self._src.read_rows(start, stop)
-        return {c: (vals[c] if self._factors[c] == 1.0 else vals[c] * self._factors[c]) for c in self.channels}
+        names = self.channels if channels is None else [c for c in self.channels if c in channels]
+        _, vals = self._src.read_rows(start, stop, names)
+        return {c: (vals[c] if self._factors[c] == 1.0 else vals[c] * self._factors[c]) for c in names}
 
     def finish(self) -> CheckResult:
         """Whole-record checks (after iterating): raise our errors or return the statistics."""

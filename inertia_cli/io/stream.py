@@ -194,7 +194,7 @@ class ChunkStream:
         if not self.random_access:
             raise UsageError(f"{self.path}: {self.format} input has no random access; ingest it to HDF5 first")
         assert self._st is not None
-        vals = self._st.read_rows(start, stop)
+        vals = self._st.read_rows(start, stop, list(names))
         return np.stack([vals[c] for c in names])
 
     def close(self) -> None:
