@@ -33,10 +33,13 @@ from numpy.typing import NDArray
 
 from ..errors import InputDataError, UsageError
 from ..model import Recording, RecordingMeta
-from .reader import DEFAULT_CHUNK_ROWS, RecordingStream
+from .reader import RecordingStream
 from .validate import CheckResult
 
-__all__ = ["Chunk", "ChunkStream", "Accumulator", "run_pass", "open_chunks"]
+__all__ = ["Chunk", "ChunkStream", "Accumulator", "run_pass", "open_chunks", "STREAM_CHUNK_ROWS"]
+
+#: New samples per chunk of a pass (1 MiB per channel: small next to the accumulators' budgets).
+STREAM_CHUNK_ROWS = 1 << 17
 
 
 @dataclass(frozen=True)
@@ -106,7 +109,7 @@ class ChunkStream:
         Whether :meth:`read_rates` works (HDF5, Recording).
     """
 
-    def __init__(self, source: str | os.PathLike[str] | Recording, *, chunk_rows: int = DEFAULT_CHUNK_ROWS,
+    def __init__(self, source: str | os.PathLike[str] | Recording, *, chunk_rows: int = STREAM_CHUNK_ROWS,
                  overlap: int = 0, **read_options: Any) -> None:
         if int(chunk_rows) < 2:
             raise UsageError(f"chunk_rows={chunk_rows}: expected at least 2")

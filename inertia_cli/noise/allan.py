@@ -631,9 +631,10 @@ def assemble_result(
 # the streamed entry point: bounded memory over a ChunkStream
 # =========================================================================================
 
-#: Memory for a streamed record's phase history, and then for each far pass [bytes]: taus whose
-#: span (d m points) fits half of it are summed in the pass, longer ones afterwards from
-#: random-access windows (:mod:`.allan_engine`). A record that fits whole is done in the pass.
+#: Memory budget of a streamed record [bytes]: 3/4 of it hold the phase history (taus whose span,
+#: d m points, fits half the history are summed in the pass, longer ones afterwards from
+#: random-access windows, :mod:`.allan_engine`), and each far pass then uses all of it. A record
+#: whose phase fits the history whole is done in the pass.
 STREAM_MEMORY_BYTES = 128 * 2**20
 
 
@@ -680,7 +681,9 @@ class AllanAccumulator:
         id_rows = [c for c, nm in enumerate(self.names) if self.given[nm] is None]
         n_phase = n + 1
         self.memory_bytes = int(memory_bytes)
-        cap = max(4 * stream.chunk_rows, self.memory_bytes // (8 * c_count))
+        # the history gets 3/4 of the budget (the chunk in flight needs the rest); the far
+        # passes, after it is freed, all of it
+        cap = max(4 * stream.chunk_rows, 3 * self.memory_bytes // (4 * 8 * c_count))
         if n_phase <= cap:  # the whole phase fits: every tau is summed in the pass
             cap, history = n_phase, n_phase
         else:

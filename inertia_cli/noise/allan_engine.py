@@ -40,6 +40,8 @@ WORK_PER_CALL = 1 << 25
 TAUS_PER_CALL = 4096
 #: The integrator's state is kept at every multiple of this phase index.
 CHECKPOINT_POINTS = 1 << 14
+#: Strip windows are cut to multiples of this (the HDF5 chunk of ``inertia ingest``) when wide enough.
+STRIP_ALIGN = 1 << 16
 #: Noise identification uses at most this many consecutive m-averages (see :mod:`.allan`).
 ID_MAX_AVERAGES = 1 << 15
 
@@ -313,8 +315,11 @@ class AllanEngine:
         t = np.ascontiguousarray(self.terms[sel], dtype=np.int64)
         rows_max = -(-n // g)
         w = max(1, min(g, budget_points // (self.c_count * rows_max)))
-        if w > CHECKPOINT_POINTS:
-            w = w // CHECKPOINT_POINTS * CHECKPOINT_POINTS
+        # whole storage chunks per window where possible (each decoded once per strip)
+        if w >= STRIP_ALIGN:
+            w = w // STRIP_ALIGN * STRIP_ALIGN
+        elif w > CHECKPOINT_POINTS:
+            w = 1 << int(math.log2(w))
         for r0 in range(0, g, w):
             ww = min(w, g - r0)
             rows = -(-(n - r0) // g)
