@@ -249,6 +249,7 @@ def simulate_alignment(
     rng: np.random.Generator | None = None,
     progress: _Advance | None = None,
     noise_models: Sequence[Any] | None = None,
+    run_seeds: Sequence[np.random.SeedSequence] | None = None,
 ) -> AlignmentResult:
     """Simulate the scenario's aligners over ``scenario.runs`` Monte Carlo runs.
 
@@ -267,6 +268,9 @@ def simulate_alignment(
         ``noise_models[r]`` instead of the scenario's noise (``scenario.noise.include_model_bias``
         still applies). Run r equals run r of a single-model call with ``noise_models[r]`` and
         the same seed. The information limit then uses the RMS over runs of the east gyro N.
+    run_seeds : sequence of numpy.random.SeedSequence, optional
+        Run r's stream (instead of ``SeedSequence(seed).spawn(runs)[r]``): several Monte Carlo
+        sets that share seeds run as one vectorised simulation (``lot.predict``'s attribution).
 
     Returns
     -------
@@ -282,7 +286,12 @@ def simulate_alignment(
     dt = sc.dt_s
     time_s = np.arange(n + 1) * dt
     stride = max(1, int(round(HISTORY_STEP_S / dt)))
-    run_ss = np.random.SeedSequence(seed).spawn(sc.runs)
+    if run_seeds is not None:
+        run_ss = list(run_seeds)
+        if len(run_ss) != sc.runs:
+            raise UsageError(f"run_seeds: expected one SeedSequence per run ({sc.runs}), got {len(run_ss)}")
+    else:
+        run_ss = np.random.SeedSequence(seed).spawn(sc.runs)
     if noise_models is not None:
         noise_models = list(noise_models)
         if len(noise_models) != sc.runs:

@@ -171,6 +171,15 @@ def drop_unseen(model: Any) -> tuple[Any, list[str]]:
     return NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source), notes
 
 
+def _silent_model(model: Any) -> Any:
+    """``model`` with every term absent and no Gauss-Markov terms: it synthesizes zero noise."""
+    from ..noise.model import ChannelNoise, NoiseModel, Term
+
+    chans = {name: ChannelNoise(ch.kind, {t: Term(0.0, None, "absent", None) for t in ch.terms}, (), ch.bias, ch.fit)
+             for name, ch in model.channels.items()}
+    return NoiseModel(chans, model.sample_rate_hz, model.duration_s, model.source)
+
+
 def single_term_model(model: Any, kind: str, term: str) -> Any:
     """``model`` with only ``term`` kept on the channels of ``kind`` (everything else zero)."""
     from ..noise.model import ChannelNoise, NoiseModel, Term
@@ -324,9 +333,7 @@ def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, pr
     error of the optimization aligner). ``share`` is each row's variance over the sum of all
     rows' variances.
     """
-    from ..ins.scenario import NoiseSpec
     from ..ins.simulate import CHANNELS, simulate_alignment
-    from dataclasses import replace
 
     rows: list[tuple[str, Any]] = []
     for kind in ("gyro", "accel"):
@@ -335,15 +342,24 @@ def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, pr
             if any(c.terms.get(term) is not None and c.terms[term].effective > 0 for c in chans):
                 rows.append((f"{kind} {term}", single_term_model(model, kind, term)))
     i_head = CHANNELS.index("heading")
+    # All the re-runs (one per term, then the noiseless one) are one vectorised simulation:
+    # group g's run r gets the model of row g and the stream SeedSequence(seed).spawn(runs)[r],
+    # exactly what a separate simulation of that row with this seed would give it (the noiseless
+    # row gets a model whose every term is absent: zero noise, the same numbers as no noise).
+    runs = int(runs)
+    quiet_model = _silent_model(model)
+    groups = [m for _, m in rows] + [quiet_model]
+    per_run = [m for m in groups for _ in range(runs)]
+    res = simulate_alignment(_with_model(scenario, model, len(per_run)), seed=seed, progress=progress,
+                             noise_models=per_run,
+                             # fresh SeedSequences per group: spawning from one is stateful
+                             run_seeds=[s for _ in groups for s in np.random.SeedSequence(int(seed)).spawn(runs)])
+    labels = [label for label, _ in rows] + ["no sensor noise"]
     std: dict[str, dict[str, float]] = {}
-    for label, m in rows:
-        res = simulate_alignment(_with_model(scenario, m, runs), seed=seed, progress=progress)
-        std[label] = {a: float(np.std(r.final_error_rad[:, i_head], ddof=1)) * u.RAD_TO_DEG if runs > 1 else 0.0
-                      for a, r in res.aligners.items()}
-    quiet = simulate_alignment(replace(scenario, noise=NoiseSpec(kind="none"), runs=int(runs)), seed=seed,
-                               progress=progress)
-    std["no sensor noise"] = {a: float(np.std(r.final_error_rad[:, i_head], ddof=1)) * u.RAD_TO_DEG if runs > 1 else 0.0
-                              for a, r in quiet.aligners.items()}
+    for g, label in enumerate(labels):
+        std[label] = {a: float(np.std(r.final_error_rad[g * runs : (g + 1) * runs, i_head], ddof=1)) * u.RAD_TO_DEG
+                      if runs > 1 else 0.0 for a, r in res.aligners.items()}
+    quiet = res
     out: dict[str, Any] = {
         "method": "final heading error std of the Monte Carlo re-run with the fitted model reduced to one noise "
                   "term (all channels of that sensor kind), same seeds; share = variance / sum of variances; "

@@ -100,6 +100,29 @@ def _figure(width: float = 7.0, height: float = 4.0) -> tuple[Any, Any]:
 # =========================================================================================
 
 
+_PNG_MEMO: dict[str, bytes | None] = {}
+
+
+def _memo_png(fn: Any) -> Any:
+    """Render each figure once per content: ``inertia predict`` writes allan.png and
+    transients.png and embeds the same figures in report.html (about 1.5 s each)."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any) -> bytes | None:
+        import json
+
+        key = fn.__name__ + json.dumps(args, sort_keys=True, default=repr)
+        if key not in _PNG_MEMO:
+            if len(_PNG_MEMO) >= 8:
+                _PNG_MEMO.clear()
+            _PNG_MEMO[key] = fn(*args)
+        return _PNG_MEMO[key]
+
+    return wrapper
+
+
+@_memo_png
 def allan_png(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> bytes | None:
     """PNG of :func:`inertia_cli.report.allan_plot.allan_figure`: the measured Allan deviation
     with its CI per sensor kind, the fitted model (fitted and given terms, solid) and, where
@@ -202,6 +225,7 @@ def _contributions_table(contrib: Mapping[str, Any] | None) -> str:
                      rows))
 
 
+@_memo_png
 def transients_figure(transients: Mapping[str, Any] | None) -> bytes | None:
     """PNG of the Monte Carlo error transients: median and 5-95 % band per aligner and channel,
     with the tolerance tube (from :func:`inertia_cli.lot.predict.transients_summary`)."""
