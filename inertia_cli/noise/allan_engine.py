@@ -261,19 +261,24 @@ class AllanEngine:
         # Terms are added in the order of their first index, the same range for every tau (all
         # of it available once the longest near span has arrived): the stream x[i] is then read
         # once for all taus, and the far streams of neighbouring taus share cache lines.
-        hi = self.target[sel] if e >= self.n_phase else np.minimum(e - self.history, self.target[sel])
-        hi = np.maximum(hi, lo)
-        if not np.any(hi > lo):
-            return
-        if self.kind == "overlap":
-            self.sums[sel] += ak.range_sums(xb, p0, ms, self.d, lo, hi, ak.TILE_POINTS)
-        elif self.kind == "strided":
-            self.sums[sel] += ak.strided_range_sums(xb, p0, ms, self.d, lo, hi)
-        else:
-            w = np.ascontiguousarray(self.w_prev[sel])
-            self.sums[sel] += ak.modified_range(xb, p0, ms, lo, hi, w)
-            self.w_prev[sel] = w
-        self.done[sel] = hi
+        hi_all = self.target[sel] if e >= self.n_phase else np.minimum(e - self.history, self.target[sel])
+        hi_all = np.maximum(hi_all, lo)
+        # at most ``step`` terms per tau and call (bounded work: Ctrl-C is seen between calls)
+        step = max(1 << 14, WORK_PER_CALL // max(1, sel.size))
+        if self.kind == "strided":
+            step *= int(ms.min())  # one term per m points
+        while np.any(hi_all > lo):
+            hi = np.minimum(hi_all, lo + step)
+            if self.kind == "overlap":
+                self.sums[sel] += ak.range_sums(xb, p0, ms, self.d, lo, hi, ak.TILE_POINTS)
+            elif self.kind == "strided":
+                self.sums[sel] += ak.strided_range_sums(xb, p0, ms, self.d, lo, hi)
+            else:
+                w = np.ascontiguousarray(self.w_prev[sel])
+                self.sums[sel] += ak.modified_range(xb, p0, ms, lo, hi, w)
+                self.w_prev[sel] = w
+            lo = hi
+        self.done[sel] = hi_all
 
     def _finish_id(self, k: int, dec: Decimation) -> None:
         mk = dec.m
