@@ -12,6 +12,11 @@ import os
 import re
 import struct
 import zlib
+
+try:  # ISA-L: the same deflate streams as zlib, several times faster (see _deflate)
+    from isal import isal_zlib as _isal_zlib
+except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fallback
+    _isal_zlib = None  # type: ignore[assignment]
 from collections import deque
 from collections.abc import Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -381,7 +386,7 @@ def _compress_chunk(data: NDArray[np.float64], smooth: bool, valid: int | None =
     """
     planes = np.ascontiguousarray(data.view(np.uint8).reshape(-1, 8).T)
     if smooth:
-        return zlib.compress(planes.tobytes(), GZIP_LEVEL)
+        return _deflate(planes.tobytes())
     valid = data.size if valid is None else valid  # samples after ``valid`` are padding
     out = [b"\x78\x01"]  # zlib header: deflate, 32 KiB window, fastest
     adler = 1
@@ -406,7 +411,17 @@ def _deflate_segment(seg: NDArray[np.uint8]) -> bytes:
             parts.append(struct.pack("<BHH", 0, len(blk), len(blk) ^ 0xFFFF))
             parts.append(blk)
         return b"".join(parts)
+    if _isal_zlib is not None:  # ISA-L level 1: 3-20x faster than zlib, the same standard stream
+        co = _isal_zlib.compressobj(1, _isal_zlib.DEFLATED, -15)
+        return co.compress(raw) + co.flush(_isal_zlib.Z_SYNC_FLUSH)
     # nearly constant planes have runs worth matching; the others only need coding
     strategy = zlib.Z_DEFAULT_STRATEGY if bits < 2.0 else zlib.Z_HUFFMAN_ONLY
     co = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, -15, 8, strategy)
     return co.compress(raw) + co.flush(zlib.Z_SYNC_FLUSH)
+
+
+def _deflate(raw: bytes) -> bytes:
+    """A zlib stream of ``raw`` (ISA-L's fastest level when available, else zlib level 1)."""
+    if _isal_zlib is not None:
+        return _isal_zlib.compress(raw, 1)
+    return zlib.compress(raw, GZIP_LEVEL)
