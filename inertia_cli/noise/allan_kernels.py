@@ -14,8 +14,16 @@ style summation, more accurate than one running sum).
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit, prange
+import os
+
+# OpenMP threads that spin between parallel regions steal the core from the other thread (the
+# HDF5 decoder, another job) on a busy machine: with the default policy the engine's short,
+# interruptible kernel calls ran 3x slower at load 6 on two cores. Passive waiting costs
+# nothing measurable on an idle machine. Must be set before numba starts its OpenMP runtime.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
 
 #: phase points per tile of the overlapping kernels (8 bytes each, per stream and channel).
 TILE_POINTS = 16384
