@@ -205,12 +205,15 @@ class AllanEngine:
         self.terms = n_terms(self.n_phase, self.m, estimator)
         span = self.d * self.m + (1 if self.kind == "modified" else 0)
         self.near = span <= history_points
+        #: the caller's buffer holds the whole record (in-memory path)
+        self.whole = history_points >= self.n_phase
         self.history = int(span[self.near].max()) if self.near.any() else 1
         self.sums = np.zeros((self.m.size, c_count))
         self.done = np.zeros(self.m.size, dtype=np.int64)  # next term / window start per tau
         #: ``done`` when a tau is complete (strided: the bound of the term's first index)
         self.target = self.n_phase - self.d * self.m if self.kind == "strided" else self.terms.copy()
         self.w_prev = np.zeros((self.m.size, c_count))
+        self.b_prev = np.zeros((self.m.size, c_count))  # open modified-Allan block sums
         self._e1 = 0
         # decimations: noise identification, and the far non-overlapping sums
         self.id_rows = list(id_rows)
@@ -261,22 +264,34 @@ class AllanEngine:
         # Terms are added in the order of their first index, the same range for every tau (all
         # of it available once the longest near span has arrived): the stream x[i] is then read
         # once for all taus, and the far streams of neighbouring taus share cache lines.
-        hi_all = self.target[sel] if e >= self.n_phase else np.minimum(e - self.history, self.target[sel])
+        block = np.maximum(65536, 8 * ms) if self.kind == "modified" else np.full(ms.size, ak.TILE_POINTS)
+        if e >= self.n_phase:
+            hi_all = self.target[sel]
+        elif self.whole:  # stop on a tile (block) boundary: exactly the sums of one whole-record call
+            hi_all = np.minimum((e - self.history) // block * block, self.target[sel])
+        else:  # a stream keeps only the history: add everything it allows
+            hi_all = np.minimum(e - self.history, self.target[sel])
         hi_all = np.maximum(hi_all, lo)
-        # at most ``step`` terms per tau and call (bounded work: Ctrl-C is seen between calls)
-        step = max(1 << 14, WORK_PER_CALL // max(1, sel.size))
+        # at most ``step`` terms per tau and call (bounded work: Ctrl-C is seen between calls);
+        # pieces end on multiples of the kernels' tile (and of each tau's modified-Allan block),
+        # so a record summed in pieces gets exactly the sums of one call
+        step = max(1, WORK_PER_CALL // max(1, sel.size) // ak.TILE_POINTS) * ak.TILE_POINTS
         if self.kind == "strided":
             step *= int(ms.min())  # one term per m points
         while np.any(hi_all > lo):
             hi = np.minimum(hi_all, lo + step)
             if self.kind == "overlap":
-                self.sums[sel] += ak.range_sums(xb, p0, ms, self.d, lo, hi, ak.TILE_POINTS)
+                self.sums[sel] = ak.range_sums(xb, p0, ms, self.d, lo, hi, ak.TILE_POINTS,
+                                               np.ascontiguousarray(self.sums[sel]))
             elif self.kind == "strided":
-                self.sums[sel] += ak.strided_range_sums(xb, p0, ms, self.d, lo, hi)
+                self.sums[sel] = ak.strided_range_sums(xb, p0, ms, self.d, lo, hi, np.ascontiguousarray(self.sums[sel]))
             else:
+                hi = np.where(hi < hi_all, np.minimum(hi_all, -(-hi // block) * block), hi)
                 w = np.ascontiguousarray(self.w_prev[sel])
-                self.sums[sel] += ak.modified_range(xb, p0, ms, lo, hi, w)
+                b = np.ascontiguousarray(self.b_prev[sel])
+                self.sums[sel] = ak.modified_range(xb, p0, ms, lo, hi, w, b, np.ascontiguousarray(self.sums[sel]))
                 self.w_prev[sel] = w
+                self.b_prev[sel] = b
             lo = hi
         self.done[sel] = hi_all
 
@@ -364,6 +379,9 @@ class AllanEngine:
             raise RuntimeError("AllanEngine.finish before the whole record was seen")
         if np.any(self.done < self.target):
             raise RuntimeError("AllanEngine.finish with unfinished taus (far_pass not run?)")
+        if self.kind == "modified":  # the last, partial blocks of the near taus
+            self.sums[self.near] += self.b_prev[self.near]
+            self.b_prev[self.near] = 0.0
         ids: dict[int, tuple[NDArray[np.int64], tuple[str, ...]]] = {}
         for r, row in enumerate(self.id_rows):
             ids[row] = resolve_alphas([self._id_done[k][r] for k in range(self.m.size)], self.estimator)

@@ -78,14 +78,18 @@ def _window(xc, m, j):  # pragma: no cover - compiled
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def range_sums(x, x0, ms, d, lo, hi, tile):  # pragma: no cover - compiled
-    """Per k: sum over global i in [lo[k], hi[k]) of the squared d-th overlapping difference
-    at lag ms[k] (d = 2 Allan, 3 Hadamard). Returns (K, C)."""
+def range_sums(x, x0, ms, d, lo, hi, tile, acc):  # pragma: no cover - compiled
+    """acc[k] plus, per k, the sum over global i in [lo[k], hi[k]) of the squared d-th
+    overlapping difference at lag ms[k] (d = 2 Allan, 3 Hadamard). Returns (K, C).
+
+    Tiles are the multiples of ``tile`` of the global index and their partial sums are added
+    to ``acc`` in order: a record summed in consecutive calls gets exactly the sums of one call.
+    """
     c_count = x.shape[0]
     k_count = ms.shape[0]
-    a = lo.min()
+    a = (lo.min() // tile) * tile
     b = hi.max()
-    out = np.zeros((k_count, c_count))
+    out = acc.copy()
     if b <= a:
         return out
     n_tiles = (b - a + tile - 1) // tile
@@ -107,22 +111,23 @@ def range_sums(x, x0, ms, d, lo, hi, tile):  # pragma: no cover - compiled
     for t in range(n_tiles):
         for k in range(k_count):
             for c in range(c_count):
-                out[k, c] += part[t, k, c]
+                out[k, c] += part[t, k, c]  # in tile order (adding the zeros of skipped tiles is exact)
     return out
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def strided_range_sums(x, x0, ms, d, lo, hi):  # pragma: no cover - compiled
-    """Non-overlapping: terms i = 0, m, 2m, ... with lo[k] <= i < hi[k] (global)."""
+def strided_range_sums(x, x0, ms, d, lo, hi, acc):  # pragma: no cover - compiled
+    """acc plus the non-overlapping terms i = 0, m, 2m, ... with lo[k] <= i < hi[k] (global),
+    added in order."""
     c_count = x.shape[0]
     k_count = ms.shape[0]
-    out = np.zeros((k_count, c_count))
+    out = acc.copy()
     for p in prange(k_count * c_count):
         k = p // c_count
         c = p % c_count
         m = ms[k]
         i = ((lo[k] + m - 1) // m) * m
-        s = 0.0
+        s = out[k, c]
         while i < hi[k]:
             j = i - x0
             if d == 2:
@@ -149,16 +154,18 @@ def _slide_from(xc, m, a, b, w, s):  # pragma: no cover - compiled
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def modified_range(x, x0, ms, j_lo, j_hi, w_prev):  # pragma: no cover - compiled
+def modified_range(x, x0, ms, j_lo, j_hi, w_prev, b_prev, acc):  # pragma: no cover - compiled
     """Modified Allan, windows j in [j_lo[k], j_hi[k]) (global starts); W_j = sum_{i=j}^{j+m-1} D_i.
 
-    ``w_prev[k, c]`` holds W_{j_lo - 1} on entry and W_{j_hi - 1} on return. Each block of
-    max(65536, 8 m) window starts begins from a freshly summed window (as :func:`modified_sums`),
-    so rounding cannot accumulate over the record. Returns the (K, C) sums of W_j^2.
+    Windows come in blocks of max(65536, 8 m) starts, each beginning from a freshly summed
+    window (rounding cannot accumulate over the record); a block's sum of W_j^2 is added to the
+    total when the block ends (or the record does). State carried between calls: ``w_prev``
+    (W_{j_lo - 1}), ``b_prev`` (the open block's partial sum), updated in place. Returns acc
+    plus the closed blocks' sums (K, C).
     """
     c_count = x.shape[0]
     k_count = ms.shape[0]
-    out = np.zeros((k_count, c_count))
+    out = acc.copy()
     for p in prange(k_count * c_count):
         k = p // c_count
         c = p % c_count
@@ -166,19 +173,24 @@ def modified_range(x, x0, ms, j_lo, j_hi, w_prev):  # pragma: no cover - compile
         m = ms[k]
         block = max(65536, 8 * m)
         w = w_prev[k, c]
-        s = 0.0
+        bsum = b_prev[k, c]
+        s = out[k, c]
         j = j_lo[k]
         while j < j_hi[k]:
             end = min((j // block + 1) * block, j_hi[k])
             if j % block == 0:
                 w = _window(xc, m, j - x0)
-                s += w * w
+                bsum = w * w
                 j += 1
             if end > j:
-                s, w = _slide_from(xc, m, j - x0, end - x0, w, s)
+                bsum, w = _slide_from(xc, m, j - x0, end - x0, w, bsum)
             j = end
+            if j % block == 0:  # the block is complete
+                s += bsum
+                bsum = 0.0
         out[k, c] = s
         w_prev[k, c] = w
+        b_prev[k, c] = bsum
     return out
 
 

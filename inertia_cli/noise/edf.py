@@ -127,55 +127,80 @@ def _table(table: tuple[Any, ...], alpha: int, d: int) -> tuple[float, float]:
     return entry
 
 
+# The arithmetic below follows the published algorithm term by term, in the order of NIST's /
+# allantools' transcription (checked bit for bit in tests/noise/test_edf_port.py), so results
+# do not move when the EDF code moved from allantools into this module.
+
+
 def _sw(t: float, alpha: int) -> float:
     """Eq. (7): the generalised autocovariance of the phase-integrated noise."""
     if alpha == 2:
         return -abs(t)
     if alpha == 0:
-        return abs(t) ** 3
+        return abs(t**3)
     if alpha == -2:
-        return abs(t) ** 5
+        return abs(t**5)
     if alpha == -4:
-        return abs(t) ** 7
+        return abs(t**7)
     if alpha not in (1, -1, -3):  # pragma: no cover - excluded by ALPHA_RANGE
         raise UsageError(f"alpha={alpha}: expected an integer in [-4, 2]")
-    if t == 0.0:
+    if t == 0:
         return 0.0
-    return t ** (3 - alpha) * math.log(abs(t))  # t^2, t^4, t^6 times log|t|
+    return t ** (3 - alpha) * float(np.log(np.abs(t)))  # t^2, t^4, t^6 times log|t| (numpy's log, as the oracle)
 
 
 def _sx(t: float, f: float, alpha: int) -> float:
     """Eq. (8); f = inf is the limit used for unmodified variances at large m."""
-    if math.isinf(f):
+    if f == math.inf:
         return _sw(t, alpha + 2)
-    return f * f * (2.0 * _sw(t, alpha) - _sw(t - 1.0 / f, alpha) - _sw(t + 1.0 / f, alpha))
+    a = 2 * _sw(t, alpha)
+    b = _sw(t - 1.0 / float(f), alpha)
+    c = _sw(t + 1.0 / float(f), alpha)
+    return f**2 * (a - b - c)
 
 
 def _sz(t: float, f: float, alpha: int, d: int) -> float:
     """Eq. (9): the d-th difference of sx."""
-    w = _DIFF_WEIGHTS[d]
-    out = w[0] * _sx(t, f, alpha)
-    for k in range(1, d + 1):
-        out += w[k] * (_sx(t - k, f, alpha) + _sx(t + k, f, alpha))
-    return out
+    if d == 1:
+        return 2 * _sx(t, f, alpha) - _sx(t - 1.0, f, alpha) - _sx(t + 1.0, f, alpha)
+    if d == 2:
+        a = 6 * _sx(t, f, alpha)
+        b = 4 * _sx(t - 1.0, f, alpha)
+        c = 4 * _sx(t + 1.0, f, alpha)
+        dd = _sx(t - 2.0, f, alpha)
+        e = _sx(t + 2.0, f, alpha)
+        return a - b - c + dd + e
+    a = 20.0 * _sx(t, f, alpha)
+    b = 15.0 * _sx(t - 1.0, f, alpha)
+    c = 15.0 * _sx(t + 1.0, f, alpha)
+    dd = 6.0 * _sx(t - 2.0, f, alpha)
+    e = 6.0 * _sx(t + 2.0, f, alpha)
+    ff = _sx(t - 3.0, f, alpha)
+    g = _sx(t + 3.0, f, alpha)
+    return a - b - c + dd + e - ff - g
 
 
 def _basic_sum(j: float, m_terms: float, s: float, f: float, alpha: int, d: int) -> float:
     """Eq. (10): BasicSum(J, M, S, F)."""
-    total = _sz(0.0, f, alpha, d) ** 2 + (1.0 - j / m_terms) * _sz(j / s, f, alpha, d) ** 2
+    first = _sz(0, f, alpha, d) ** 2
+    second = (1 - float(j) / float(m_terms)) * _sz(float(j) / float(s), f, alpha, d) ** 2
+    third = 0.0
     for k in range(1, int(j)):
-        total += 2.0 * (1.0 - k / m_terms) * _sz(k / s, f, alpha, d) ** 2
-    return total
+        third += 2 * (1.0 - float(k) / float(m_terms)) * _sz(float(k) / float(s), f, alpha, d) ** 2
+    return first + second + third
+
+
+def _inv(sz0: float, count: float, basic: float) -> float:
+    return (1.0 / (sz0**2 * count)) * basic
 
 
 def greenhall_edf_simple(alpha: int, d: int, m: int, s: float, f: float, n_phase: int) -> float:
     """Eq. (13): the exact EDF of the basic sum (no asymptotic shortcut), for any stride S and
     filter factor F."""
     length = m / f + m * d
-    m_terms = 1.0 + math.floor(s * (n_phase - length) / m)
+    m_terms = 1 + math.floor(s * (n_phase - length) / m)
     j = min(m_terms, (d + 1) * s)
-    inv = _basic_sum(j, m_terms, s, f, alpha, d) / (_sz(0.0, f, alpha, d) ** 2 * m_terms)
-    return 1.0 / inv
+    return 1.0 / _inv(_sz(0, f, alpha, d), m_terms, _basic_sum(j, m_terms, s, f, alpha, d))
 
 
 def greenhall_edf(alpha: int, d: int, m: int, n_phase: int, *, overlapping: bool, modified: bool) -> float:
@@ -184,43 +209,44 @@ def greenhall_edf(alpha: int, d: int, m: int, n_phase: int, *, overlapping: bool
     Raises NotImplementedError for white PM (alpha = 2) on an unmodified variance with fewer
     than d + 1 strides (case 4.1, for which the paper gives no formula), like allantools.
     """
-    f = 1.0 if modified else float(m)
-    s = float(m) if overlapping else 1.0
+    f = 1 if modified else int(m)
+    s = int(m) if overlapping else 1
     length = m / f + m * d
-    m_terms = 1.0 + math.floor(s * (n_phase - length) / m)
+    m_terms = 1 + math.floor(s * (n_phase - length) / m)
     j = min(m_terms, (d + 1) * s)
     r = m_terms / s
     if modified:  # case 1
         if j <= _J_MAX:
-            return 1.0 / (_basic_sum(j, m_terms, s, 1.0, alpha, d) / (_sz(0.0, 1.0, alpha, d) ** 2 * m_terms))
+            return 1.0 / _inv(_sz(0, 1, alpha, d), m_terms, _basic_sum(j, m_terms, s, 1, alpha, d))
         if r > d + 1:
             a0, a1 = _table(_TABLE1, alpha, d)
-            return 1.0 / ((a0 - a1 / r) / r)
+            return 1.0 / ((1.0 / r) * (a0 - a1 / r))
         mp = _J_MAX / r
-        return 1.0 / (_basic_sum(_J_MAX, _J_MAX, mp, 1.0, alpha, d) / (_sz(0.0, f, alpha, d) ** 2 * _J_MAX))
+        return 1.0 / _inv(_sz(0, f, alpha, d), _J_MAX, _basic_sum(_J_MAX, _J_MAX, mp, 1, alpha, d))
     if alpha <= 0:  # case 2
         if j <= _J_MAX:
-            fp = float(m) if m * (d + 1) <= _J_MAX else math.inf
-            return 1.0 / (_basic_sum(j, m_terms, s, fp, alpha, d) / (_sz(0.0, fp, alpha, d) ** 2 * m_terms))
+            fp = m if m * (d + 1) <= _J_MAX else math.inf
+            return 1.0 / _inv(_sz(0, fp, alpha, d), m_terms, _basic_sum(j, m_terms, s, fp, alpha, d))
         if r > d + 1:
             a0, a1 = _table(_TABLE2, alpha, d)
-            return 1.0 / ((a0 - a1 / r) / r)
+            return 1.0 / ((1.0 / r) * (a0 - a1 / r))
         mp = _J_MAX / r
-        return 1.0 / (_basic_sum(_J_MAX, _J_MAX, mp, math.inf, alpha, d) / (_sz(0.0, math.inf, alpha, d) ** 2 * _J_MAX))
+        return 1.0 / _inv(_sz(0, math.inf, alpha, d), _J_MAX, _basic_sum(_J_MAX, _J_MAX, mp, math.inf, alpha, d))
     if alpha == 1:  # case 3
         if j <= _J_MAX:
-            return 1.0 / (_basic_sum(j, m_terms, s, float(m), 1, d) / (_sz(0.0, float(m), 1, d) ** 2 * m_terms))
+            return 1.0 / _inv(_sz(0, m, 1, d), m_terms, _basic_sum(j, m_terms, s, m, 1, d))
         b0, b1 = _TABLE3[d - 1]
         if r > d + 1:
             a0, a1 = _table(_TABLE2, alpha, d)
-            return 1.0 / ((a0 - a1 / r) / ((b0 + b1 * math.log(m)) ** 2 * r))
+            return 1.0 / ((1.0 / ((b0 + b1 * float(np.log(m))) ** 2 * r)) * (a0 - a1 / r))
         mp = _J_MAX / r
-        return 1.0 / (_basic_sum(_J_MAX, _J_MAX, mp, mp, 1, d) / ((b0 + b1 * math.log(m)) ** 2 * _J_MAX))
+        return 1.0 / ((1.0 / ((b0 + b1 * float(np.log(m))) ** 2 * _J_MAX)) * _basic_sum(_J_MAX, _J_MAX, mp, mp, 1, d))
     # case 4: alpha = 2, unmodified
     if math.ceil(r) <= d:
         raise NotImplementedError("Greenhall case 4.1 (white PM, fewer than d + 1 strides)")
     a0 = math.comb(4 * d, 2 * d) / math.comb(2 * d, d) ** 2
-    return 1.0 / ((a0 - (d / 2.0) / r) / m_terms)
+    a1 = d / 2.0
+    return 1.0 / ((1.0 / m_terms) * (a0 - a1 / r))
 
 
 def edf_simple(n_phase: int, m: int, alpha: int) -> float:
@@ -318,15 +344,15 @@ def chi2_interval(
     ci_level : float
         Two-sided coverage probability p in (0, 1); 0.683 is Stable32's "1 sigma".
     """
-    from scipy.special import chdtri  # chi2.ppf(q, k) = chdtri(k, 1 - q), without scipy.stats
+    from scipy.special import gammaincinv  # chi2.ppf(q, k) = 2 gammaincinv(k / 2, q), as scipy.stats
 
     if not 0.0 < float(ci_level) < 1.0:
         raise UsageError(f"ci_level={ci_level!r}: expected a probability in (0, 1)")
     dev = np.asarray(dev, dtype=np.float64)
     edf = np.asarray(edf, dtype=np.float64)
     p = float(ci_level)
-    lo = dev * np.sqrt(edf / chdtri(edf, 0.5 - p / 2.0))
-    hi = dev * np.sqrt(edf / chdtri(edf, 0.5 + p / 2.0))
+    lo = dev * np.sqrt(edf / (2 * gammaincinv(edf / 2, 0.5 + p / 2.0)))
+    hi = dev * np.sqrt(edf / (2 * gammaincinv(edf / 2, 0.5 - p / 2.0)))
     return lo, hi
 
 
@@ -392,7 +418,7 @@ def b1_theory(n: int, mu: int) -> float:
     if mu == 1:
         return nf / 2.0
     if mu == 0:
-        return nf * math.log(nf) / (2.0 * (nf - 1.0) * math.log(2.0))
+        return float(n * np.log(n) / (2.0 * (n - 1.0) * np.log(2)))
     if mu == -1:
         return 1.0
     if mu == -2:

@@ -42,8 +42,9 @@ def test_greenhall_edf_equals_allantools_everywhere_it_answers() -> None:
             # admitted); ours reads the paper's row. Checked below against the basic sum.
             continue
         got = E.greenhall_edf(alpha, d, m, n, overlapping=ov, modified=mod)
-        # the same arithmetic in a different order: agreement to rounding
-        assert got == pytest.approx(float(ref), rel=1e-12), (alpha, d, ov, mod, m, n)
+        # the same arithmetic in the same order: bit for bit (results did not move when the
+        # code moved out of allantools)
+        assert got == float(ref), (alpha, d, ov, mod, m, n)
         checked += 1
     assert checked > 500
 
@@ -60,7 +61,7 @@ def test_alpha_minus_4_table_agrees_with_the_exact_basic_sum() -> None:
 def test_b1_theory_and_simple_edf_equal_allantools() -> None:
     for n in (8, 9, 20, 29):
         for mu in (2, 1, 0, -1, -2, -3):
-            assert E.b1_theory(n, mu) == pytest.approx(float(at_ci.b1_theory(n, mu)), rel=1e-13)
+            assert E.b1_theory(n, mu) == float(at_ci.b1_theory(n, mu))
     for alpha in (2, 1, 0, -1, -2):
         for m in (1, 4, 100):
             assert E.edf_simple(10_000, m, alpha) == pytest.approx(float(at_ci.edf_simple(10_000, m, alpha)), rel=1e-13)
@@ -90,5 +91,5 @@ def test_chi2_interval_equals_scipy_stats() -> None:
     edf = np.array([0.7, 1.3, 7.0, 250.0, 3e6])
     for p in (0.5, 0.683, 0.95):
         lo, hi = E.chi2_interval(np.ones_like(edf), edf, p)
-        np.testing.assert_allclose(lo, np.sqrt(edf / chi2.ppf(0.5 + p / 2, edf)), rtol=1e-12)
-        np.testing.assert_allclose(hi, np.sqrt(edf / chi2.ppf(0.5 - p / 2, edf)), rtol=1e-12)
+        np.testing.assert_array_equal(lo, np.sqrt(edf / chi2.ppf(0.5 + p / 2, edf)))  # bit for bit
+        np.testing.assert_array_equal(hi, np.sqrt(edf / chi2.ppf(0.5 - p / 2, edf)))

@@ -63,5 +63,5 @@ def test_every_kernel_call_is_bounded(estimator, monkeypatch) -> None:
     x = A.phase_from_rates([y], 1.0, backend="numpy")
     got = A._sums_numba(x, m, estimator)
     np.testing.assert_allclose(got, A._sums_numpy(x, m, estimator), rtol=1e-9)
-    assert len(work) >= 8
-    assert max(work) <= 2 * (1 << 16) + (1 << 14) * m.size  # per call: bounded, not the record
+    assert len(work) >= 3
+    assert max(work) <= m.size * ((1 << 14) + 65536)  # per call: a piece (+ one mdev block), not the record
