@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import binom
 
 from ..constants import OMEGA_IE_RAD_S
 
@@ -78,6 +77,48 @@ def total_std(mean_i: Array, std_i: Array) -> Array:
     """Law of total variance over runs: sqrt(mean(s_i^2) + var(m_i)) per channel."""
     var_m = mean_i.var(axis=0, ddof=1) if mean_i.shape[0] > 1 else np.zeros(mean_i.shape[1:])
     return np.sqrt(np.mean(std_i**2, axis=0) + var_m)
+
+
+class _Binom:
+    """``scipy.stats.binom.cdf`` / ``.ppf`` for integer k and 0 < p < 1, through the same special
+    functions scipy.stats calls (bit for bit; tests/ins), without importing scipy.stats (~0.7 s
+    of every ``align`` / ``predict`` run). Other arguments go to scipy.stats itself."""
+
+    @staticmethod
+    def cdf(k: float, n: int, p: float) -> float:
+        try:
+            from scipy.special._ufuncs import _binom_cdf
+        except ImportError:  # pragma: no cover - older or newer scipy: the public route
+            from scipy.stats import binom
+
+            return float(binom.cdf(k, n, p))
+        if not 0.0 < p < 1.0:  # pragma: no cover - not used with these
+            from scipy.stats import binom
+
+            return float(binom.cdf(k, n, p))
+        k = math.floor(k)
+        if k < 0:
+            return 0.0
+        if k >= n:
+            return 1.0
+        return float(_binom_cdf(float(k), float(n), float(p)))
+
+    @staticmethod
+    def ppf(q: float, n: int, p: float) -> float:
+        try:
+            from scipy.special._ufuncs import _binom_ppf
+        except ImportError:  # pragma: no cover
+            from scipy.stats import binom
+
+            return float(binom.ppf(q, n, p))
+        if not (0.0 < q < 1.0 and 0.0 < p < 1.0):  # pragma: no cover - not used with these
+            from scipy.stats import binom
+
+            return float(binom.ppf(q, n, p))
+        return float(_binom_ppf(float(q), float(n), float(p)))
+
+
+binom = _Binom()
 
 
 def _rank_ci(n: int, q: float, level: float) -> tuple[int | None, int | None, float]:

@@ -46,7 +46,6 @@ from typing import Any, Literal
 import numpy as np
 import scipy.fft
 from numpy.typing import NDArray
-from scipy.signal import lfilter
 
 from ..constants import G0_M_S2, OMEGA_IE_RAD_S
 from ..errors import UsageError
@@ -251,6 +250,8 @@ def _gauss_markov_averaged(
     drive = np.empty((n_series, n))
     drive[:, 0] = sigma * z[:, 0, 0]  # x_0 from the stationary distribution
     drive[:, 1:] = s1 * z[:, 0, :-1]  # e1_{k-1} drives x_k
+    from scipy.signal import lfilter  # here: importing scipy.signal costs ~0.8 s (it loads scipy.stats)
+
     x = lfilter([1.0], [1.0, -phi], drive, axis=-1)
     # e2_k is correlated with e1_k, which drives x_{k+1}: e1_k = s1 z[0, k]
     e2 = a21 * z[:, 0, :] + s2 * z[:, 1, :]
