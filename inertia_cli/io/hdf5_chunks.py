@@ -12,6 +12,7 @@ sparse or unallocated chunks, 2-D datasets) falls back to h5py slicing, with the
 from __future__ import annotations
 
 import os
+import sys
 import zlib
 from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -44,10 +45,17 @@ def decode_pool() -> ThreadPoolExecutor:
     return _POOL
 
 
-def _unshuffle(raw: bytes, n: int) -> NDArray[np.float64]:
+#: Datasets of at least this many samples are un-shuffled by the compiled loop (importing and
+#: starting numba costs ~0.7 s once; numpy's byte transpose is ~40x slower per chunk).
+COMPILED_MIN_SAMPLES = 1 << 22
+
+
+def _unshuffle(raw: bytes, n: int, compiled: bool) -> NDArray[np.float64]:
+    src = np.frombuffer(raw, dtype=np.uint8)
+    if not compiled:
+        return np.ascontiguousarray(src.reshape(8, n).T).view("<f8").ravel()
     from .hdf5_kernels import unshuffle8
 
-    src = np.frombuffer(raw, dtype=np.uint8)
     out = np.empty(n, dtype="<f8")
     unshuffle8(src, n, out.view(np.uint64))
     return out
@@ -109,7 +117,7 @@ class FastDataset:
         if len(raw) != 8 * self.chunk:
             raise OSError(f"HDF5 chunk {i} decodes to {len(raw)} bytes, expected {8 * self.chunk}")
         if self.shuffle:
-            return _unshuffle(raw, self.chunk)
+            return _unshuffle(raw, self.chunk, self.n >= COMPILED_MIN_SAMPLES or "numba" in sys.modules)
         return np.frombuffer(raw, dtype="<f8").copy()
 
     def submit(self, s: int, e: int, *, cache: bool = False) -> list[tuple[int, Any]]:
