@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import functools
 import inspect
+import math
+import signal
 import sys
+import threading
 import traceback
 import warnings
 from collections.abc import Callable
@@ -65,8 +68,40 @@ def _root(
 
 
 def _echo(text: str) -> None:
-    """Write ``text`` to stdout (no extra newline if it ends with one)."""
-    sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    """Write ``text`` to stdout (no extra newline if it ends with one).
+
+    A closed stdout, or one that cannot take the text (``> /dev/full``, a closed pipe), is an
+    :class:`~inertia_cli.errors.OutputError` (exit 5), not a traceback.
+    """
+    from .errors import OutputError
+    from .io.textfile import utf8_safe
+
+    text = utf8_safe(text)
+    out = sys.stdout
+    if out is None:  # fd 1 was closed when Python started
+        raise OutputError("stdout is closed: cannot print the result (give it a file or a pipe, or use an output option)")
+    try:
+        out.write(text if text.endswith("\n") else text + "\n")
+        out.flush()
+    except ValueError as exc:  # "I/O operation on closed file"
+        raise OutputError("stdout is closed: cannot print the result") from exc
+    except OSError as exc:
+        _discard_stdout()
+        raise OutputError(f"stdout: cannot print the result: {exc.strerror or exc}") from exc
+
+
+def _discard_stdout() -> None:
+    """Point fd 1 at /dev/null, so that the interpreter's final flush of what stdout still
+    buffers cannot fail again after we reported the error (Python would then exit 120)."""
+    import os
+
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, ValueError, OSError):  # not a real file (captured in tests)
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, fd)
+    os.close(null)
 
 
 # =========================================================================================
@@ -91,6 +126,7 @@ DatasetOpt = Annotated[
     typer.Option("--dataset", help="HDF5 dataset for a channel, e.g. gyro_x=/data/gx (repeatable)."),
 ]
 AllowGapsOpt = Annotated[bool, typer.Option("--allow-gaps", help="Keep sampling gaps (marked) instead of refusing.")]
+OutliersOpt = Annotated[str, typer.Option("--outliers", help="Samples the health screen flags as outliers: keep (default, with a warning) or remove (linear interpolation) before the fit.")]
 
 
 def _joined(values: Optional[list[str]]) -> Optional[str]:
@@ -335,6 +371,7 @@ def fit_cmd(
     n_boot: Annotated[int, typer.Option("--n-boot", help="Bootstrap replicates (--ci bootstrap).")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Bootstrap seed (default: fresh, recorded in the JSON).")] = None,
     read: ReadOptions = _NO_READ,
+    outliers: OutliersOpt = "keep",
     force: ForceOpt = False,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
@@ -347,6 +384,9 @@ def fit_cmd(
     from .report.json import dumps_json
     from .report.text import render_fit
 
+    from .health import check_outlier_policy
+
+    check_outlier_policy(outliers)
     if (export is None) != (export_file is None):
         raise UsageError("--export and --export-file go together (e.g. --export kalibr --export-file imu.yaml)")
     outs = (_outputs(force, input).file("-o/--output", output).plot("--plot", plot)
@@ -354,7 +394,7 @@ def fit_cmd(
     with outs:
         run = fit(input, method=method, gauss_markov=gauss_markov, terms=_names(terms, drop_empty=True),
                   channels=_names(channels), diagnostics=plot is not None, ci=ci, n_boot=n_boot, seed=seed,
-                  **read.kwargs(), quiet=quiet)
+                  **read.kwargs(), quiet=quiet, outliers=outliers)
         if output is not None:
             save_noise_model(run.model, output, force=force)
         if plot is not None:
@@ -385,13 +425,15 @@ def _triple(text: Optional[str], what: str) -> Optional[tuple[float, float, floa
         raise UsageError(f"{what}: expected three comma-separated numbers, got {text!r}") from None
     if len(vals) != 3:
         raise UsageError(f"{what}: expected three comma-separated numbers, got {text!r}")
+    if not all(math.isfinite(v) for v in vals):
+        raise UsageError(f"{what}: expected three finite numbers, got {text!r}")
     return vals  # type: ignore[return-value]
 
 
 @app.command("align")
 def align_cmd(
     scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Scenario file (TOML, keys in docs/alignment.md).")] = None,
-    aligner: Annotated[Optional[str], typer.Option("--aligner", help="two-stage | optimization | both.")] = None,
+    aligner: Annotated[Optional[str], typer.Option("--aligner", help="two-stage | optimization | kalman | both (the paper's two) | all (the paper's two and kalman).")] = None,
     optimizer: Annotated[Optional[str], typer.Option("--optimizer", help="sd | fr | pr | hs | dfp | bfgs.")] = None,
     priority: Annotated[Optional[str], typer.Option("--priority", help="speed | accuracy | balance.")] = None,
     noise_model: Annotated[Optional[Path], typer.Option("--noise-model", help="NoiseModel JSON driving the sensor noise.")] = None,
@@ -412,7 +454,7 @@ def align_cmd(
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> int:
-    """Simulate platform-INS initial alignment (two-stage and optimization aligners) on a static pad."""
+    """Simulate platform-INS initial alignment on a static pad: verdicts, times, errors against the tube and the bound."""
     from .api import align
     from .ins.scenario import check_cli_values
     from .io.output import atomic_write_text
@@ -509,6 +551,7 @@ def predict_cmd(
     unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
     draws: Annotated[Optional[int], typer.Option("--draws", min=1, help="Coefficient draws from the fit's CIs (default: one per run; K: K models, each shared by a group of runs).")] = None,
     read: ReadOptions = _NO_READ,
+    outliers: OutliersOpt = "keep",
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     force: ForceOpt = False,
@@ -520,12 +563,16 @@ def predict_cmd(
     from .report.lot_text import budget_text
     from .report.progress import Progress
 
+    from .health import check_outlier_policy
+
     if unseen not in ("bound", "zero"):
         raise UsageError(f"--unseen must be 'bound' or 'zero', got {unseen!r}")
+    check_outlier_policy(outliers)
     with _outputs(force, recording, scenario).folder("-o/--output", output), \
             Progress(None, "predict: Monte Carlo runs", quiet=quiet) as bar:
         doc = api.predict(recording, outdir=output, scenario=scenario, runs=runs, seed=seed, force=force, unseen=unseen,
-                          draws=draws, read_options=read.kwargs(), command=_command_line(), progress=bar)
+                          draws=draws, outliers=outliers, read_options=read.kwargs(), command=_command_line(),
+                          progress=bar)
     _echo(dumps_json(doc) if json_out else budget_text(doc["sensor"]["alignment"], doc["contributions"], doc["sensor"]["notes"])
           + f"wrote {output}/ (model.json, alignment.json, predict.json, report.html); seed {doc['seed']}")
     return 0
@@ -543,6 +590,7 @@ def qualify_cmd(
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address (needs the dask extra).")] = None,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Lot seed (default: fresh, printed).")] = None,
     read: ReadOptions = _NO_READ,
+    outliers: OutliersOpt = "keep",
     quiet: QuietOpt = False,
     force: ForceOpt = False,
 ) -> int:
@@ -554,11 +602,14 @@ def qualify_cmd(
     from .report.lot_text import qualify_text
     from .report.progress import Progress
 
+    from .health import check_outlier_policy
+
+    check_outlier_policy(outliers)
     json_path = None if json_file in (None, "-") else Path(json_file)
-    outs = _outputs(force, spec, *inputs).file("--junit", junit).file("--json", json_path).file("--report", report)
+    outs = _outputs(force, spec, *inputs).file("--junit", junit).file("--json", json_path).report("--report", report)
     with outs, Progress(None, "qualify", quiet=quiet) as bar:
         summary = api.qualify(inputs, spec, seed=seed, workers=workers, scheduler=scheduler, command=_command_line(),
-                              progress=bar, read_options=read.kwargs())
+                              progress=bar, read_options=read.kwargs(), outliers=outliers)
         for path, render in ((junit, junit_xml), (json_path, dumps_json),
                              (report, lambda s: api.render_report([s], command=s["command"]))):
             if path is not None:
@@ -578,7 +629,7 @@ def report_cmd(
     from . import api
     from .io.output import atomic_write_text
 
-    with _outputs(force, *results).file("-o/--output", output):
+    with _outputs(force, *results).report("-o/--output", output):
         docs = api.load_results(results)
         atomic_write_text(output, api.render_report(docs, command=_command_line()), force=force)
     if not quiet:
@@ -604,14 +655,17 @@ def main(argv: Optional[list[str]] = None) -> int:
     debug = "--debug" in args
     old_show = warnings.showwarning
     warnings.showwarning = _show_warning
+    received: list[int] = []
+    old_handlers = _catch_signals(received)
     try:
         rv = app(args=args, prog_name="inertia", standalone_mode=False)
+        if received:  # typer turns KeyboardInterrupt (and so Terminated) into Exit(130)
+            return _interrupted(received[0])
         return int(rv) if isinstance(rv, int) else int(ExitCode.OK)
     except typer.Exit as exc:
-        return int(exc.exit_code)
+        return _interrupted(received[0]) if received else int(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
-        sys.stderr.write("inertia: interrupted\n")
-        return int(ExitCode.INTERRUPTED)
+        return _interrupted(received[0] if received else signal.SIGINT)
     except _click_exc.NoArgsIsHelpError as exc:
         exc.show()
         return int(ExitCode.OK)
@@ -635,6 +689,37 @@ def main(argv: Optional[list[str]] = None) -> int:
         return int(ExitCode.INTERNAL)
     finally:
         warnings.showwarning = old_show
+        for signum, handler in old_handlers.items():
+            signal.signal(signum, handler)
+
+
+def _catch_signals(received: list[int]) -> dict[int, Any]:
+    """SIGINT raises ``KeyboardInterrupt`` and SIGTERM :class:`~inertia_cli.errors.Terminated`,
+    recording which arrived, so that temporary outputs are removed on either (main thread only)."""
+    from .errors import Terminated
+
+    def on_signal(signum: int, frame: object) -> None:
+        received.append(signum)
+        if len(received) > 1:  # already unwinding: let the clean-up finish
+            return
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+    old: dict[int, Any] = {}
+    if threading.current_thread() is not threading.main_thread():
+        return old
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(signum) in (signal.SIG_IGN, None):  # e.g. SIGINT of a background job (nohup, &)
+            continue
+        old[signum] = signal.signal(signum, on_signal)
+    return old
+
+
+def _interrupted(signum: int) -> int:
+    if signum == signal.SIGTERM:
+        sys.stderr.write("inertia: terminated (SIGTERM); no output was left half-written\n")
+        return int(ExitCode.TERMINATED)
+    sys.stderr.write("inertia: interrupted\n")
+    return int(ExitCode.INTERRUPTED)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,7 +19,9 @@ __all__ = [
     "InsufficientDataError",
     "FitError",
     "OutputError",
+    "ResourceError",
     "InertiaWarning",
+    "Terminated",
 ]
 
 
@@ -42,6 +44,8 @@ class ExitCode(IntEnum):
     INTERNAL = 70
     #: Interrupted by the user (SIGINT).
     INTERRUPTED = 130
+    #: Terminated by SIGTERM (``timeout``, a cancelled CI job): 128 + 15, as a shell reports it.
+    TERMINATED = 143
 
 
 class InertiaError(Exception):
@@ -78,10 +82,22 @@ class FitError(InertiaError, RuntimeError):
     exit_code = ExitCode.NOT_COMPUTABLE
 
 
+class ResourceError(InertiaError, MemoryError):
+    """The computation asked for would not fit in this machine's memory (exit code 4); the
+    message states the estimate (:func:`inertia_cli.resources.check_memory`)."""
+
+    exit_code = ExitCode.NOT_COMPUTABLE
+
+
 class OutputError(InertiaError, OSError):
     """An output could not be written (exit code 5)."""
 
     exit_code = ExitCode.OUTPUT
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: raised like Ctrl-C's ``KeyboardInterrupt`` so that every ``finally`` and
+    context manager runs (temporary outputs are removed), then the command exits 143."""
 
 
 class InertiaWarning(UserWarning):

@@ -182,6 +182,13 @@ class ChunkStream:
                 self._result = _recording_checks(self._rec)
         return self._result
 
+    def as_recording_header(self) -> Any:
+        """An object with ``channel_names`` and ``meta`` (what functions that only read a
+        recording's header take, e.g. ``health.declared_units_of``)."""
+        from types import SimpleNamespace
+
+        return SimpleNamespace(channel_names=tuple(self.channels), meta=self.meta, sample_rate_hz=self.sample_rate_hz)
+
     @property
     def gaps(self) -> tuple[Any, ...]:
         return tuple(self.finish().gaps)

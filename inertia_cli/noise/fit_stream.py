@@ -20,7 +20,26 @@ import numpy as np
 from ..errors import UsageError
 from ..model import SI_UNIT, channel_kind
 
-__all__ = ["fit_streamed"]
+__all__ = ["fit_streamed", "ScreenAccumulator"]
+
+
+class ScreenAccumulator:
+    """Feeds a :class:`~inertia_cli.health.HealthScreen` (``update(time_s, channels)``) from a
+    pass's chunks; ``result`` is its :class:`~inertia_cli.health.RecordingHealth` after
+    :meth:`finish`."""
+
+    def __init__(self, screen: Any) -> None:
+        self.screen = screen
+        self.result: Any = None
+
+    def update(self, chunk: Any) -> None:
+        k = chunk.new
+        self.screen.update(chunk.time_s[k:], {n: chunk.channels[n][k:] for n in self.screen.names})
+
+    def finish(self, stream: Any = None) -> Any:
+        if self.result is None:
+            self.result = self.screen.finish()
+        return self.result
 
 
 def fit_psd_segment(n_samples: int) -> int:
@@ -44,11 +63,14 @@ def fit_streamed(
     n_boot: int = 100,
     rng: np.random.Generator | None = None,
     memory_bytes: int | None = None,
+    extra: Sequence[Any] = (),
 ) -> Any:
     """:func:`~inertia_cli.noise.fit.fit_recording` of a stream of known length (HDF5 or in memory).
 
     Parameters are those of ``fit_recording``; ``memory_bytes`` is the Allan accumulators'
-    budget (default :data:`~inertia_cli.noise.allan.STREAM_MEMORY_BYTES`). Returns a ``FitRun``.
+    budget (default :data:`~inertia_cli.noise.allan.STREAM_MEMORY_BYTES`); ``extra`` are more
+    accumulators fed by the same pass (e.g. :class:`ScreenAccumulator`), finished before the
+    fit. Returns a ``FitRun``.
     """
     from ..io.stream import run_pass
     from .allan import STREAM_MEMORY_BYTES, AllanAccumulator, _model_alphas, assemble_result
@@ -74,7 +96,10 @@ def fit_streamed(
         welch = WelchAccumulator(names, stream.sample_rate_hz, int(stream.n_samples),
                                  segment_samples=fit_psd_segment(int(stream.n_samples)))
         accs.append(welch)
+    accs.extend(extra)
     checks = run_pass(stream, accs)
+    for acc in extra:
+        acc.finish(stream)
     allan = main.finish(stream)
     model = fit_noise_model(allan, method=method, gauss_markov=gauss_markov, terms=terms, rng=rng,
                             source=source, ci=ci, n_boot=n_boot)

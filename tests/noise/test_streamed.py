@@ -151,8 +151,10 @@ def _numbers_equal(a, b, path="") -> None:
 def test_fit_streamed_equals_in_memory(h5, method) -> None:
     """The model JSON (coefficients, intervals, statuses, notes, means; the same key order) and
     the diagnostics (ADEV with model CIs, PSD) of the streamed fit equal the in-memory fit's."""
+    from inertia_cli.noise.fit import fit_recording
+
     path, rec = h5
-    ref = api.fit(rec, method=method, diagnostics=True)
+    ref = fit_recording(rec, method=method, diagnostics=True, source=rec.meta.source)
     with ChunkStream(path, chunk_rows=5003) as st:
         got = fit_streamed(st, method=method, diagnostics=True, source=rec.meta.source, memory_bytes=6 * 8 * 8000)
     assert dumps_json(got).count("\n") == dumps_json(ref).count("\n")
@@ -162,6 +164,15 @@ def test_fit_streamed_equals_in_memory(h5, method) -> None:
         _close(got.allan.channels[nm].dev_lo, r.dev_lo)
         np.testing.assert_array_equal(got.allan.channels[nm].alpha, r.alpha)
         _close(got.psd[nm][1], ref.psd[nm][1])
+
+
+def test_api_fit_streamed_with_health_screen_equals_in_memory(h5) -> None:
+    """api.fit on the HDF5 path (streamed, the health screen in the same pass) gives the JSON of
+    api.fit on the recording (screened in memory), outlier records included."""
+    path, rec = h5
+    got, ref = api.fit(path), api.fit(rec)
+    _numbers_equal(json.loads(dumps_json(got)), json.loads(dumps_json(ref)))
+    assert all(ch.fit["outliers"]["policy"] == "keep" for ch in got.model.channels.values())
 
 
 def test_api_streams_hdf5_and_checks_run(h5, tmp_path) -> None:
