@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import norm
+from scipy.special import ndtri  # = scipy.stats.norm.ppf, without importing scipy.stats (~0.8 s)
 
 from ..units import DPH_TO_RAD_S, RAD_TO_DEG
 from .error_model import ErrorSource, LinearErrorModel
@@ -38,12 +38,12 @@ _JSON_ORDER = ("roll", "pitch", "heading")
 #: Points of the bound curve in the JSON (geometric in time, plus t = 0 and t_max).
 BOUND_CURVE_POINTS = 120
 #: z of the "median" time: P(|e| <= tol) = 1/2 when 0.6745 sigma = tol (Gaussian error).
-_Z_MEDIAN = float(norm.ppf(0.75))
+_Z_MEDIAN = float(ndtri(0.75))
 
 
 def confidence_k(confidence: float) -> float:
     """Two-sided Gaussian multiplier: P(|e| <= k sigma) = confidence (1.96 for 0.95)."""
-    return float(norm.ppf(0.5 * (1.0 + confidence)))
+    return float(ndtri(0.5 * (1.0 + confidence)))
 
 
 @dataclass(frozen=True)
