@@ -10,8 +10,8 @@ then times, each as a separate process, and reports wall time and peak resident 
 (``ru_maxrss`` of the process and its children):
 
 * ``inertia allan FILE --json`` and ``inertia fit FILE --json`` (the streamed path), and
-* the in-memory path of the same numbers: ``read_recording`` + ``compute_allan`` /
-  ``fit_recording`` in one process.
+* the in-memory path of the same numbers: ``read_recording``, then ``api.allan`` / ``api.fit``
+  on the recording (what the commands did before), in one process.
 
 Targets: streamed peak < 450 MB each, streamed time <= 1.5 x the in-memory time. The load
 average is printed with every row (the machine is shared); the file is deleted afterwards
@@ -43,16 +43,18 @@ _WRAP = (
     "print(p.returncode, w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n"
 )
 
+# the same API calls as the commands, on the recording read whole into memory (what
+# `inertia allan` / `inertia fit` did before issue 13: read_recording, then the computation;
+# fit includes the health screen, as `inertia fit` does)
 _IN_MEMORY = (
     "import sys\n"
+    "from inertia_cli import api\n"
     "from inertia_cli.io import read_recording\n"
     "rec = read_recording(sys.argv[2])\n"
     "if sys.argv[1] == 'allan':\n"
-    "    from inertia_cli.noise.allan import compute_allan\n"
-    "    compute_allan(rec)\n"
+    "    api.allan(rec)\n"
     "else:\n"
-    "    from inertia_cli.noise.fit import fit_recording\n"
-    "    fit_recording(rec)\n"
+    "    api.fit(rec)\n"
 )
 
 

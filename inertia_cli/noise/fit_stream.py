@@ -86,7 +86,10 @@ def fit_streamed(
     main_taus = "octave" if method == "weighted" else "log:10"
     need_octave = diagnostics and method != "weighted"
     share = budget // 2 if need_octave else budget
-    main = AllanAccumulator(stream, taus=main_taus, estimator="oadev", channels=names, memory_bytes=share)
+    # the weighted fit reads the deviations only: no noise identification for its intervals
+    no_id = {c: 0 for c in names} if method == "weighted" else None
+    main = AllanAccumulator(stream, taus=main_taus, estimator="oadev", channels=names, memory_bytes=share,
+                            noise_model=no_id)
     accs: list[Any] = [main]
     octave = AllanAccumulator(stream, taus="octave", estimator="oadev", channels=names, memory_bytes=share) if need_octave else None
     if octave is not None:
