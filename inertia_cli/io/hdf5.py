@@ -321,7 +321,8 @@ class Hdf5RecordingWriter:
     def _submit_chunk(self) -> None:
         idx = self._n_chunks
         for name in self._names:
-            data = self._buf[name].copy()
+            data = self._buf[name]  # handed to the pool whole; a fresh buffer takes its place
+            self._buf[name] = np.empty(CHUNK_SAMPLES, dtype="<f8")
             fut = self._pool.submit(_compress_chunk, data, name == "time_s")
             self._pending.append((name, idx, fut))
         self._n_chunks += 1
@@ -333,8 +334,8 @@ class Hdf5RecordingWriter:
         name, idx, fut = self._pending.popleft()
         ds = self._ds[name]
         end = (idx + 1) * CHUNK_SAMPLES
-        if ds.shape[0] < end:
-            ds.resize((end,))
+        if ds.shape[0] < end:  # grow by half (close() cuts the extent to the samples written)
+            ds.resize((max(end, ds.shape[0] + ds.shape[0] // 2 // CHUNK_SAMPLES * CHUNK_SAMPLES),))
         ds.id.write_direct_chunk((idx * CHUNK_SAMPLES,), fut.result())
 
     def set_attr(self, key: str, value: Any) -> None:
