@@ -42,12 +42,15 @@ class ScreenAccumulator:
         return self.result
 
 
+#: Longest diagnostic PSD segment of a streamed fit (8 MB per channel): the in-memory rule's
+#: segment for records up to 6.7e7 samples, capped beyond (bounded memory).
+FIT_PSD_MAX_SEGMENT = 1 << 20
+
+
 def fit_psd_segment(n_samples: int) -> int:
     """The diagnostic PSD's segment of :func:`~inertia_cli.noise.fit.fit_recording` (~64
-    half-overlapping segments), capped like every default segment (bounded memory)."""
-    from .psd import MAX_DEFAULT_SEGMENT
-
-    return min(MAX_DEFAULT_SEGMENT, int(2 ** max(4, math.floor(math.log2(max(n_samples // 64, 16))))))
+    half-overlapping segments), at most :data:`FIT_PSD_MAX_SEGMENT`."""
+    return min(FIT_PSD_MAX_SEGMENT, int(2 ** max(4, math.floor(math.log2(max(n_samples // 64, 16))))))
 
 
 def fit_streamed(

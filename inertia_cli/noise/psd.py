@@ -89,9 +89,10 @@ class PsdResult:
         }
 
 
-#: Longest default Welch segment (samples): keeps the PSD's memory (and its output, seg / 2 + 1
-#: bins per channel) bounded on long records; 2^20 at 400 Hz resolves 0.4 mHz.
-MAX_DEFAULT_SEGMENT = 1 << 20
+#: Longest default Welch segment (samples): keeps the PSD's memory and its output (seg / 2 + 1
+#: bins per channel, ~25 MB of CSV for six channels) bounded on long records; 2^18 at 400 Hz
+#: resolves 1.5 mHz (periods to 650 s; longer ones are the Allan deviation's).
+MAX_DEFAULT_SEGMENT = 1 << 18
 
 
 def _default_segment(n: int) -> int:
@@ -223,9 +224,10 @@ class WelchAccumulator:
             self.fill += take
             pos += take
             if self.fill == self.seg:
-                seg = self.buf - self.buf.mean(axis=1, keepdims=True)
-                spec = np.fft.rfft(seg * self.win, axis=1)
-                self.total += spec.real**2 + spec.imag**2
+                for i in range(len(self.names)):  # one channel at a time: small temporaries
+                    row = self.buf[i]
+                    spec = np.fft.rfft((row - row.mean()) * self.win)
+                    self.total[i] += spec.real**2 + spec.imag**2
                 self.count += 1
                 keep = self.seg - self.step
                 self.buf[:, :keep] = self.buf[:, self.step :]
