@@ -343,8 +343,9 @@ def fit(
     allow_gaps: bool = False,
     quiet: bool = True,
     outliers: str = "keep",
+    samples: int | None = None,
 ) -> Any:
-    """IEEE Std 952 noise-model fit of a recording (``inertia fit``).
+    """IEEE Std 952 noise-model fit of a recording or an Allan table (``inertia fit``).
 
     The recording health screen runs first (:func:`inertia_cli.health.screen_for_fit`, a
     warning when its verdict is not ok); ``outliers="remove"`` replaces the flagged samples by
@@ -355,18 +356,33 @@ def fit(
     synthesized records (random stream from ``seed``; a fresh seed is drawn and recorded in
     each channel's ``fit["seed"]`` when it is None).
 
-    ``recording`` is a :class:`~inertia_cli.model.Recording` or a path read with
-    :func:`inertia_cli.io.read_recording` and the reading options. Returns a
-    :class:`~inertia_cli.noise.fit.FitRun` (``.model`` the NoiseModel; with ``diagnostics``
-    also the ADEV with CIs and the PSD the plot shows). See
+    ``recording`` is a :class:`~inertia_cli.model.Recording`, an
+    :class:`~inertia_cli.io.allan_table.AllanTable`, or a path: an Allan table (a ``.json``
+    Allan result, or a CSV with a ``tau_s`` column; read with
+    :func:`inertia_cli.io.allan_table.read_allan_table`, ``samples`` the record length where the
+    table has none) or a recording read with :func:`inertia_cli.io.read_recording` and the
+    reading options. Returns a :class:`~inertia_cli.noise.fit.FitRun` (``.model`` the
+    NoiseModel; with ``diagnostics`` also the ADEV with CIs and the PSD the plot shows). See
     :func:`inertia_cli.noise.fit.fit_noise_model` for the method.
     """
+    from .errors import UsageError
     from .health import check_outlier_policy, screen_for_fit
+    from .io.allan_table import AllanTable, is_allan_table, read_allan_table
     from .model import Recording as _Recording
     from .noise.fit import check_fit_options, fit_recording
 
     check_fit_options(method=method, gauss_markov=gauss_markov, terms=terms, ci=ci, n_boot=n_boot)  # before reading
     check_outlier_policy(outliers)
+    data: Any = recording
+    if not isinstance(recording, (_Recording, AllanTable)) and is_allan_table(recording):
+        data = read_allan_table(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
+                                samples=samples, rate_hz=rate_hz)
+    outlier_records: dict[str, Any] | None = None  # the health screen runs on recordings only
+    if isinstance(data, AllanTable):
+        if diagnostics:
+            raise UsageError("--plot needs the recording (a fit from an Allan table has no PSD); drop --plot")
+    elif samples is not None:
+        raise UsageError("--samples gives the record length of an Allan table; a recording has its own")
     rng = None
     if ci == "bootstrap":
         import numpy as np
@@ -377,7 +393,9 @@ def fit(
                 ci=ci, n_boot=n_boot, rng=rng)
     reading = dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz, datasets=datasets,
                    allow_gaps=allow_gaps, quiet=quiet)
-    if _streams(recording) and outliers == "keep":
+    if isinstance(data, AllanTable):
+        run = fit_recording(data, source=data.path, **opts)  # type: ignore[arg-type]
+    elif _streams(recording) and outliers == "keep":
         # HDF5: one bounded-memory pass computes the Allan deviation, the means, the PSD and the
         # health screen (noise/fit_stream.py); removing outliers needs the samples in memory
         from .health import HealthScreen
@@ -393,17 +411,18 @@ def fit(
         outlier_records = report_for_fit(screen.result, "keep", where=str(recording))
     else:
         if isinstance(recording, _Recording):
-            rec, source = recording, recording.meta.source if recording.meta is not None else None
+            source = recording.meta.source if recording.meta is not None else None
         else:
             from .io import read_recording
 
-            rec = read_recording(recording, **reading)  # type: ignore[arg-type]
+            data = read_recording(recording, **reading)  # type: ignore[arg-type]
             source = str(recording)
-        rec, _, outlier_records = screen_for_fit(rec, outliers, source=source)
-        run = fit_recording(rec, source=source, **opts)  # type: ignore[arg-type]
+        data, _, outlier_records = screen_for_fit(data, outliers, source=source)
+        run = fit_recording(data, source=source, **opts)  # type: ignore[arg-type]
     for name, ch in run.model.channels.items():
         if ch.fit is not None:
-            ch.fit["outliers"] = outlier_records.get(name)
+            if outlier_records is not None:
+                ch.fit["outliers"] = outlier_records.get(name)
             if rng is not None:
                 ch.fit["seed"] = seed
     return run

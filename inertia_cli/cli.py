@@ -358,9 +358,9 @@ def synth_cmd(
 @app.command("fit")
 @_reading()
 def fit_cmd(
-    input: Annotated[Path, typer.Argument(help="Static recording: .csv, .txt, .csv.gz, .h5 or .hdf5.")],
+    input: Annotated[Path, typer.Argument(help="Static recording (.csv, .txt, .csv.gz, .h5, .hdf5) or an Allan table (inertia allan -o/--json output, or a CSV with tau_s and adev/avar columns).")],
     output: Annotated[Optional[Path], typer.Option("--output", "-o", help="Write the model JSON (inertia.noise-model/1).")] = None,
-    method: Annotated[str, typer.Option("--method", help="weighted (joint EDF-weighted fit) or ieee-points (classic read-offs).")] = "weighted",
+    method: Annotated[str, typer.Option("--method", help="weighted (log-AVAR GLS Allan fit, cross-checked with the PSD fit), psd (PSD slopes) or ieee-points (classic read-offs).")] = "weighted",
     gauss_markov: Annotated[int, typer.Option("--gauss-markov", help="Add 0, 1 or 2 first-order Gauss-Markov terms.")] = 0,
     terms: Annotated[str, typer.Option("--terms", help="IEEE terms to fit, e.g. N,B,K (the others are absent).")] = "Q,N,B,K,R",
     channels: Annotated[Optional[str], typer.Option("--channels", help="Channels to fit, e.g. gyro_x,gyro_y.")] = None,
@@ -370,13 +370,14 @@ def fit_cmd(
     ci: Annotated[str, typer.Option("--ci", help="68 % intervals from the fit covariance, or a parametric bootstrap.")] = "covariance",
     n_boot: Annotated[int, typer.Option("--n-boot", help="Bootstrap replicates (--ci bootstrap).")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Bootstrap seed (default: fresh, recorded in the JSON).")] = None,
+    samples: Annotated[Optional[int], typer.Option("--samples", help="Allan table: rate samples of the record it came from (where the table has no n column).")] = None,
     read: ReadOptions = _NO_READ,
     outliers: OutliersOpt = "keep",
     force: ForceOpt = False,
     json_: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> int:
-    """Fit the IEEE 952 noise model (Q N B K R, with 68 % CIs and statuses) of a static recording."""
+    """Fit the IEEE 952 noise model (Q N B K R, with 68 % CIs, statuses and adequacy) of a static recording or an Allan table."""
     from .api import export as export_model, fit
     from .errors import UsageError
     from .noise.export import check_export_format
@@ -394,7 +395,7 @@ def fit_cmd(
     with outs:
         run = fit(input, method=method, gauss_markov=gauss_markov, terms=_names(terms, drop_empty=True),
                   channels=_names(channels), diagnostics=plot is not None, ci=ci, n_boot=n_boot, seed=seed,
-                  **read.kwargs(), quiet=quiet, outliers=outliers)
+                  **read.kwargs(), quiet=quiet, outliers=outliers, samples=samples)
         if output is not None:
             save_noise_model(run.model, output, force=force)
         if plot is not None:

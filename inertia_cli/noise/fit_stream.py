@@ -20,7 +20,43 @@ import numpy as np
 from ..errors import UsageError
 from ..model import SI_UNIT, channel_kind
 
-__all__ = ["fit_streamed", "ScreenAccumulator"]
+__all__ = ["fit_streamed", "ScreenAccumulator", "SpectraAccumulator"]
+
+
+class SpectraAccumulator:
+    """Feeds a :class:`~inertia_cli.noise.spectral_pass.SpectralAccumulator` (the PSD fit's
+    multiscale PSD, lines, means and slopes) from a pass's chunks; :meth:`finish` returns
+    ``{channel: ChannelSpectrum}``."""
+
+    def __init__(self, names: Sequence[str], sample_rate_hz: float, n_samples: int, *, line_alpha: Any) -> None:
+        from .spectral_pass import SpectralAccumulator
+
+        from .spectral_pass import CHUNK_SAMPLES
+
+        self.names = list(names)
+        self.acc = SpectralAccumulator(sample_rate_hz, n_samples, line_alpha=line_alpha)
+        # rows handed over in blocks of spectra_of_recording's chunk: the same calls, the same numbers
+        self.block = int(CHUNK_SAMPLES)
+        self.buf = np.empty((len(self.names), self.block))
+        self.fill = 0
+
+    def update(self, chunk: Any) -> None:
+        y = chunk.rates(self.names)
+        pos = 0
+        while pos < y.shape[1]:
+            take = min(self.block - self.fill, y.shape[1] - pos)
+            self.buf[:, self.fill : self.fill + take] = y[:, pos : pos + take]
+            self.fill += take
+            pos += take
+            if self.fill == self.block:
+                self.acc.update_rows(self.buf)
+                self.fill = 0
+
+    def finish(self, stream: Any = None) -> dict[str, Any]:
+        if self.fill:
+            self.acc.update_rows(self.buf[:, : self.fill])
+            self.fill = 0
+        return dict(zip(self.names, self.acc.finish()))
 
 
 class ScreenAccumulator:
@@ -102,13 +138,19 @@ def fit_streamed(
         welch = WelchAccumulator(names, stream.sample_rate_hz, int(stream.n_samples),
                                  segment_samples=fit_psd_segment(int(stream.n_samples)))
         accs.append(welch)
+    # the spectral pass of the PSD fit, the line search and the cross-check (as fit_noise_model
+    # runs it on an in-memory recording: same accumulator, same chunks of rows)
+    from .lines import LINE_ALPHA
+
+    spectral = SpectraAccumulator(names, stream.sample_rate_hz, int(stream.n_samples), line_alpha=LINE_ALPHA)
+    accs.append(spectral)
     accs.extend(extra)
     checks = run_pass(stream, accs)
     for acc in extra:
         acc.finish(stream)
     allan = main.finish(stream)
     model = fit_noise_model(allan, method=method, gauss_markov=gauss_markov, terms=terms, rng=rng,
-                            source=source, ci=ci, n_boot=n_boot)
+                            source=source, ci=ci, n_boot=n_boot, spectra=spectral.finish(stream))
     for name, ch in model.channels.items():
         ch.fit["mean"] = float(checks.channels[name].mean)  # type: ignore[index]
     if not diagnostics:

@@ -371,6 +371,18 @@ class ChannelNoise:
         Fit information written by ``inertia fit`` (``reduced_chi2``, ``taus_used``, ...):
         free-form, JSON-serializable; stored as plain JSON types (numpy arrays become lists,
         NaN becomes None), so that a model equals itself after a file round trip.
+    adequacy : dict or None
+        How well the fitted model explains the measured Allan curve (written by ``inertia
+        fit``, ``docs/fit.md``): ``verdict`` (``adequate`` / ``poor``), ``reason``, ratios,
+        ... Free-form JSON like ``fit``; None for models not fitted to data.
+    lines : tuple of SpectralLine or None
+        Narrow-band lines found in the channel's PSD (``inertia fit``; ``docs/psd-fit.md``),
+        strongest first; None when the spectrum was not searched. Informational: the model's
+        AVAR, PSD and synthesis do not include them.
+    cross_check : dict or None
+        The Allan-fit and PSD-fit estimates side by side, per term
+        (``{"Q": {"avar", "psd", "ratio", "agree", ...}, ...}``, ``docs/psd-fit.md``);
+        free-form JSON like ``fit``; None when no cross-check was made.
     """
 
     kind: SensorKind
@@ -378,6 +390,9 @@ class ChannelNoise:
     gauss_markov: tuple[GaussMarkov, ...] = ()
     bias: float = 0.0
     fit: dict[str, Any] | None = None
+    adequacy: dict[str, Any] | None = None
+    lines: tuple[Any, ...] | None = None
+    cross_check: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in _SI_UNITS:
@@ -408,6 +423,26 @@ class ChannelNoise:
 
             # plain JSON types (numpy arrays -> lists, NaN -> None): what a file round trip gives
             object.__setattr__(self, "fit", to_jsonable(dict(self.fit)))
+        if self.adequacy is not None:
+            if not isinstance(self.adequacy, Mapping):
+                raise InputDataError(f"adequacy: expected an object or null, got {type(self.adequacy).__name__}")
+            from ..report.json import to_jsonable
+
+            object.__setattr__(self, "adequacy", to_jsonable(dict(self.adequacy)))
+        if self.lines is not None:
+            from .lines import SpectralLine
+
+            lines = tuple(self.lines)
+            for ln in lines:
+                if not isinstance(ln, SpectralLine):
+                    raise InputDataError(f"lines: expected SpectralLine items, got {type(ln).__name__}")
+            object.__setattr__(self, "lines", lines)
+        if self.cross_check is not None:
+            if not isinstance(self.cross_check, Mapping):
+                raise InputDataError(f"cross_check: expected an object or null, got {type(self.cross_check).__name__}")
+            from ..report.json import to_jsonable
+
+            object.__setattr__(self, "cross_check", to_jsonable(dict(self.cross_check)))
 
     # --- values ------------------------------------------------------------------------
     def value(self, name: str) -> float:
@@ -507,11 +542,20 @@ class ChannelNoise:
             "bias": self.bias,
             "units": self.units(),
             "fit": self.fit,
+            **({"adequacy": self.adequacy} if self.adequacy is not None else {}),
+            **({"lines": [ln.to_dict() for ln in self.lines]} if self.lines is not None else {}),
+            **({"cross_check": self.cross_check} if self.cross_check is not None else {}),
         }
+
+    @property
+    def verdict(self) -> str | None:
+        """``adequate`` / ``poor`` from the fit's adequacy check, None when there is none."""
+        return None if self.adequacy is None else self.adequacy.get("verdict")
 
     @classmethod
     def from_dict(cls, d: Any, *, where: str = "channel") -> ChannelNoise:
-        _check_keys(d, where, ("kind", "terms", "gauss_markov", "bias", "units", "fit"), ("kind", "terms"))
+        _check_keys(d, where, ("kind", "terms", "gauss_markov", "bias", "units", "fit", "adequacy", "lines", "cross_check"),
+                    ("kind", "terms"))
         kind = d["kind"]
         if kind not in _SI_UNITS:
             raise InputDataError(f"{where}.kind: {kind!r} is not 'gyro' or 'accel'")
@@ -543,7 +587,23 @@ class ChannelNoise:
         fit = d.get("fit")
         if fit is not None and not isinstance(fit, Mapping):
             raise InputDataError(f"{where}.fit: expected an object or null, got {type(fit).__name__}")
-        return cls(kind, terms, gm, float(bias), dict(fit) if fit is not None else None)
+        adequacy = d.get("adequacy")
+        if adequacy is not None and not isinstance(adequacy, Mapping):
+            raise InputDataError(f"{where}.adequacy: expected an object or null, got {type(adequacy).__name__}")
+        lines_d = d.get("lines")
+        lines = None
+        if lines_d is not None:
+            from .lines import SpectralLine
+
+            if not isinstance(lines_d, list):
+                raise InputDataError(f"{where}.lines: expected a list, got {type(lines_d).__name__}")
+            lines = tuple(SpectralLine.from_dict(x, where=f"{where}.lines[{i}]") for i, x in enumerate(lines_d))
+        cross = d.get("cross_check")
+        if cross is not None and not isinstance(cross, Mapping):
+            raise InputDataError(f"{where}.cross_check: expected an object or null, got {type(cross).__name__}")
+        return cls(kind, terms, gm, float(bias), dict(fit) if fit is not None else None,
+                   dict(adequacy) if adequacy is not None else None, lines,
+                   dict(cross) if cross is not None else None)
 
 
 # =========================================================================================

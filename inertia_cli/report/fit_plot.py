@@ -1,10 +1,14 @@
 """Plot of a noise-model fit (``inertia fit --plot fit.png``): render only, no fitting.
 
 Per channel, left: measured overlapping Allan deviation with its 68 % CI bars (EDF from the
-fitted model's dominant noise), the fitted total (detected terms only) and each term's curve
-(upper-bound terms dotted, at their bound). Right: the measured two-sided PSD (Welch, :func:`inertia_cli.noise.psd.welch_psd`, computed by
+fitted model's dominant noise), the fitted total (detected terms only), each term's curve
+(upper-bound terms dotted, at their bound), the fit with its nuisance terms (sensor filter,
+spectral lines) where it has them, taus left out (dotted vertical lines) and the adequacy
+verdict in the title. Right: the measured two-sided PSD (Welch, :func:`inertia_cli.noise.psd.welch_psd`, computed by
 ``fit_recording``) against the PSD the fitted
-model (detected terms) implies (docs/conventions.md). Values in SI, as in the JSON.
+model (detected terms) implies (docs/conventions.md), the spectral lines found (shaded band,
+marker with frequency and peak amplitude; ``docs/psd-fit.md``) and, for ``--method psd``, the
+log-binned PSD that was fitted with the fit. Values in SI, as in the JSON.
 Written with matplotlib's Agg backend through :func:`inertia_cli.io.output.atomic_output`.
 """
 
@@ -69,11 +73,20 @@ def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> 
                       label=f"{term}{' (95 % bound)' if t.status == 'upper-bound' else ''}")
         for k, _ in enumerate(ch.gauss_markov, start=1):
             ax.loglog(grid, np.sqrt(comps[f"GM{k}"]), "--", color="tab:brown", lw=1, label=f"GM{k}")
+        fit = full.fit or {}
+        if fit.get("avar_model") and (fit.get("short_tau_filter") or fit.get("lines")):
+            ax.loglog(fit["taus_used"], np.sqrt(np.asarray(fit["avar_model"], dtype=float)), "x--", color="tab:gray",
+                      lw=1, ms=4, label="fit with filter/line terms")
+        for ex in fit.get("taus_excluded", []):
+            ax.axvline(ex["tau_s"], color="0.7", lw=0.8, ls=":")
         ax.set_ylim(dev.min() / 5, dev.max() * 5)
         ax.set_xlabel("tau [s]")
         ax.set_ylabel(f"Allan deviation [{al.unit}]")
         chi2 = (ch.fit or {}).get("reduced_chi2")
-        ax.set_title(f"{name}" + (f"  (reduced chi^2 {chi2:.2f})" if isinstance(chi2, float) else ""))
+        verdict = (full.adequacy or {}).get("verdict")
+        ax.set_title(f"{name}" + (f": model {verdict.upper()}" if verdict else "")
+                     + (f"  (reduced chi^2 {chi2:.3g})" if isinstance(chi2, float) else ""),
+                     color="tab:red" if verdict == "poor" else "black")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best")
 
@@ -82,6 +95,25 @@ def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> 
         ax.loglog(f, s, color="0.4", lw=0.8, label="measured (Welch, two-sided)")
         ax.loglog(f, ch.psd_two_sided(f, sample_rate_hz=model.sample_rate_hz), color="k", lw=1.6,
                   label="model-implied")
+        info = full.fit or {}
+        bins = info.get("psd_bins") if info.get("method") == "psd" else None
+        if bins:
+            ax.loglog(bins["f_hz"], bins["psd"], "o", ms=2.5, color="tab:blue", label="log-binned PSD (fitted)")
+            ax.loglog(bins["f_hz"], bins["model"], "-", color="tab:blue", lw=1, label="PSD fit")
+        labelled: list[float] = []
+        for k, ln in enumerate(full.lines or ()):
+            # spectral lines: a marker at the peak, labelled with frequency and peak amplitude
+            sel = (f >= ln.f_lo_hz) & (f <= ln.f_hi_hz)
+            top = float(np.max(s[sel])) if np.any(sel) else float(np.interp(ln.frequency_hz, f, s))
+            ax.axvspan(ln.f_lo_hz, ln.f_hi_hz, color="tab:red", alpha=0.15, lw=0)
+            ax.plot([ln.frequency_hz], [top * 1.6], "v", color="tab:red", ms=5,
+                    label="spectral line / hump" if k == 0 else None)
+            # label the strongest lines (they come strongest first), not two within 20 % in f
+            if len(labelled) < 4 and all(abs(np.log(ln.frequency_hz / g)) > 0.18 for g in labelled):
+                labelled.append(ln.frequency_hz)
+                ax.annotate(f"{ln.frequency_hz:.3g} Hz {ln.kind}\n{ln.amplitude:.2g} {al.unit}",
+                            (ln.frequency_hz, top * 1.6), textcoords="offset points", xytext=(3, 4), fontsize=6,
+                            color="tab:red")
         ax.set_xlabel("f [Hz]")
         ax.set_ylabel(f"PSD [({al.unit})^2/Hz]")
         ax.grid(True, which="both", alpha=0.3)

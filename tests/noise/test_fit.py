@@ -86,7 +86,8 @@ def test_exact_curve_gives_exact_coefficients() -> None:
     m = octave_m(n)
     tau = m / fs
     truth = dict(N=2e-3, B=5e-4, K=3e-5)
-    fit = fit_avar(tau, closed_form(tau, **truth), m, n, edf_func=edf_allantools)
+    # an exact curve is not a noisy estimate: fitted without the log-bias correction
+    fit = fit_avar(tau, closed_form(tau, **truth), m, n, edf_func=edf_allantools, bias_correct=False)
     for k, v in truth.items():
         assert fit.status[k] == "fitted"
         assert fit.value[k] == pytest.approx(v, rel=1e-6)
@@ -173,7 +174,7 @@ def test_short_record_gives_upper_bound_for_k(rng: np.random.Generator) -> None:
         assert "record too short to reach the rate-random-walk region" in fit.message["K"]
         # the bound is a bound: above the truth it cannot see, and finite
         assert math.isfinite(fit.value["K"]) and fit.value["K"] > 0
-        assert fit.ci68["K"][0] == 0.0 and fit.ci68["K"][1] < fit.value["K"]
+        assert fit.ci68["K"][0] == 0.0 and fit.ci68["K"][1] <= fit.value["K"]
 
 
 def test_accel_wording() -> None:
@@ -195,7 +196,7 @@ def test_gauss_markov_fit_on_closed_form() -> None:
     tau = m / fs
     sigma, tc, N = 2e-4, 30.0, 1e-3
     av = N**2 / tau + gauss_markov_avar(tau, sigma, tc)
-    fit = fit_avar(tau, av, m, n, terms=("N",), gauss_markov=1, edf_func=edf_allantools)
+    fit = fit_avar(tau, av, m, n, terms=("N",), gauss_markov=1, edf_func=edf_allantools, bias_correct=False)
     (gm,) = fit.gauss_markov
     assert gm["sigma"] == pytest.approx(sigma, rel=1e-3)
     assert gm["tau_c_s"] == pytest.approx(tc, rel=1e-3)
@@ -221,7 +222,7 @@ def test_ieee_points_exact_on_single_terms_and_biased_on_overlap() -> None:
     assert 1.1 < pts["B"][0] / truth["B"] < 1.5
     fs, n = 100.0, 2_160_000
     m = octave_m(n)
-    fit = fit_avar(m / fs, closed_form(m / fs, **truth), m, n, edf_func=edf_allantools)
+    fit = fit_avar(m / fs, closed_form(m / fs, **truth), m, n, edf_func=edf_allantools, bias_correct=False)
     assert fit.value["B"] == pytest.approx(truth["B"], rel=1e-6)
 
 
@@ -249,9 +250,10 @@ def _synth_avar(truth: dict[str, float], n: int, fs: float, m: np.ndarray, seed:
 def test_six_hours_n_b_k_bias_and_coverage_over_20_seeds() -> None:
     """Survey 6.2 case: 6 h at 100 Hz, N = 2e-3, B = 5e-4, K = 3e-5 (SI), all visible.
 
-    Default fitter (Greenhall EDF weights, model correlation between octave points). Over 80
-    seeds (60 others and these 20) we measured mean ratios 1.000 / 1.002 / 0.988 (sd 0.0005 /
-    0.049 / 0.21) and 68 % coverage 66 / 69 / 59 % for N / B / K.
+    Default fitter (log-AVAR GLS, covariance frozen after pass 2, docs/fit.md). Over 60 other
+    seeds (benchmarks/fit_synthetic.py, 1000-1059) we measured mean ratios 1.000 / 1.016 /
+    0.980 (sd 0.0013 / 0.043 / 0.166) and 68 % coverage 63 / 65 / 63 % for N / B / K (the
+    replaced model-reweighted fit: 1.000 / 1.012 / 0.951, coverage 65 / 77 / 73 %).
 
     Mean ratios: the issue's 2 / 5 / 10 % (4.5 / 2.3 / 2.1 standard errors of a 20-seed mean).
     Coverage: the issue's 55-80 % band is applied to the 60 intervals pooled over N, B and K
@@ -316,7 +318,7 @@ def test_fit_noise_model_same_from_recording_and_from_allan() -> None:
     dense = fit_noise_model(compute_allan(rec, taus="log:10", channels=["gyro_x"]))
     ch = dense.channels["gyro_x"]
     assert len(ch.fit["taus_used"]) <= len(a.channels["gyro_x"].fit["taus_used"])
-    assert "one per octave" in ch.fit["notes"][-1]
+    assert "one per octave" in " ".join(ch.fit["notes"])
     assert ch.value("N") == pytest.approx(a.channels["gyro_x"].value("N"), rel=0.01)
     # the model JSON round-trips through the team schema
     from inertia_cli.noise.model import NoiseModel
@@ -568,20 +570,28 @@ def test_fit_noise_model_source_comes_from_the_recording() -> None:
 
 
 def test_upper_bound_value_and_ci68_follow_the_documented_rule(rng: np.random.Generator) -> None:
-    """docs/noise-model.md: for an upper-bound term value = sqrt(theta + 1.645 s) (95 % bound) and
-    ci68 = [0, sqrt(theta + s)] (68 % interval of the raw estimate), theta >= 0; so
-    ci68[1] <= value and value^2 <= 1.645 ci68[1]^2. ieee-points bounds: ci68 = [0, value]."""
-    fs, n = 100.0, 2 * 60 * 100  # K unseen in 2 minutes (see test_short_record_gives_upper_bound_for_k)
+    """docs/noise-model.md: an upper-bound term's value is its profile 95 % bound (the largest
+    value the data allow at Delta chi^2 = 2.71, the other terms refitted) and ci68 = [0, the
+    profile 68 % upper end]: 0 = ci68[0] < ci68[1] <= value (several bounds are scaled
+    together so that they hold jointly, which can bring value down to ci68[1]). A 95 % bound on a term that is
+    present but too weak to detect lies above the truth in >= 95 % of records: K = 3e-5 in
+    2-minute records (unseen, test_short_record_gives_upper_bound_for_k), 20 records: at
+    least 17 bounds above the truth (P(X <= 16 | n = 20, p = 0.95) = 1.6 %).
+    ieee-points bounds: ci68 = [0, value]. (This replaces a check of the old Gaussian rule
+    value^2 = theta + 1.645 s.)"""
+    fs, n = 100.0, 2 * 60 * 100
     m = octave_m(n)
-    tau, av = oavar(_white_plus_rw(rng, n, fs, 2e-3, 3e-5), fs, m)
-    fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
-    bounds = [k for k in "QNBKR" if fit.status[k] == "upper-bound"]
-    assert "K" in bounds
-    for k in bounds:
-        lo, hi = fit.ci68[k]
-        v = fit.value[k]
-        assert lo == 0.0 and 0 < hi < v
-        assert v**2 <= 1.6448536269514722 * hi**2 * (1 + 1e-12)
+    above = 0
+    for g in rng.spawn(20):
+        tau, av = oavar(_white_plus_rw(g, n, fs, 2e-3, 3e-5), fs, m)
+        fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
+        bounds = [k for k in "QNBKR" if fit.status[k] == "upper-bound"]
+        assert "K" in bounds
+        for k in bounds:
+            lo, hi = fit.ci68[k]
+            assert lo == 0.0 and 0 < hi <= fit.value[k]
+        above += fit.value["K"] >= 3e-5
+    assert above >= 17, above
     pts = ieee_points(tau, np.sqrt(av), 0.9 * np.sqrt(av), 1.1 * np.sqrt(av))
     ub = [k for k, p in pts.items() if p[2] == "upper-bound"]
     assert ub  # white + random walk only: no slope -1 part (Q) at least

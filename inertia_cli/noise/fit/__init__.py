@@ -15,8 +15,12 @@ Layout
                        fit's internals)
 ``common``             term names, noise exponents, closed forms, option checks
 ``spectral``           covariance model of overlapping AVAR points (EDF, correlation)
-``weighted``           the weighted Allan-variance fit (``method="weighted"``)
+``allan_gls``          the Allan-variance fit (``method="weighted"``): log-AVAR GLS
+``log_gls``            its solver (Gauss-Newton over NNLS steps) and the log-point statistics
+``adequacy``           does the model explain the measured curve (verdict, ratios)
 ``readoffs``           the classic single-point read-offs (``method="ieee-points"``)
+``psd``                the log-PSD regression (``method="psd"``, issue 10)
+``cross_check``        the Allan / PSD estimates side by side
 ``bootstrap``          parametric-bootstrap intervals for the weighted fit
 ``observability``      why a term is an ``upper-bound`` (message wording)
 ``orchestrate``        which method, which channels, intervals: :func:`fit_noise_model`,
@@ -36,7 +40,7 @@ An estimator is a module with a function ::
   ``samples`` themselves (None when the fit starts from an Allan table) and spectral
   ``lines`` (objects with ``frequency_hz`` and ``amplitude``). All SI.
 - ``terms`` are the IEEE terms to estimate (a subset of ``Q N B K R``); the others must come
-  back ``absent``. ``options`` are keyword-only and estimator-specific (the weighted fit takes
+  back ``absent``. ``options`` are keyword-only and estimator-specific (the Allan fit takes
   ``gauss_markov``, ``correlated``, ``edf_func``).
 - It returns a :class:`~.result.ChannelFit`: for each of the five names ``value`` (the
   coefficient, SI), ``ci68``, ``status`` (``fitted`` / ``upper-bound`` / ``absent``) and
@@ -62,7 +66,8 @@ from .readoffs import ieee_points
 from .orchestrate import CI_METHODS, METHODS, FitRun, check_fit_options, fit_noise_model, fit_recording
 from .result import AvarFit, ChannelData, ChannelFit, channel_from_fit
 from .spectral import AvarProblem
-from .weighted import fit_avar
+from .allan_gls import fit_avar, point_estimate, sinusoid_avar
+from .adequacy import assess as assess_adequacy
 
 #: backward-compatible private names (tests and older callers)
 _Problem = AvarProblem
@@ -84,6 +89,9 @@ __all__ = [
     "channel_from_fit",
     "AvarProblem",
     "fit_avar",
+    "point_estimate",
+    "sinusoid_avar",
+    "assess_adequacy",
     "ieee_points",
     "bootstrap_intervals",
     "fit_noise_model",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,24 +17,36 @@ from ...errors import InertiaWarning, UsageError
 from ...model import Recording, channel_kind
 from ..model import TERM_NAMES, ChannelNoise, NoiseModel
 from . import readoffs
-from . import weighted
+from . import allan_gls
+from . import psd as psd_fit
+from .adequacy import assess
 from .bootstrap import bootstrap_intervals
 from .common import FIT_TERMS, check_gauss_markov
+from .cross_check import cross_check as compare
+from .cross_check import disagreements
+from ..lines import LINE_ALPHA
+from ..spectral_pass import spectra_of_recording
 from .result import ChannelData, ChannelFit
 
 __all__ = ["METHODS", "CI_METHODS", "check_fit_options", "fit_noise_model", "FitRun", "fit_recording"]
 
 #: Fit methods of :func:`fit_noise_model`.
-METHODS: tuple[str, ...] = ("weighted", "ieee-points")
+METHODS: tuple[str, ...] = ("weighted", "ieee-points", "psd")
 
 
 def _one_per_octave(m: NDArray[np.int64]) -> NDArray[np.intp]:
-    """Indices of the averaging factors nearest (in log) to 1, 2, 4, ... (each used once)."""
+    """Indices of the averaging factors nearest (in log) to 1, 2, 4, ... (each used once).
+
+    Denser grids add almost no information (research note s. 2.2: the participation ratio of
+    the correlation matrix barely grows) and, when the model cannot follow the curve's shape,
+    let the strongly correlated points shift the fitted level off the data (checked on the
+    imu_utils curves: the fitted model's worst ratio to the curve up to T/30 is 1.16-1.33 from
+    octave points against 1.24-1.73 from half-octave points)."""
     m = np.asarray(m)
     if m.size == 0:
         return np.arange(0)
     logm = np.log2(m.astype(np.float64))
-    picks = []
+    picks: list[int] = []
     for k in range(int(math.floor(logm.max())) + 1):
         i = int(np.argmin(np.abs(logm - k)))
         if abs(logm[i] - k) <= 0.5 and i not in picks:
@@ -86,7 +98,7 @@ def check_fit_options(
             f"is then known to {100 / math.sqrt(2 * (N_BOOT_MAX - 1)):.2f} %, and each replicate synthesizes and "
             "refits the whole record on every channel (about 3 ms per channel for 12,000 samples: "
             f"{n_boot:,} would take {n_boot * 6 * 3e-3 / 86400:,.0f} days for six channels)")
-    if method == "ieee-points" and gm:
+    if method != "weighted" and gm:
         raise UsageError("--gauss-markov: only --method weighted fits Gauss-Markov terms")
     return gm
 
@@ -104,18 +116,25 @@ def fit_noise_model(
     source: str | None = None,
     ci: str = "covariance",
     n_boot: int = 100,
+    lines: Mapping[str, Sequence[Any]] | None = None,
+    line_alpha: float | None = LINE_ALPHA,
+    cross_check: bool = True,
+    spectra: Mapping[str, Any] | None = None,
 ) -> NoiseModel:
     """Fit the IEEE Std 952 noise model of every channel.
 
     Parameters
     ----------
-    recording_or_allan : Recording or AllanResult
-        A static recording (rate in SI units), or an overlapping Allan result
-        (``estimator="oadev"``) computed from one. From a recording, the weighted fit uses the
-        octave grid and the ieee-points read-offs a 10-per-decade grid.
-    method : {"weighted", "ieee-points"}
+    recording_or_allan : Recording, AllanResult or AllanTable
+        A static recording (rate in SI units), an overlapping Allan result
+        (``estimator="oadev"``) computed from one, or an Allan table read by
+        :func:`inertia_cli.io.allan_table.read_allan_table` (published curves). From a
+        recording, the weighted fit uses the octave grid and the ieee-points read-offs a
+        10-per-decade grid; denser Allan grids are thinned to one tau per octave.
+    method : {"weighted", "ieee-points", "psd"}
         ``weighted``: the EDF-weighted, correlated, non-negative, iterated least-squares fit
-        (module docstring). ``ieee-points``: the classic single-point read-offs.
+        (module docstring). ``ieee-points``: the classic single-point read-offs. ``psd``: the
+        log-PSD regression (:mod:`.psd`, ``docs/psd-fit.md``; from a recording only).
     gauss_markov : 0, 1 or 2
         First-order Gauss-Markov terms to add (weighted method only).
     terms : sequence of str
@@ -133,6 +152,23 @@ def fit_noise_model(
         68 % intervals of the fitted terms from the GLS covariance (default) or from a
         parametric bootstrap of ``n_boot`` records through the team synthesizer
         (:func:`bootstrap_intervals`; weighted method, no Gauss-Markov terms).
+    lines : mapping channel -> sequence, optional
+        Spectral lines of each channel (objects with ``frequency_hz`` [Hz] and ``amplitude``
+        [SI rate unit, peak], e.g. :class:`inertia_cli.noise.lines.SpectralLine` from the PSD
+        line detector). The Allan fit models each by a sinusoid AVAR column with a free
+        amplitude (reported in ``fit["lines"]``); the read-offs ignore them. Lines given here replace
+        the detector's for that channel.
+    line_alpha : float or None
+        From a recording: family-wise false-alarm probability of the spectral line detector
+        (:mod:`~inertia_cli.noise.lines`); the lines are reported as ``ChannelNoise.lines``,
+        passed to the Allan fit and left out of the PSD fit. None: no line search.
+    cross_check : bool
+        From a recording with ``method="weighted"``: also fit the PSD and store both
+        estimates side by side as ``ChannelNoise.cross_check`` (:mod:`.cross_check`).
+    spectra : mapping channel -> ChannelSpectrum, optional
+        The channels' :class:`~inertia_cli.noise.spectral_pass.ChannelSpectrum`, when the caller
+        computed them in its own pass over the samples (the streamed fit of a long record,
+        ``noise/fit_stream.py``); they stand in for the recording's (also for an Allan result).
 
     Returns
     -------
@@ -147,12 +183,34 @@ def fit_noise_model(
 
     out: dict[str, ChannelNoise] = {}
     data, means, thinned, fs, dur = _channel_data(recording_or_allan, method, channels)
+    given_spectra = spectra
+    spectra = {}
+    if given_spectra is not None:  # computed by the caller's pass over the samples (noise/fit_stream.py)
+        spectra = {d.name: given_spectra[d.name] for d in data if d.name in given_spectra}
+    elif isinstance(recording_or_allan, Recording):
+        # one chunked pass for the PSD, the lines, the mean and the slope of every channel
+        need = method == "psd" or line_alpha is not None or (method == "weighted" and cross_check)
+        if need:
+            spectra = spectra_of_recording(recording_or_allan, [d.name for d in data], line_alpha=line_alpha)
+    elif method == "psd":
+        raise UsageError("--method psd needs the recording (the rate samples), not an Allan result")
     if source is None and isinstance(recording_or_allan, Recording) and recording_or_allan.meta is not None:
         source = recording_or_allan.meta.source
+    table_notes = _table_notes(recording_or_allan)
+    if table_notes and source is None:
+        source = recording_or_allan.path
     for d in data:
+        if lines and lines.get(d.name):
+            d = dataclasses.replace(d, lines=tuple(lines[d.name]))
         extra: dict[str, Any] = {}
-        if method == "weighted":
-            fit: ChannelFit = weighted.estimate(d, terms=terms, gauss_markov=gauss_markov, correlated=correlated)
+        psd_result = psd_fit.estimate(d, terms=terms, spectrum=spectra[d.name]) if d.name in spectra else None
+        if psd_result is not None and method == "weighted" and not (lines and lines.get(d.name)):
+            # the lines whose Allan-variance bump is material go to the Allan fit as sinusoid columns
+            d = dataclasses.replace(d, lines=psd_fit.material_lines(psd_result))
+        if method == "psd":
+            fit = psd_result  # type: ignore[assignment]
+        elif method == "weighted":
+            fit: ChannelFit = allan_gls.estimate(d, terms=terms, gauss_markov=gauss_markov, correlated=correlated)
             if ci == "covariance":
                 extra["ci_method"] = "covariance"
             else:
@@ -162,16 +220,36 @@ def fit_noise_model(
                 new_ci.update(intervals)
                 fit = dataclasses.replace(fit, ci68=new_ci)
                 extra.update({"ci_method": "bootstrap", "n_boot": n_boot})
-            if d.name in thinned:
-                extra["notes"] = list(fit.notes) + [
-                    f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, one per octave "
-                    "(denser points are nearly collinear and add no information to the fit)"
-                ]
         else:
             fit = readoffs.estimate(d, terms=terms)
+        notes = list(fit.notes)
+        if d.name in thinned:
+            notes.append(f"used {d.m.size} of the {thinned[d.name]} taus of the Allan result, one per octave "
+                         "(denser points are nearly collinear and add no information to the fit)")
+        notes += table_notes
+        if table_notes or d.name in thinned:
+            extra["notes"] = notes
         if d.name in means:
             extra["mean"] = means[d.name]
-        out[d.name] = fit.to_channel(d.kind, extra)
+        if d.name in spectra and line_alpha is not None:
+            extra["line_alpha"] = line_alpha
+        if d.excluded:  # taus the orchestration left out, before the estimator's own
+            extra["taus_excluded"] = [dict(e) for e in d.excluded] + fit.fit_info().get("taus_excluded", [])
+        channel = fit.to_channel(d.kind, extra)
+        adequacy = assess(fit, channel, d)
+        if adequacy["verdict"] == "poor":
+            warnings.warn(f"{d.name}: the noise model is a poor fit of the measured Allan deviation: "
+                          f"{adequacy['reason']}", InertiaWarning, stacklevel=2)
+        more: dict[str, Any] = {"adequacy": adequacy}
+        if d.name in spectra and line_alpha is not None:
+            more["lines"] = tuple(spectra[d.name].lines)
+        if method == "weighted" and cross_check and psd_result is not None:
+            more["cross_check"] = compare(channel, psd_result.to_channel(d.kind))
+            bad = disagreements(dataclasses.replace(channel, cross_check=more["cross_check"]))
+            if bad:
+                warnings.warn(f"{d.name}: the Allan and PSD fits disagree on {', '.join(bad)} "
+                              "(a misfit or a non-stationary record; see cross_check)", InertiaWarning, stacklevel=2)
+        out[d.name] = dataclasses.replace(channel, **more)
     if not out:
         raise UsageError("fit_noise_model: no channel selected")
     return NoiseModel(out, fs, dur, source)
@@ -205,7 +283,7 @@ def _channel_data(
                 "variance treats the samples as contiguous, which biases the long-tau points",
                 InertiaWarning, stacklevel=3,
             )
-        if method == "weighted":
+        if method in ("weighted", "psd"):
             m = tau_grid("octave", n, fs, "oadev")
             x = phase_from_rates([rec.channels[c] for c in names], 1.0 / fs)
             dev, _ = deviations_from_phase(x, 1.0 / fs, m, "oadev")
@@ -241,9 +319,42 @@ def _channel_data(
             else:
                 data.append(_allan_channel_data(name, ch, fs, n))
         return data, means, thinned, fs, n / fs
+    from ...io.allan_table import AllanTable
+
+    if isinstance(recording_or_allan, AllanTable):
+        tab = recording_or_allan
+        fs = tab.sample_rate_hz
+        names = [c for c in tab.channels if channels is None or c in channels]
+        if channels is not None and set(channels) - set(names):
+            raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the Allan table")
+        for name in names:
+            tc = tab.channels[name]
+            sel = _one_per_octave(tc.m) if method == "weighted" else np.arange(tc.m.size)
+            m = tc.m[sel]
+            data.append(ChannelData(name=name, kind=channel_kind(name), sample_rate_hz=fs, n_samples=tc.n_samples,
+                                    tau_s=m / fs, avar=tc.adev[sel] ** 2, m=m))
+            if m.size < tc.m.size:
+                thinned[name] = int(tc.m.size)
+        return data, means, thinned, fs, tab.n_samples / fs
     raise UsageError(
-        f"fit_noise_model: expected a Recording or an AllanResult, got {type(recording_or_allan).__name__}"
+        "fit_noise_model: expected a Recording, an AllanResult or an AllanTable, got "
+        f"{type(recording_or_allan).__name__}"
     )
+
+
+def _table_notes(src: Any) -> list[str]:
+    """Notes for a fit from an Allan table: its corrections, and that the intervals rest on
+    the record length given (the table does not hold the data's scatter)."""
+    from ...io.allan_table import AllanTable
+
+    if not isinstance(src, AllanTable):
+        return []
+    ns = sorted({ch.n_samples for ch in src.channels.values()})
+    return list(src.notes) + [
+        f"fitted from an Allan table ({src.form}): the covariance of the points is model-based and the "
+        f"intervals are conditional on the record length n = {', '.join(str(n) for n in ns)} samples at "
+        f"{src.sample_rate_hz:g} Hz"
+    ]
 
 
 def _allan_channel_data(name: str, ch: Any, fs: float, n: int, samples: Any = None) -> ChannelData:
@@ -285,10 +396,11 @@ def fit_recording(
     ci: str = "covariance",
     n_boot: int = 100,
     rng: np.random.Generator | None = None,
+    lines: Mapping[str, Sequence[Any]] | None = None,
 ) -> FitRun:
     """:func:`fit_noise_model` of a recording; with ``diagnostics`` also ADEV CIs and PSD."""
     model = fit_noise_model(recording, method=method, gauss_markov=gauss_markov, terms=terms,
-                            channels=channels, source=source, ci=ci, n_boot=n_boot, rng=rng)
+                            channels=channels, source=source, ci=ci, n_boot=n_boot, rng=rng, lines=lines)
     if not diagnostics:
         return FitRun(model)
     from ..allan import compute_allan
