@@ -34,8 +34,9 @@ class SpectraAccumulator:
         from .spectral_pass import CHUNK_SAMPLES
 
         self.names = list(names)
-        self.acc = SpectralAccumulator(sample_rate_hz, n_samples, line_alpha=line_alpha)
-        # rows handed over in blocks of spectra_of_recording's chunk: the same calls, the same numbers
+        # one accumulator per channel (the spectral pass is row-wise: the same numbers, a sixth
+        # of the temporaries), rows handed over in blocks of spectra_of_recording's chunk
+        self.accs = [SpectralAccumulator(sample_rate_hz, n_samples, line_alpha=line_alpha) for _ in self.names]
         self.block = int(CHUNK_SAMPLES)
         self.buf = np.empty((len(self.names), self.block))
         self.fill = 0
@@ -49,14 +50,17 @@ class SpectraAccumulator:
             self.fill += take
             pos += take
             if self.fill == self.block:
-                self.acc.update_rows(self.buf)
-                self.fill = 0
+                self._flush()
+
+    def _flush(self) -> None:
+        for i, acc in enumerate(self.accs):
+            acc.update_rows(self.buf[i : i + 1, : self.fill])
+        self.fill = 0
 
     def finish(self, stream: Any = None) -> dict[str, Any]:
         if self.fill:
-            self.acc.update_rows(self.buf[:, : self.fill])
-            self.fill = 0
-        return dict(zip(self.names, self.acc.finish()))
+            self._flush()
+        return {nm: acc.finish()[0] for nm, acc in zip(self.names, self.accs)}
 
 
 class ScreenAccumulator:
