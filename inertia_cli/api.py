@@ -128,6 +128,16 @@ def _read_for_allan(recording, reading):  # type: ignore[no-untyped-def]
     return read_recording(recording, **reading)
 
 
+def _streams(recording: Any) -> bool:
+    """Whether ``recording`` is a file read in one bounded-memory pass (HDF5: its length is known
+    and it has random access); CSV is read into memory (``inertia ingest`` it first if it is big)."""
+    if not isinstance(recording, (str, os.PathLike)):
+        return False
+    from .io.reader import input_format
+
+    return input_format(recording) == "hdf5"
+
+
 def _noise_model_arg(noise_model: Any) -> Any:
     """A path to an ``inertia.noise-model/1`` JSON is loaded; anything else passes through."""
     if isinstance(noise_model, (str, os.PathLike)):
@@ -161,12 +171,19 @@ def allan(
     :func:`inertia_cli.noise.allan.compute_allan` for the other parameters. Returns an
     :class:`~inertia_cli.noise.allan.AllanResult` (SI units).
     """
+    reading = dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz, datasets=datasets,
+                   allow_gaps=allow_gaps, quiet=quiet)
+    opts = dict(taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
+                noise_model=_noise_model_arg(noise_model))
+    if _streams(recording):
+        from .io.stream import ChunkStream
+        from .noise.allan import compute_allan_streamed
+
+        with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+            return compute_allan_streamed(st, **opts)
     from .noise.allan import compute_allan
 
-    rec = _read_for_allan(recording, dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
-                                          rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet))
-    return compute_allan(rec, taus=taus, estimator=estimator, ci_level=ci_level, channels=channels,
-                         noise_model=_noise_model_arg(noise_model))
+    return compute_allan(_read_for_allan(recording, reading), **opts)
 
 
 def psd(
@@ -182,12 +199,19 @@ def psd(
     allow_gaps: bool = False,
     quiet: bool = True,
 ) -> Any:
-    """Two-sided Welch PSD with per-decade log-log slopes (:func:`inertia_cli.noise.psd.compute_psd`)."""
+    """Two-sided Welch PSD with per-decade log-log slopes (:func:`inertia_cli.noise.psd.compute_psd`);
+    an HDF5 path is read in one bounded-memory pass."""
+    reading = dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz, datasets=datasets,
+                   allow_gaps=allow_gaps, quiet=quiet)
+    if _streams(recording):
+        from .io.stream import ChunkStream
+        from .noise.psd import compute_psd_streamed
+
+        with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+            return compute_psd_streamed(st, channels=channels, segment_samples=segment_samples)
     from .noise.psd import compute_psd
 
-    rec = _read_for_allan(recording, dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,
-                                          rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet))
-    return compute_psd(rec, channels=channels, segment_samples=segment_samples)
+    return compute_psd(_read_for_allan(recording, reading), channels=channels, segment_samples=segment_samples)
 
 
 __all__ += ["allan", "psd"]
@@ -357,27 +381,44 @@ def fit(
     if isinstance(data, AllanTable):
         if diagnostics:
             raise UsageError("--plot needs the recording (a fit from an Allan table has no PSD); drop --plot")
-        source = data.path
     elif samples is not None:
         raise UsageError("--samples gives the record length of an Allan table; a recording has its own")
-    else:
-        if isinstance(recording, _Recording):
-            source = recording.meta.source if recording.meta is not None else None
-        else:
-            from .io import read_recording
-
-            data = read_recording(recording, columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit,  # type: ignore[arg-type]
-                                  rate_hz=rate_hz, datasets=datasets, allow_gaps=allow_gaps, quiet=quiet)
-            source = str(recording)
-        data, _, outlier_records = screen_for_fit(data, outliers, source=source)
     rng = None
     if ci == "bootstrap":
         import numpy as np
 
         seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)  # type: ignore[arg-type]
         rng = np.random.default_rng(seed)
-    run = fit_recording(data, method=method, gauss_markov=gauss_markov, terms=terms, channels=channels,
-                        diagnostics=diagnostics, source=source, ci=ci, n_boot=n_boot, rng=rng)
+    opts = dict(method=method, gauss_markov=gauss_markov, terms=terms, channels=channels, diagnostics=diagnostics,
+                ci=ci, n_boot=n_boot, rng=rng)
+    reading = dict(columns=columns, gyro_unit=gyro_unit, accel_unit=accel_unit, rate_hz=rate_hz, datasets=datasets,
+                   allow_gaps=allow_gaps, quiet=quiet)
+    if isinstance(data, AllanTable):
+        run = fit_recording(data, source=data.path, **opts)  # type: ignore[arg-type]
+    elif _streams(recording) and outliers == "keep":
+        # HDF5: one bounded-memory pass computes the Allan deviation, the means, the PSD and the
+        # health screen (noise/fit_stream.py); removing outliers needs the samples in memory
+        from .health import HealthScreen
+        from .health.policy import declared_units_of, report_for_fit
+        from .io.stream import ChunkStream
+        from .noise.fit_stream import ScreenAccumulator, fit_streamed
+
+        with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+            units = declared_units_of(st.as_recording_header())
+            screen = ScreenAccumulator(HealthScreen(st.channels, st.sample_rate_hz, declared_units=units,
+                                                    source=str(recording)))
+            run = fit_streamed(st, source=str(recording), extra=[screen], **opts)  # type: ignore[arg-type]
+        outlier_records = report_for_fit(screen.result, "keep", where=str(recording))
+    else:
+        if isinstance(recording, _Recording):
+            source = recording.meta.source if recording.meta is not None else None
+        else:
+            from .io import read_recording
+
+            data = read_recording(recording, **reading)  # type: ignore[arg-type]
+            source = str(recording)
+        data, _, outlier_records = screen_for_fit(data, outliers, source=source)
+        run = fit_recording(data, source=source, **opts)  # type: ignore[arg-type]
     for name, ch in run.model.channels.items():
         if ch.fit is not None:
             if outlier_records is not None:

@@ -274,18 +274,23 @@ def allan_cmd(
     from .api import allan, psd
     from .io import read_recording
     from .io.output import atomic_write_text
+    from .io.reader import input_format
     from .noise.taus import parse_tau_spec
     from .report.allan_text import allan_csv, psd_csv, render_allan
     from .report.json import dumps_json
 
     chans = _names(channels, drop_empty=True)
     with _outputs(force, input, noise_model).file("-o/--output", output).file("--psd", psd_out).plot("--plot", plot):
-        rec = read_recording(input, **read.kwargs(), quiet=quiet)
-        res = allan(rec, taus=parse_tau_spec(taus), estimator=estimator, ci_level=ci, channels=chans, noise_model=noise_model)
+        reading = {**read.kwargs(), "quiet": quiet}
+        # an HDF5 file is streamed (bounded memory); CSV is read once into memory for both results
+        src = input if input_format(input) == "hdf5" else read_recording(input, **reading)
+        more = reading if src is input else {}
+        res = allan(src, taus=parse_tau_spec(taus), estimator=estimator, ci_level=ci, channels=chans,
+                    noise_model=noise_model, **more)
         if output is not None:
             atomic_write_text(output, allan_csv(res), force=force)
         if psd_out is not None:
-            atomic_write_text(psd_out, psd_csv(psd(rec, channels=chans)), force=force)
+            atomic_write_text(psd_out, psd_csv(psd(src, channels=chans, **more)), force=force)
         if plot is not None:
             from .report.allan_plot import plot_allan
 

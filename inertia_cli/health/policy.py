@@ -5,6 +5,7 @@ model's ``fit.outliers`` (``docs/health.md``, Outliers).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, Literal
 
 import numpy as np
@@ -15,7 +16,7 @@ from .result import RecordingHealth
 from .screen import screen_recording
 
 __all__ = ["OUTLIER_POLICIES", "OutlierPolicy", "check_outlier_policy", "declared_units_of", "remove_outliers",
-           "screen_for_fit"]
+           "report_for_fit", "screen_for_fit"]
 
 OutlierPolicy = Literal["keep", "remove"]
 OUTLIER_POLICIES: tuple[str, ...] = ("keep", "remove")
@@ -91,13 +92,26 @@ def screen_for_fit(recording: Recording, policy: str = "keep", *, source: str | 
     rec, removed = recording, {n: 0 for n in found}
     if pol == "remove" and sum(found.values()):
         rec, removed = remove_outliers(recording, health)
+    return rec, health, report_for_fit(health, pol, removed, source or recording.meta.source or "recording")
+
+
+def report_for_fit(health: RecordingHealth, policy: str, removed: Mapping[str, int] | None = None,
+                   where: str = "recording") -> dict[str, dict[str, Any]]:
+    """Warn when the verdict is not ok (saying what happened to the outliers) and return per
+    channel ``{"policy", "found", "removed"}`` for the model's ``fit["outliers"]``; shared by
+    :func:`screen_for_fit` and the streamed fit (``noise/fit_stream.py``, ``removed`` all 0)."""
+    import warnings
+
+    from ..errors import InertiaWarning
+
+    pol = check_outlier_policy(policy)
+    found = {n: c.outliers for n, c in health.channels.items()}
+    removed = {n: 0 for n in found} if removed is None else dict(removed)
     if health.verdict != "ok":
-        where = source or recording.meta.source or "recording"
         n_out = sum(found.values())
         what = ""
         if n_out:
             what = (f" ({n_out} outlier(s) replaced by linear interpolation before the fit)" if pol == "remove" else
                     f" ({n_out} outlier(s) kept in the fit; --outliers remove replaces them by interpolation)")
-        warnings.warn(f"{where}: {health.summary()}{what}", InertiaWarning, stacklevel=2)
-    records = {n: {"policy": pol, "found": found[n], "removed": removed[n]} for n in found}
-    return rec, health, records
+        warnings.warn(f"{where}: {health.summary()}{what}", InertiaWarning, stacklevel=3)
+    return {n: {"policy": pol, "found": found[n], "removed": removed[n]} for n in found}

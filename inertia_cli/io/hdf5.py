@@ -12,6 +12,11 @@ import os
 import re
 import struct
 import zlib
+
+try:  # ISA-L: the same deflate streams as zlib, several times faster (see _deflate)
+    from isal import isal_zlib as _isal_zlib
+except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fallback
+    _isal_zlib = None  # type: ignore[assignment]
 from collections import deque
 from collections.abc import Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -174,19 +179,67 @@ def _open(
     meta_kw, rate, gap_count = meta_from_attrs(attrs, where=where)
     ordered = [c for c in ALL_CHANNELS if c in dsets]
 
-    def read(src: tuple[h5py.Dataset, int | None], s: int, e: int) -> NDArray[np.float64]:
+    from .hdf5_chunks import FastDataset
+
+    try:
+        fd: int | None = os.open(f.filename, os.O_RDONLY)
+    except OSError:  # pragma: no cover - h5py opened it, so can we
+        fd = None
+    fast: dict[str, FastDataset | None] = {}
+    for name, src in [*dsets.items(), *([("time_s", time_ds)] if time_ds is not None else [])]:
+        ds, col = src  # type: ignore[misc]
+        fast[name] = FastDataset.open(ds, fd) if fd is not None and col is None else None
+    names = ([("time_s", time_ds)] if time_ds is not None else []) + [(c, dsets[c]) for c in ordered]
+
+    def read(name: str, src: tuple[h5py.Dataset, int | None], s: int, e: int) -> NDArray[np.float64]:
         ds, col = src
         a = ds[s:e] if col is None else ds[s:e, col]
         return np.asarray(a, dtype=np.float64)
 
-    def chunks() -> Iterator[tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]]:
+    def submit(s: int, e: int) -> list[Any]:
+        out: list[Any] = []
+        for name, src in names:
+            fr = fast[name]
+            out.append(fr.submit(s, e) if fr is not None else None)
+        return out
+
+    def gather(s: int, e: int, futs: list[Any]) -> tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]:
+        vals: dict[str, NDArray[np.float64]] = {}
+        for (name, src), fu in zip(names, futs):
+            fr = fast[name]
+            vals[name] = fr.gather(s, e, fu) if fr is not None else read(name, src, s, e)  # type: ignore[arg-type]
+        t = vals.pop("time_s", None)
+        return t, vals
+
+    def read_rows(s: int, e: int, only: list[str] | None = None) -> tuple[None, dict[str, NDArray[np.float64]]]:
+        """Channels ``only`` (default all) of rows [s, e) in the file's units (random access, for
+        passes after the first; the last decoded chunks are kept)."""
         try:
-            for s in range(0, n, chunk_rows):
-                e = min(n, s + chunk_rows)
-                t = read(time_ds, s, e) if time_ds is not None else None
-                yield t, {c: read(dsets[c], s, e) for c in ordered}
+            want = [(name, src) for name, src in names if name != "time_s" and (only is None or name in only)]
+            futs = [fast[nm].submit(s, e, cache=True) if fast[nm] is not None else None for nm, _ in want]  # type: ignore[union-attr]
+            out = {nm: (fast[nm].gather(s, e, fu, cache=True) if fast[nm] is not None else read(nm, src, s, e))  # type: ignore[union-attr]
+                   for (nm, src), fu in zip(want, futs)}
+            return None, out
         except OSError as exc:
             raise InputDataError(f"{where}: cannot read the data ({exc})") from None
+
+    def chunks() -> Iterator[tuple[NDArray[np.float64] | None, dict[str, NDArray[np.float64]]]]:
+        try:
+            pending = submit(0, min(n, chunk_rows)) if n > 0 else None
+            for s in range(0, n, chunk_rows):
+                e = min(n, s + chunk_rows)
+                futs = pending
+                nxt = e
+                # start decoding the next block while this one is being used
+                pending = submit(nxt, min(n, nxt + chunk_rows)) if nxt < n else None
+                yield gather(s, e, futs)  # type: ignore[arg-type]
+        except OSError as exc:
+            raise InputDataError(f"{where}: cannot read the data ({exc})") from None
+
+    def close() -> None:
+        f.close()
+        if fd is not None:
+            os.close(fd)
 
     return RawSource(
         where=where,
@@ -200,7 +253,8 @@ def _open(
         total_rows=int(n),
         row_name=lambda r: f"sample {r}",
         chunks=chunks(),
-        close=f.close,
+        close=close,
+        read_rows=read_rows,
     )
 
 
@@ -267,7 +321,8 @@ class Hdf5RecordingWriter:
     def _submit_chunk(self) -> None:
         idx = self._n_chunks
         for name in self._names:
-            data = self._buf[name].copy()
+            data = self._buf[name]  # handed to the pool whole; a fresh buffer takes its place
+            self._buf[name] = np.empty(CHUNK_SAMPLES, dtype="<f8")
             fut = self._pool.submit(_compress_chunk, data, name == "time_s")
             self._pending.append((name, idx, fut))
         self._n_chunks += 1
@@ -279,8 +334,8 @@ class Hdf5RecordingWriter:
         name, idx, fut = self._pending.popleft()
         ds = self._ds[name]
         end = (idx + 1) * CHUNK_SAMPLES
-        if ds.shape[0] < end:
-            ds.resize((end,))
+        if ds.shape[0] < end:  # grow by half (close() cuts the extent to the samples written)
+            ds.resize((max(end, ds.shape[0] + ds.shape[0] // 2 // CHUNK_SAMPLES * CHUNK_SAMPLES),))
         ds.id.write_direct_chunk((idx * CHUNK_SAMPLES,), fut.result())
 
     def set_attr(self, key: str, value: Any) -> None:
@@ -336,7 +391,7 @@ def _compress_chunk(data: NDArray[np.float64], smooth: bool, valid: int | None =
     """
     planes = np.ascontiguousarray(data.view(np.uint8).reshape(-1, 8).T)
     if smooth:
-        return zlib.compress(planes.tobytes(), GZIP_LEVEL)
+        return _deflate(planes.tobytes())
     valid = data.size if valid is None else valid  # samples after ``valid`` are padding
     out = [b"\x78\x01"]  # zlib header: deflate, 32 KiB window, fastest
     adler = 1
@@ -361,7 +416,17 @@ def _deflate_segment(seg: NDArray[np.uint8]) -> bytes:
             parts.append(struct.pack("<BHH", 0, len(blk), len(blk) ^ 0xFFFF))
             parts.append(blk)
         return b"".join(parts)
+    if _isal_zlib is not None:  # ISA-L level 1: 3-20x faster than zlib, the same standard stream
+        co = _isal_zlib.compressobj(1, _isal_zlib.DEFLATED, -15)
+        return co.compress(raw) + co.flush(_isal_zlib.Z_SYNC_FLUSH)
     # nearly constant planes have runs worth matching; the others only need coding
     strategy = zlib.Z_DEFAULT_STRATEGY if bits < 2.0 else zlib.Z_HUFFMAN_ONLY
     co = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, -15, 8, strategy)
     return co.compress(raw) + co.flush(zlib.Z_SYNC_FLUSH)
+
+
+def _deflate(raw: bytes) -> bytes:
+    """A zlib stream of ``raw`` (ISA-L's fastest level when available, else zlib level 1)."""
+    if _isal_zlib is not None:
+        return _isal_zlib.compress(raw, 1)
+    return zlib.compress(raw, GZIP_LEVEL)

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InertiaWarning, InputDataError, InsufficientDataError, UsageError
-from ..model import Recording
+from ..model import SI_UNIT, Recording, channel_kind
 from . import edf as _edf
 from .taus import ESTIMATORS, max_m, tau_grid
 
@@ -48,6 +48,10 @@ __all__ = [
     "AllanResult",
     "allan_deviation",
     "compute_allan",
+    "compute_allan_streamed",
+    "AllanAccumulator",
+    "assemble_result",
+    "check_tau_count",
     "phase_from_rates",
 ]
 
@@ -221,9 +225,10 @@ def phase_from_rates(
         if not math.isfinite(mean):
             raise InputDataError(f"rate channel {c} contains NaN or Inf values")
         if use_nb:
-            from .allan_kernels import phase_from_rate
+            from .allan_kernels import phase_continue
 
-            phase_from_rate(y, mean, float(tau0_s), x, c)
+            x[c, 0] = 0.0
+            phase_continue(y, mean, float(tau0_s), 0.0, 0.0, x[c, 1:])
         else:
             x[c, 0] = 0.0
             np.cumsum(y - mean, out=x[c, 1:])
@@ -241,16 +246,38 @@ def phase_from_rates(
     return x
 
 
+#: Largest taus x channels of one result: beyond it the result arrays and their JSON/CSV text
+#: (~220 bytes per tau and channel) approach a gigabyte (``--taus all`` on long records).
+MAX_RESULT_POINTS = 2_000_000
+#: Largest point-taus of one computation (~1e9 per second on two cores: about 15 minutes).
+MAX_WORK_POINT_TAUS = 1e12
+
+
+def check_tau_count(m: NDArray[np.int64], n_samples: int, c_count: int, estimator: str) -> None:
+    """Refuse (exit 4) a grid whose result or work would not fit a workstation (``--taus all``).
+
+    Raises
+    ------
+    InsufficientDataError
+        Stating the memory the results would need and the work of the sums.
+    """
+    k = int(m.size)
+    result_bytes = 220.0 * k * c_count
+    work = float(n_samples) * k * c_count if estimator not in ("adev", "hdev") else float(n_samples) * c_count * math.log(max(k, 2))
+    if k * c_count > MAX_RESULT_POINTS or work > MAX_WORK_POINT_TAUS:
+        hours = work / 1e9 / 3600.0
+        raise InsufficientDataError(
+            f"taus: {k} averaging times x {c_count} channel(s) on {n_samples} samples: the results alone would need "
+            f"about {result_bytes / 1e9:.1f} GB of memory and the sums about {work:.1e} point operations "
+            f"(~{hours:.1f} h); at most {MAX_RESULT_POINTS} taus x channels and {MAX_WORK_POINT_TAUS:.0e} operations "
+            "are computed. Use --taus log:N (N per decade, e.g. log:100) or an explicit list"
+        )
+
+
 def _n_terms(n_phase: int, m: NDArray[np.int64], estimator: str) -> NDArray[np.int64]:
-    if estimator == "oadev":
-        return n_phase - 2 * m
-    if estimator == "ohdev":
-        return n_phase - 3 * m
-    if estimator == "mdev":
-        return n_phase - 3 * m + 1
-    if estimator == "adev":
-        return (n_phase - 1) // m - 1
-    return (n_phase - 1) // m - 2  # hdev
+    from .allan_engine import n_terms
+
+    return n_terms(n_phase, m, estimator)
 
 
 def _diff(x: NDArray[np.float64], lo: int, hi: int, m: int, d: int) -> NDArray[np.float64]:
@@ -283,15 +310,12 @@ def _sums_numpy(x: NDArray[np.float64], m: NDArray[np.int64], estimator: str) ->
 
 
 def _sums_numba(x: NDArray[np.float64], m: NDArray[np.int64], estimator: str) -> NDArray[np.float64]:
-    from . import allan_kernels as ak
+    """The engine over the whole in-memory phase, in pieces of bounded work (Ctrl-C between)."""
+    from .allan_engine import AllanEngine
 
-    d = _ORDER[estimator]
-    m = np.ascontiguousarray(m, dtype=np.int64)
-    if estimator == "mdev":
-        return ak.modified_sums(x, m)
-    if _OVERLAPPING[estimator]:
-        return ak.overlapping_sums(x, m, d, ak.TILE_POINTS)
-    return ak.strided_sums(x, m, d)
+    eng = AllanEngine(m, estimator, x.shape[1], x.shape[0], history_points=x.shape[1], id_rows=[], tau0_s=1.0)
+    eng.update(np.ascontiguousarray(x), 0, x.shape[1])
+    return eng.finish()[0]
 
 
 def deviations_from_phase(
@@ -321,6 +345,13 @@ def deviations_from_phase(
     work = n_phase * c_count * m.size
     sums = _sums_numba(x, m, estimator) if _use_numba(backend, work) else _sums_numpy(x, m, estimator)
     terms = _n_terms(n_phase, m, estimator)
+    return dev_from_sums(sums, m, terms, tau0_s, estimator), terms
+
+
+def dev_from_sums(
+    sums: NDArray[np.float64], m: NDArray[np.int64], terms: NDArray[np.int64], tau0_s: float, estimator: str
+) -> NDArray[np.float64]:
+    """Deviations (K, C) from the kernels' sums of squares (normalisations of NIST SP 1065)."""
     tau = m.astype(np.float64) * float(tau0_s)
     if estimator == "mdev":
         norm = 2.0 * (m.astype(np.float64) ** 2) * tau**2 * terms
@@ -328,8 +359,7 @@ def deviations_from_phase(
         norm = 2.0 * tau**2 * terms
     else:
         norm = 6.0 * tau**2 * terms
-    dev = np.sqrt(sums / norm[:, None])
-    return dev, terms
+    return np.sqrt(sums / norm[:, None])
 
 
 def allan_deviation(
@@ -536,20 +566,55 @@ def compute_allan(
             stacklevel=2,
         )
     m = tau_grid(taus, n, fs, estimator)
+    check_tau_count(m, n, len(names), estimator)
     x = phase_from_rates([recording.channels[nm] for nm in names], tau0, backend=backend)
-    dev, terms = deviations_from_phase(x, tau0, m, estimator, backend=backend)
     tau_s = m.astype(np.float64) * tau0
+    given = {nm: _model_alphas(noise_model, nm, tau_s, estimator) for nm in names}
+    if _use_numba(backend, x.shape[1] * len(names) * m.size):
+        from .allan_engine import AllanEngine
+
+        id_rows = [c for c, nm in enumerate(names) if given[nm] is None]
+        eng = AllanEngine(m, estimator, n + 1, len(names), history_points=n + 1, id_rows=id_rows, tau0_s=tau0)
+        eng.update(x, 0, n + 1)
+        sums, ids = eng.finish()
+        terms = _n_terms(n + 1, m, estimator)
+        dev = dev_from_sums(sums, m, terms, tau0, estimator)
+    else:
+        dev, terms = deviations_from_phase(x, tau0, m, estimator, backend=backend)
+        ids = {c: _identify_alphas(x, c, m, tau0, estimator) for c, nm in enumerate(names) if given[nm] is None}
+    del x
+    units = {nm: recording.unit_of(nm) for nm in names}
+    return assemble_result(names, units, m, fs, n, estimator, ci_level, dev, terms, ids, given)
+
+
+def assemble_result(
+    names: Sequence[str],
+    units: Mapping[str, str],
+    m: NDArray[np.int64],
+    sample_rate_hz: float,
+    n: int,
+    estimator: str,
+    ci_level: float,
+    dev: NDArray[np.float64],
+    terms: NDArray[np.int64],
+    ids: Mapping[int, tuple[NDArray[np.int64], tuple[str, ...]]],
+    given: Mapping[str, tuple[NDArray[np.int64], str] | None],
+) -> AllanResult:
+    """The :class:`AllanResult` of deviations ``dev`` (K, C): alphas (identified per channel row
+    in ``ids``, or ``given``), Greenhall EDFs and chi-square intervals."""
+    fs = float(sample_rate_hz)
+    tau_s = m.astype(np.float64) / fs
     out: dict[str, ChannelAllan] = {}
     for c, nm in enumerate(names):
-        given = _model_alphas(noise_model, nm, tau_s, estimator)
-        if given is None:
-            alpha, sources = _identify_alphas(x, c, m, tau0, estimator)
+        g = given.get(nm)
+        if g is None:
+            alpha, sources = ids[c]
         else:
-            alpha, sources = given[0], (given[1],) * m.size
+            alpha, sources = g[0], (g[1],) * m.size
         edf = np.array([_edf.equivalent_dof(int(a), int(mk), n, estimator) for a, mk in zip(alpha, m)])
         lo, hi = _edf.chi2_interval(dev[:, c], edf, ci_level)
         out[nm] = ChannelAllan(
-            unit=recording.unit_of(nm),
+            unit=units[nm],
             tau_s=_ro(tau_s),
             dev=_ro(dev[:, c]),
             dev_lo=_ro(lo),
@@ -559,6 +624,135 @@ def compute_allan(
             edf=_ro(edf),
             alpha_source=sources,
         )
-    return AllanResult(
-        estimator=estimator, ci_level=float(ci_level), sample_rate_hz=fs, n_samples=n, channels=out
-    )
+    return AllanResult(estimator=estimator, ci_level=float(ci_level), sample_rate_hz=fs, n_samples=n, channels=out)
+
+
+# =========================================================================================
+# the streamed entry point: bounded memory over a ChunkStream
+# =========================================================================================
+
+#: Memory budget of a streamed record [bytes]: 3/4 of it hold the phase history (taus whose span,
+#: d m points, fits half the history are summed in the pass, longer ones afterwards from
+#: random-access windows, :mod:`.allan_engine`), and each far pass then uses all of it. A record
+#: whose phase fits the history whole is done in the pass.
+STREAM_MEMORY_BYTES = 128 * 2**20
+
+
+class AllanAccumulator:
+    """:func:`compute_allan` over one pass of a :class:`~inertia_cli.io.stream.ChunkStream`.
+
+    Memory is ``memory_bytes`` (plus a chunk and the noise-identification decimations, at most
+    2^15 values per tau and channel), whatever the length of the record. The stream must know
+    its length (HDF5 or in-memory) and, for taus longer than the history, allow random access.
+    Parameters are those of :func:`compute_allan`; :meth:`finish` returns the same
+    :class:`AllanResult` (numbers equal to the in-memory path to rounding, ~1e-12).
+    """
+
+    def __init__(self, stream: Any, *, taus: str | Sequence[float] = "octave", estimator: str = "oadev",
+                 ci_level: float = 0.683, channels: Sequence[str] | None = None, noise_model: Any = None,
+                 memory_bytes: int = STREAM_MEMORY_BYTES) -> None:
+        from .allan_engine import AllanEngine
+
+        if estimator not in ESTIMATORS:
+            raise UsageError(f"estimator={estimator!r}: expected one of {', '.join(ESTIMATORS)}")
+        if not 0.0 < float(ci_level) < 1.0:
+            raise UsageError(f"ci_level={ci_level!r}: expected a probability in (0, 1)")
+        if stream.n_samples is None:
+            raise UsageError("AllanAccumulator needs a stream of known length (HDF5 or in-memory)")
+        names = list(stream.channels) if channels is None else list(channels)
+        missing = [nm for nm in names if nm not in stream.channels]
+        if missing or not names:
+            raise UsageError(f"channels={names!r}: not in the recording (it has {', '.join(stream.channels)})")
+        self.names = [nm for nm in stream.channels if nm in names]
+        self.stream = stream
+        self.estimator = estimator
+        self.ci_level = float(ci_level)
+        self.fs = float(stream.sample_rate_hz)
+        self.tau0 = 1.0 / self.fs
+        n = int(stream.n_samples)
+        if n < 2:
+            raise InsufficientDataError(f"{n} samples: the Allan deviation needs at least 2")
+        self.n = n
+        self.m = tau_grid(taus, n, self.fs, estimator)
+        c_count = len(self.names)
+        check_tau_count(self.m, n, c_count, estimator)
+        tau_s = self.m.astype(np.float64) * self.tau0
+        self.given = {nm: _model_alphas(noise_model, nm, tau_s, estimator) for nm in self.names}
+        id_rows = [c for c, nm in enumerate(self.names) if self.given[nm] is None]
+        n_phase = n + 1
+        self.memory_bytes = int(memory_bytes)
+        # the history gets 3/4 of the budget (the chunk in flight needs the rest); the far
+        # passes, after it is freed, all of it
+        cap = max(4 * stream.chunk_rows, 3 * self.memory_bytes // (4 * 8 * c_count))
+        if n_phase <= cap:  # the whole phase fits: every tau is summed in the pass
+            cap, history = n_phase, n_phase
+        else:
+            history = cap // 2
+        self.cap = cap
+        self.engine = AllanEngine(self.m, estimator, n_phase, c_count, history_points=history, id_rows=id_rows,
+                                  tau0_s=self.tau0)
+        self.buf: NDArray[np.float64] | None = None
+        self.p0 = 0
+        self.fill = 0
+        self.integ: Any = None
+
+    def update(self, chunk: Any) -> None:
+        from .allan_engine import PhaseIntegrator
+
+        y = np.ascontiguousarray(chunk.rates(self.names))
+        if y.shape[1] == 0:
+            return
+        if self.integ is None:
+            mean0 = np.mean(y, axis=1)
+            if not np.all(np.isfinite(mean0)):
+                raise InputDataError("rate channel contains NaN or Inf values")
+            self.integ = PhaseIntegrator(len(self.names), self.tau0, mean0, self.n + 1,
+                                         read_rates=lambda s, e: self.stream.read_rates(s, e, self.names))
+            self.buf = np.empty((len(self.names), self.cap))
+            self.buf[:, 0] = 0.0
+            self.fill = 1
+        buf = self.buf
+        assert buf is not None
+        keep = self.engine.history + 1  # the next modified window slides from x[j - 1]
+        pos = 0
+        while pos < y.shape[1]:
+            if self.fill == self.cap:  # keep the history the near taus still need
+                k = min(keep, self.fill)
+                buf[:, :k] = buf[:, self.fill - k : self.fill]
+                self.p0 += self.fill - k
+                self.fill = k
+            step = min(y.shape[1] - pos, self.cap - self.fill)
+            self.integ.push(y[:, pos : pos + step], buf[:, self.fill : self.fill + step])
+            self.fill += step
+            pos += step
+            self.engine.update(buf, self.p0, self.p0 + self.fill)
+
+    def finish(self, stream: Any = None) -> AllanResult:
+        """Far passes (random access to the stream), EDFs and intervals: the :class:`AllanResult`."""
+        if self.integ is None or self.p0 + self.fill != self.n + 1:
+            raise InsufficientDataError(f"the stream ended after {self.p0 + max(self.fill - 1, 0)} of {self.n} samples")
+        gaps = self.stream.gaps
+        if gaps:
+            warnings.warn(
+                f"the recording has {len(gaps)} sampling gap(s); the deviations treat the "
+                "samples as contiguous, which biases taus spanning a gap",
+                InertiaWarning,
+                stacklevel=2,
+            )
+        self.buf = None  # the history is not needed by the far passes
+        self.engine.far_pass(self.integ.window, self.memory_bytes // 8)
+        sums, ids = self.engine.finish()
+        terms = _n_terms(self.n + 1, self.m, self.estimator)
+        dev = dev_from_sums(sums, self.m, terms, self.tau0, self.estimator)
+        units = {nm: SI_UNIT[channel_kind(nm)] for nm in self.names}
+        return assemble_result(self.names, units, self.m, self.fs, self.n, self.estimator, self.ci_level, dev,
+                               terms, ids, self.given)
+
+
+def compute_allan_streamed(stream: Any, **kw: Any) -> AllanResult:
+    """:class:`AllanAccumulator` alone over one pass of ``stream`` (see :func:`compute_allan`)."""
+    from ..io.stream import run_pass
+
+    acc = AllanAccumulator(stream, **kw)
+    run_pass(stream, [acc])
+    return acc.finish(stream)

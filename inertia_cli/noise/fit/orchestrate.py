@@ -119,6 +119,7 @@ def fit_noise_model(
     lines: Mapping[str, Sequence[Any]] | None = None,
     line_alpha: float | None = LINE_ALPHA,
     cross_check: bool = True,
+    spectra: Mapping[str, Any] | None = None,
 ) -> NoiseModel:
     """Fit the IEEE Std 952 noise model of every channel.
 
@@ -164,6 +165,10 @@ def fit_noise_model(
     cross_check : bool
         From a recording with ``method="weighted"``: also fit the PSD and store both
         estimates side by side as ``ChannelNoise.cross_check`` (:mod:`.cross_check`).
+    spectra : mapping channel -> ChannelSpectrum, optional
+        The channels' :class:`~inertia_cli.noise.spectral_pass.ChannelSpectrum`, when the caller
+        computed them in its own pass over the samples (the streamed fit of a long record,
+        ``noise/fit_stream.py``); they stand in for the recording's (also for an Allan result).
 
     Returns
     -------
@@ -178,8 +183,11 @@ def fit_noise_model(
 
     out: dict[str, ChannelNoise] = {}
     data, means, thinned, fs, dur = _channel_data(recording_or_allan, method, channels)
-    spectra: dict[str, Any] = {}
-    if isinstance(recording_or_allan, Recording):
+    given_spectra = spectra
+    spectra = {}
+    if given_spectra is not None:  # computed by the caller's pass over the samples (noise/fit_stream.py)
+        spectra = {d.name: given_spectra[d.name] for d in data if d.name in given_spectra}
+    elif isinstance(recording_or_allan, Recording):
         # one chunked pass for the PSD, the lines, the mean and the slope of every channel
         need = method == "psd" or line_alpha is not None or (method == "weighted" and cross_check)
         if need:
