@@ -91,8 +91,9 @@ def unseen_range(result: Any, *, runs: int | None = None, seed: int | None = Non
     when its scenario's noise model has upper-bound terms; None otherwise.
 
     ``runs`` (default :data:`UNSEEN_ZERO_RUNS`, at most the main runs) and ``seed`` (default the
-    main simulation's) set the optimistic Monte Carlo; ``noise_models`` are per-run models with
-    the unseen terms at zero (``predict``'s draws), of which the first ``runs`` are used.
+    main simulation's) set the optimistic Monte Carlo; ``noise_models`` gives per-run models with
+    the unseen terms at zero (``predict``'s draws): a sequence, of which the first ``runs`` are
+    used, or a callable ``n -> models of the first n runs`` (called only when the Monte Carlo runs).
     """
     from .simulate import simulate_alignment
 
@@ -111,7 +112,9 @@ def unseen_range(result: Any, *, runs: int | None = None, seed: int | None = Non
     if not failing:
         return UnseenRange(tuple(codes), bounds)
     n = max(1, min(int(runs if runs is not None else UNSEEN_ZERO_RUNS), sc.runs))
-    models = list(noise_models)[:n] if noise_models is not None else None
+    models = None
+    if noise_models is not None:
+        models = list(noise_models(n) if callable(noise_models) else noise_models)[:n]
     res = simulate_alignment(replace(opt, runs=n), seed=result.seed if seed is None else seed, progress=progress,
                              noise_models=models)
     return UnseenRange(tuple(codes), bounds, res, n)

@@ -328,7 +328,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     runs = int(runs)
     sim_seed = int(sim_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
     sc = _with_model(sc0, full, runs)
-    zero_models = None
+    zero_models: Any = None
     if propagate_uncertainty:
         n_draws = runs if draws is None else max(1, min(int(draws), runs))
         check_prediction_size(sc, runs, draws)  # before drawing the models
@@ -339,9 +339,13 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
                      + (", one per run" if n_draws == runs else f", each shared by about {runs // n_draws} runs")
                      + " (docs/lot.md)")
         result = simulate_alignment(sc, seed=sim_seed, progress=progress, noise_models=per_run)
-        if unseen == "bound":  # the same draws of the fitted terms, the unseen ones at zero (paired)
-            zero = draw_models(drop_unseen(full)[0], n_draws, rng=np.random.default_rng(draw_ss))
-            zero_models = [m for m, k in zip(zero, sizes) for _ in range(k)]
+        if unseen == "bound":
+            def zero_models(n: int) -> list[Any]:
+                """The first n runs' models with the unseen terms at zero: the same draws of the fitted
+                terms (the draws consume no randomness for unseen terms), so the runs are paired."""
+                k = int(np.searchsorted(np.cumsum(sizes), n, side="left")) + 1  # draws the first n runs use
+                zero = draw_models(drop_unseen(full)[0], min(k, n_draws), rng=np.random.default_rng(draw_ss))
+                return [m for m, c in zip(zero, sizes) for _ in range(c)][:n]
     else:
         n_draws, sizes = 1, [runs]
         result = simulate_alignment(sc, seed=sim_seed, progress=progress)
