@@ -18,7 +18,7 @@ to zero (``unseen = "zero"``, optimistic).
 A failing verdict is **driven by unseen terms** when it changes with them at zero (also from
 ``not achievable`` to ``not aligned``: the sensor limit came from them); the text names the
 unseen terms of the bound's budget in that channel ("driven by unseen east gyro rate random
-walk at its 95 % bound"). A failing verdict that stays with them at zero says so.
+walk (gyro_x K) at its 95 % bound"). A failing verdict that stays with them at zero says so.
 """
 
 from __future__ import annotations
@@ -123,7 +123,7 @@ def unseen_range(result: Any, *, runs: int | None = None, seed: int | None = Non
 def _names(bound_ch: dict[str, Any]) -> list[str]:
     """Names of the unseen terms that matter in one channel of a bound (share >= 5 %, at most 2)."""
     terms = [t for t in bound_ch.get("unseen_terms") or [] if (t.get("share") or 0) >= 0.05]
-    return [t["name"] for t in terms[:2]]
+    return [f"{t['name']} ({t['source']})" for t in terms[:2]]
 
 
 def _driven_text(names: list[str], codes: tuple[str, ...]) -> str:

@@ -162,6 +162,31 @@ def test_cli_align_with_noise_model_file(cli, tmp_path) -> None:
     assert cli("align", "--noise-model", str(path), "--noise-color", "red", "-q").exit_code == 3
 
 
+def test_cli_align_attribute_shows_both_attributions_labelled(cli, tmp_path) -> None:
+    """Review finding 9: align and predict name the heading's dominant term the same way, both
+    attributions labelled (bound budget; Monte Carlo re-runs)."""
+    from inertia_cli.noise.model import NoiseModel, save_noise_model
+    from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS
+
+    model = NoiseModel.merge(NoiseModel.from_coefficients("gyro", N=1e-3 * DEG_TO_RAD / RTHOUR_TO_RTS,
+                                                          B=0.01 * DPH_TO_RAD_S),
+                             NoiseModel.from_coefficients("accel", N=1e-5))
+    path = save_noise_model(model, tmp_path / "m.json")
+    r = cli("align", "--noise-model", str(path), "--runs", "2", "--seed", "2", "--t-max-s", "120",
+            "--aligner", "two-stage", "--attribute", "-q", "-o", str(tmp_path / "a.json"))
+    assert r.exit_code == 0, r.stderr
+    d = json.loads((tmp_path / "a.json").read_text())
+    h = d["aligners"]["two-stage"]["channels"]["heading"]
+    assert h["dominant_term"]["from"] == "bound budget" and h["dominant_term"]["name"].startswith("east gyro ")
+    assert h["dominant_term_mc"]["from"] == "Monte Carlo re-runs"
+    assert h["dominant_term_mc"]["source"] in ("gyro N", "gyro B", "accel N")
+    header = r.stdout.splitlines()[1]
+    assert "dominant: bound budget" in header and "dominant: MC re-runs" in header
+    # the attribution re-runs a noise model term by term: without one it is a usage error, before any work
+    bad = cli("align", "--attribute", "--runs", "2", "-q")
+    assert bad.exit_code == 2 and "--attribute" in bad.stderr
+
+
 def test_cli_reproduce_refuses_existing_files_before_simulating(cli, tmp_path) -> None:
     (tmp_path / "tables.md").write_text("keep")
     r = cli("reproduce", "paper", "-o", str(tmp_path), "--runs", "1", "-q")
