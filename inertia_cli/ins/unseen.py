@@ -11,7 +11,7 @@ to zero (``unseen = "zero"``, optimistic).
   information set (a fraction of a second), so it is always computed.
 * **Aligner rows**: an aligner's result with the unseen terms at zero needs a Monte Carlo. It
   is run only when some aligner channel is not aligned (an aligned channel stays aligned with
-  less noise), with :data:`UNSEEN_ZERO_RUNS` runs at most, on the same run seeds as the main
+  less noise), with :func:`unseen_zero_runs` runs (a fifth of the main runs, 10 to 20), on the same run seeds as the main
   simulation (common random numbers) and, in ``predict``, the same coefficient draws. It is an
   estimate: labelled with its number of runs; its verdict uses the same rule.
 
@@ -29,11 +29,20 @@ from typing import Any
 from ..units import RAD_TO_DEG
 from .bound import ALIGNER_INFORMATION, CHANNELS, AlignmentBound, scenario_bound
 
-__all__ = ["drop_unseen", "unseen_codes", "UnseenRange", "unseen_range", "apply_unseen", "UNSEEN_ZERO_RUNS"]
+__all__ = ["drop_unseen", "unseen_codes", "UnseenRange", "unseen_range", "apply_unseen", "UNSEEN_ZERO_RUNS",
+           "unseen_zero_runs"]
 
-#: Monte Carlo runs of the aligners with the unseen terms at zero (at most the main runs):
-#: the RMS of 20 runs has a relative standard error of about 1 / sqrt(2 x 20) = 16 %.
+#: Monte Carlo runs of the aligners with the unseen terms at zero: a fifth of the main runs, at
+#: least 10 and at most 20 (and never more than the main runs), so the optimistic end costs at
+#: most about a fifth of the main Monte Carlo. The RMS of 20 runs has a relative standard error
+#: of about 1 / sqrt(2 x 20) = 16 % (22 % for 10 runs): an estimate, and labelled as one.
 UNSEEN_ZERO_RUNS = 20
+UNSEEN_ZERO_MIN_RUNS = 10
+
+
+def unseen_zero_runs(main_runs: int) -> int:
+    """Runs of the optimistic Monte Carlo for a main Monte Carlo of ``main_runs`` runs."""
+    return max(1, min(int(main_runs), UNSEEN_ZERO_RUNS, max(UNSEEN_ZERO_MIN_RUNS, int(main_runs) // 5)))
 
 
 def drop_unseen(model: Any) -> tuple[Any, list[str]]:
@@ -90,7 +99,7 @@ def unseen_range(result: Any, *, runs: int | None = None, seed: int | None = Non
     """The optimistic end of ``result`` (an :class:`~inertia_cli.ins.simulate.AlignmentResult`)
     when its scenario's noise model has upper-bound terms; None otherwise.
 
-    ``runs`` (default :data:`UNSEEN_ZERO_RUNS`, at most the main runs) and ``seed`` (default the
+    ``runs`` (default :func:`unseen_zero_runs` of the main runs) and ``seed`` (default the
     main simulation's) set the optimistic Monte Carlo; ``noise_models`` gives per-run models with
     the unseen terms at zero (``predict``'s draws): a sequence, of which the first ``runs`` are
     used, or a callable ``n -> models of the first n runs`` (called only when the Monte Carlo runs).
@@ -111,7 +120,7 @@ def unseen_range(result: Any, *, runs: int | None = None, seed: int | None = Non
                   for v in a.verdicts(result.bound_for(name), sc.tolerance_rad, sc.confidence).values())
     if not failing:
         return UnseenRange(tuple(codes), bounds)
-    n = max(1, min(int(runs if runs is not None else UNSEEN_ZERO_RUNS), sc.runs))
+    n = max(1, min(int(runs), sc.runs)) if runs is not None else unseen_zero_runs(sc.runs)
     models = None
     if noise_models is not None:
         models = list(noise_models(n) if callable(noise_models) else noise_models)[:n]

@@ -13,7 +13,8 @@ from ..ins.verdict import ratio_text
 from ..units import RAD_TO_DEG
 
 __all__ = ["alignment_text", "reproduction_markdown", "rows_csv", "verdict_rows", "verdict_text", "verdict_summary",
-           "verdict_header", "bound_sets", "VERDICT_WORDS"]
+           "verdict_header", "bound_sets", "VERDICT_LEGEND", "angle_text",
+           "tube_ratio_text"]
 
 _ORDER = ("roll", "pitch", "heading")
 
@@ -23,6 +24,7 @@ def _f(x: Any, fmt: str = "{:.1f}") -> str:
 
 
 def _deg(x: Any) -> str:
+    """The paper tables' angle format (``reproduce paper``; its output is kept unchanged)."""
     if x is None:
         return "-"
     return f"{x:.4f}" if abs(x) >= 1e-4 else f"{x:.2e}"
@@ -34,7 +36,7 @@ def _time_pair(t: dict[str, Any]) -> str:
     return f"{med} / {p95}"
 
 
-def _rms(x: Any) -> str:
+def angle_text(x: Any) -> str:
     """An angle in a verdict or statistics table: at least 3 significant figures."""
     if x is None:
         return "-"
@@ -60,8 +62,8 @@ def _zero_cell(c: dict[str, Any], bound: bool) -> str:
     if not z or z.get("verdict") is None:
         return "-"
     if bound:
-        return f"{z['verdict']} {_rms(z.get('std_deg'))}"
-    return f"{z['verdict']} {_rms(z.get('final_rms_deg'))} ({z.get('runs')} runs)"
+        return f"{z['verdict']} {angle_text(z.get('std_deg'))}"
+    return f"{z['verdict']} {angle_text(z.get('final_rms_deg'))} ({z.get('runs')} runs)"
 
 
 def bound_sets(d: dict[str, Any]) -> list[dict[str, Any]]:
@@ -123,15 +125,6 @@ def _dominant(dom: dict[str, Any], short: bool = False) -> str:
     return dom["description"] + ("" if share is None else f" ({share_text(share)})")
 
 
-#: How the verdict words read (stable values, docs/alignment.md "Verdicts").
-VERDICT_WORDS = {
-    "aligned": "at least the required share of runs in the tube until t_max",
-    "not aligned": "the aligner is the limit: the bound of its hardware is inside the tube, it is not",
-    "not achievable": "the sensor is the limit: the bound itself is outside the tube",
-    "achievable": "an optimal aligner is inside the tube with the required confidence",
-}
-
-
 #: The legend under the verdict table (text and report).
 VERDICT_LEGEND = (
     "(NOT ACHIEVABLE: the sensor is the limit, the bound itself is outside the tube. NOT ALIGNED: the aligner is the "
@@ -143,7 +136,7 @@ VERDICT_LEGEND = (
     "(all axes) at a time. '+' = the quantile falls on runs not aligned by t_max.)")
 
 
-def _x(x: Any) -> str:
+def tube_ratio_text(x: Any) -> str:
     """A multiple of the tube: two decimals, whole numbers from 100."""
     return "-" if x is None else (f"{x:.2f}" if x < 100 else f"{x:.0f}")
 
@@ -195,14 +188,16 @@ def verdict_text(d: dict[str, Any]) -> str:
     zero = any(r["unseen_zero"] != "-" for r in rows)
     mc = any(r["dominant_mc"] != "-" for r in rows)
     cols = ["aligner", "channel", "verdict", "time median / p95 [s]", "final RMS [deg]", "x tube", "x bound"]
-    cols += (["unseen = 0"] if zero else []) + ["dominant: bound budget"] + (["dominant: MC re-runs"] if mc else [])
+    runs0 = ((d.get("unseen") or {}).get("zero") or {}).get("runs")
+    cols += ([f"unseen = 0 ({runs0}-run MC)" if runs0 else "unseen = 0"] if zero else []) + ["dominant: bound budget"]
+    cols += ["dominant: MC re-runs"] if mc else []
     cells = []
     for r in rows:
         v = r["verdict"].upper() if _not_passed(r["verdict"]) else r["verdict"]
         v += " *" if r["driven"] else ""
-        c = [r["aligner"], r["channel"], v, r["time"], _rms(r["final_rms_deg"]), _x(r["x_tube"]),
-             ratio_text(r["x_bound"])]
-        c += ([r["unseen_zero"]] if zero else []) + [r["dominant_short"]] + ([r["dominant_mc"]] if mc else [])
+        c = [r["aligner"], r["channel"], v, r["time"], angle_text(r["final_rms_deg"]),
+             tube_ratio_text(r["x_tube"]), ratio_text(r["x_bound"])]
+        c += ([r["unseen_zero"].split(" (")[0]] if zero else []) + [r["dominant_short"]] + ([r["dominant_mc"]] if mc else [])
         cells.append(c)
     widths = [max(len(str(x)) for x in col) for col in zip(cols, *cells)]
     fmt = lambda r: "  ".join(str(x).ljust(w) for x, w in zip(r, widths)).rstrip()  # noqa: E731
@@ -241,8 +236,8 @@ def alignment_text(d: dict[str, Any]) -> str:
             med = _f(t["median"]) + ("+" if t["median_censored"] else "")
             lines.append(
                 f"{name:<13} {ch:<8} {med:>19} {_f(t['p95']):>8} {('[' + _f(ci[0]) + ', ' + _f(ci[1]) + ']'):>19} "
-                f"{t['censored']:>5}/{a['runs']:<3} {_rms(c['final_error_deg']['mean']):>17} {_rms(c['final_error_deg']['std']):>16} "
-                f"{_rms(c['final_error_deg'].get('rms')):>16} {_rms(c['steady_state_deg']['std']):>17}"
+                f"{t['censored']:>5}/{a['runs']:<3} {angle_text(c['final_error_deg']['mean']):>17} {angle_text(c['final_error_deg']['std']):>16} "
+                f"{angle_text(c['final_error_deg'].get('rms')):>16} {angle_text(c['steady_state_deg']['std']):>17}"
             )
             if "alignment_time_from_stage2_s" in c:
                 t2 = c["alignment_time_from_stage2_s"]
@@ -255,7 +250,7 @@ def alignment_text(d: dict[str, Any]) -> str:
         lines.append(f"{_bound_label(bound)}: optimal estimator, {bound['model']['states']} states, "
                      f"{bound.get('information_set', '')}; std [deg] at " + ", ".join(f"{t[i]:g} s" for i in idx) + ":")
         for ch in _ORDER:
-            lines.append(f"  {ch:<8} " + "  ".join(_rms(bound["curve"][ch][i]) for i in idx))
+            lines.append(f"  {ch:<8} " + "  ".join(angle_text(bound["curve"][ch][i]) for i in idx))
     lim = d["information_limit"]
     lines.append("")
     if lim["gyro_white_n_rad_rt_s"] > 0:
@@ -263,9 +258,9 @@ def alignment_text(d: dict[str, Any]) -> str:
                      f"N/(Omega cos L sqrt t), N = {lim['gyro_white_n_rad_rt_s']:.3e} rad/sqrt(s):")
         for name, a in lim["aligners"].items():
             lines.append(
-                f"  {name:<13} limit {_rms(a['limit_deg'])} deg at t = {a['gyrocompassing_time_s']:.0f} s, achieved std "
-                f"{_rms(a['achieved_std_deg'])} deg (x{ratio_text(a['ratio'], '{:.1f}')}), final RMS "
-                f"{_rms(a.get('achieved_rms_deg'))} deg (x{ratio_text(a.get('ratio_rms'), '{:.1f}')})"
+                f"  {name:<13} limit {angle_text(a['limit_deg'])} deg at t = {a['gyrocompassing_time_s']:.0f} s, achieved std "
+                f"{angle_text(a['achieved_std_deg'])} deg (x{ratio_text(a['ratio'], '{:.1f}')}), final RMS "
+                f"{angle_text(a.get('achieved_rms_deg'))} deg (x{ratio_text(a.get('ratio_rms'), '{:.1f}')})"
             )
     else:
         lines.append("white-noise heading limit (special case): no white gyro noise in this scenario")

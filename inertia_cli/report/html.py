@@ -260,7 +260,7 @@ def _verdict_section(alignment: Mapping[str, Any], sensor_id: Any, anchor: str, 
     bound, aligner and channel the verdict (and whether terms the record could not see drive
     it), time (median / p95), final error against the tube and the bound, the verdict with the
     unseen terms at zero, the dominant noise terms (bound budget; Monte Carlo re-runs); then why not."""
-    from .align_report import VERDICT_LEGEND, _rms, _x, bound_sets, verdict_header, verdict_rows
+    from .align_report import VERDICT_LEGEND, angle_text, bound_sets, tube_ratio_text, verdict_header, verdict_rows
     from ..ins.verdict import ratio_text
 
     d = dict(alignment)
@@ -270,8 +270,8 @@ def _verdict_section(alignment: Mapping[str, Any], sensor_id: Any, anchor: str, 
     cells, classes = [], []
     for r in rows:
         v = f'<span class="status">{_e(r["verdict"])}</span>' + (" *" if r["driven"] else "")
-        c = [_e(r["aligner"]), _e(r["channel"]), v, _e(r["time"]), _e(_rms(r["final_rms_deg"])), _e(_x(r["x_tube"])),
-             _e(ratio_text(r["x_bound"]))]
+        c = [_e(r["aligner"]), _e(r["channel"]), v, _e(r["time"]), _e(angle_text(r["final_rms_deg"])),
+             _e(tube_ratio_text(r["x_tube"])), _e(ratio_text(r["x_bound"]))]
         dom = _e(r["dominant_short"])
         if r["dominant_mc"] != "-":  # both attributions, labelled, in one cell
             dom = f"bound budget: {dom}<br>MC re-runs: {_e(r['dominant_mc'])}"

@@ -95,14 +95,14 @@ def budget_text(alignment: Mapping[str, Any], contributions: Mapping[str, Any] |
                 notes: Sequence[str] = ()) -> str:
     """The alignment budget: the verdict first (:func:`~inertia_cli.report.align_report.verdict_text`),
     then per aligner and channel median / p95 time and final error std."""
-    from .align_report import verdict_text
+    from .align_report import angle_text, verdict_text
 
     rows = []
     for aligner, a in alignment.get("aligners", {}).items():
         for ch, c in a.get("channels", {}).items():
             t, fe = c.get("alignment_time_s", {}), c.get("final_error_deg", {})
             rows.append([aligner, ch, _t(t, "median"), _t(t, "p95"), f"{t.get('censored', 0)}/{a.get('runs', '?')}",
-                         _g(fe.get("std")), _g(fe.get("mean")), _g(fe.get("rms"))])
+                         angle_text(fe.get("std")), angle_text(fe.get("mean")), angle_text(fe.get("rms"))])
     out = [verdict_text(dict(alignment)) if alignment.get("scenario") and alignment.get("aligners") else "",
            _grid(["aligner", "channel", "median time [s]", "p95 time [s]", "censored/runs", "final std [deg]",
                   "final mean [deg]", "final RMS [deg]"], rows)]

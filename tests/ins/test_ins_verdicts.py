@@ -130,10 +130,16 @@ def test_without_sensor_noise_the_bound_is_degenerate_and_no_ratio_is_printed() 
 
 
 def test_rms_in_the_text_tables_has_at_least_three_significant_figures() -> None:
-    from inertia_cli.report.align_report import _rms
+    from inertia_cli.report.align_report import angle_text
 
-    assert _rms(0.0001864) == "0.0001864" and _rms(0.00082) == "0.0008200" and _rms(20.4721) == "20.47"
-    assert _rms(2074.67) == "2075" and _rms(9.58e-5) == "9.580e-05"
+    assert angle_text(0.0001864) == "0.0001864" and angle_text(0.00082) == "0.0008200" and angle_text(20.4721) == "20.47"
+    assert angle_text(2074.67) == "2075" and angle_text(9.58e-5) == "9.580e-05"
+
+
+def test_the_optimistic_monte_carlo_costs_at_most_a_fifth_of_the_main_one() -> None:
+    from inertia_cli.ins.unseen import unseen_zero_runs
+
+    assert [unseen_zero_runs(n) for n in (1, 2, 9, 10, 50, 100, 200, 1000)] == [1, 2, 9, 10, 10, 20, 20, 20]
 
 
 def test_an_unseen_term_that_drives_a_verdict_is_named_with_the_verdict_at_zero() -> None:

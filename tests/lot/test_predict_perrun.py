@@ -64,8 +64,8 @@ def test_each_run_draws_its_own_coefficients_in_one_simulation(calls) -> None:
 
 def test_the_unseen_zero_monte_carlo_pairs_the_draws_of_the_main_one(calls) -> None:
     """The optimistic end (unseen terms at zero) is simulated only when a channel is not aligned,
-    with at most UNSEEN_ZERO_RUNS runs, on the same draws of the fitted terms (paired)."""
-    from inertia_cli.ins.unseen import UNSEEN_ZERO_RUNS
+    with a fifth of the main runs (10 to 20, at most all), on the same draws of the fitted terms (paired)."""
+    from inertia_cli.ins.unseen import unseen_zero_runs
 
     pred = _predict()
     failing = any(c["verdict"] != "aligned" for a in pred.alignment["aligners"].values()
@@ -74,7 +74,7 @@ def test_the_unseen_zero_monte_carlo_pairs_the_draws_of_the_main_one(calls) -> N
     assert pred.alignment["unseen"]["terms"] == ["gyro K"]
     if failing:
         main, zero = calls
-        assert zero["runs"] == min(RUNS, UNSEEN_ZERO_RUNS) == len(zero["models"])
+        assert zero["runs"] == unseen_zero_runs(RUNS) == RUNS == len(zero["models"])  # 9 < 10: all
         for m0, m1 in zip(main["models"], zero["models"]):
             assert m1.channels["gyro_x"].value("K") == 0.0  # unseen: at zero
             assert m1.channels["gyro_x"].value("N") == m0.channels["gyro_x"].value("N")  # same draw
