@@ -456,9 +456,9 @@ def align(
     """Simulate platform-INS alignment (``inertia align``); returns an :class:`AlignmentResult`.
 
     With a noise model that has terms the record could not see (``upper-bound``), the result
-    also carries the optimistic end of the range (:func:`inertia_cli.ins.unseen.unseen_range`:
-    the bound with them at zero, and a short Monte Carlo when an aligner channel is not
-    aligned). ``attribute`` adds the Monte Carlo attribution of the heading error
+    also carries the optimistic end of the range (:func:`inertia_cli.ins.unseen.simulate_with_range`:
+    the bound with them at zero, and a short Monte Carlo with them at zero in the same walk).
+    ``attribute`` adds the Monte Carlo attribution of the heading error
     (:func:`inertia_cli.lot.predict.heading_contributions`, as ``inertia predict``).
 
     Parameters
@@ -476,7 +476,6 @@ def align(
         ``accel_bias_m_s2``, ``noise_color``, ``noise_level``, ...).
     """
     from .ins.scenario import Scenario, apply_overrides
-    from .ins.simulate import simulate_alignment
 
     if scenario is None:
         sc = Scenario()
@@ -495,16 +494,15 @@ def align(
 
         raise UsageError("--attribute: the attribution re-runs the Monte Carlo per term of a noise model; give one "
                          f"(--noise-model or noise.model in the scenario), not noise kind {sc.noise.kind!r}")
-    res = simulate_alignment(sc, progress=progress)
-    from .ins.unseen import unseen_range
+    from .ins.unseen import simulate_with_range
 
-    rng = unseen_range(res)  # the progress bar counts the main runs only
+    res = simulate_with_range(sc, progress=progress)  # with the optimistic end when terms are unseen
     contributions = None
     if attribute and sc.noise.kind == "model" and sc.noise.model is not None:
         from .lot.predict import ATTRIBUTION_RUNS, heading_contributions
 
         contributions = heading_contributions(sc.noise.model, sc, runs=min(sc.runs, ATTRIBUTION_RUNS), seed=res.seed)
-    return res.annotated(unseen=rng, contributions=contributions) if (rng is not None or contributions) else res
+    return res.annotated(contributions=contributions) if contributions else res
 
 
 def reproduce_paper(*, runs: int = 30, seed: int | None = None, progress: "Any" = None) -> "PaperReproduction":

@@ -162,7 +162,7 @@ class AlignmentBound:
     ----------
     time_s : (n+1,) [s]
     std_rad : (n+1, 3) [rad]  channels in :data:`CHANNELS` order
-    budget_var_rad2 : (S, 3)  variance at t_max per source
+    budget_source : (S, 3) array or callable  variance at t_max per source (:attr:`budget_var_rad2`)
     sources : tuple of ErrorSource
     tolerance_rad, confidence : the tube half-width and the required fraction of runs inside it
     lat_rad, omega_n_rad_s : float
@@ -172,7 +172,7 @@ class AlignmentBound:
 
     time_s: Array
     std_rad: Array
-    budget_var_rad2: Array
+    budget_source: Any  # (S, 3) array, or a callable giving it (computed on first use)
     sources: tuple[ErrorSource, ...]
     tolerance_rad: float
     confidence: float
@@ -184,6 +184,16 @@ class AlignmentBound:
     @property
     def k(self) -> float:
         return confidence_k(self.confidence)
+
+    @property
+    def budget_var_rad2(self) -> Array:
+        """(S, 3) variance at t_max per source [rad^2]: the backward pass runs on first use, so a
+        bound that is only compared with the tube (the unseen terms at zero) never pays for it."""
+        b = self.budget_source
+        if callable(b):
+            b = b()
+            object.__setattr__(self, "budget_source", b)
+        return b  # type: ignore[no-any-return]
 
     @property
     def final_std_rad(self) -> Array:
@@ -400,7 +410,7 @@ def _key(sc: Any, gyro: list[Any], accel: list[Any], gb: Array, ab: Array) -> tu
             tuple(gb.tolist()), tuple(ab.tolist()), sc.prior_rad, sc.kalman.poles_per_decade)
 
 
-_CACHE: dict[tuple[Any, ...], tuple[LinearErrorModel, CovarianceRun, Array]] = {}
+_CACHE: dict[tuple[Any, ...], list[Any]] = {}  # key -> [model, covariance run, budget or None]
 _CACHE_SIZE = 6
 #: What each information set reads (the bound of an aligner is the one of its hardware).
 INFORMATION_SETS: dict[str, str] = {
@@ -428,15 +438,21 @@ def scenario_bound(sc: Any, information: str = "torqued") -> tuple[LinearErrorMo
                                   gyro_bias_sigma_rad_s=gb, accel_bias_sigma_m_s2=ab, prior_rad=sc.prior_rad,
                                   poles_per_decade=sc.kalman.poles_per_decade, information=information)
         cov = covariance_recursion(model, sc.n_steps)
-        hit = (model, cov, error_budget(model, cov))
+        hit = [model, cov, None]
         if len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[key] = hit
-    model, cov, budget = hit
+    model, cov, _ = hit
+
+    def budget(entry: list[Any] = hit) -> Array:  # the budget, once per cached recursion
+        if entry[2] is None:
+            entry[2] = error_budget(entry[0], entry[1])
+        return entry[2]  # type: ignore[no-any-return]
+
     info = {"states": model.n_states, "state_names": list(model.state_names), "flicker": model.flicker,
             "step_s": model.dt_s, "prior_deg": [p * RAD_TO_DEG for p in sc.prior_rad], "notes": notes,
             "not_modelled": "scale-factor and mounting errors (documented standing errors), base motion"}
-    bound = AlignmentBound(time_s=np.arange(sc.n_steps + 1) * sc.dt_s, std_rad=cov.std_rad, budget_var_rad2=budget,
+    bound = AlignmentBound(time_s=np.arange(sc.n_steps + 1) * sc.dt_s, std_rad=cov.std_rad, budget_source=budget,
                            sources=model.sources, tolerance_rad=sc.tolerance_rad, confidence=sc.confidence,
                            omega_n_rad_s=sc.site.omega_n, screens=_screens(sc, gyro, accel, gb, ab),
                            model_info=info, information=information)

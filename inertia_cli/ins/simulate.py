@@ -39,7 +39,8 @@ from .scenario import Scenario
 from .two_stage import run_two_stage
 from .verdict import aligner_verdict, stuck_runs
 
-__all__ = ["simulate_alignment", "check_alignment_size", "AlignmentResult", "AlignerResult", "CHANNELS", "SCHEMA"]
+__all__ = ["simulate_alignment", "check_alignment_size", "AlignmentResult", "AlignerResult", "CHANNELS", "SCHEMA",
+           "resolve_seed", "white_gyro_n"]
 
 Array = NDArray[np.float64]
 SCHEMA = "inertia.alignment/1"
@@ -86,6 +87,14 @@ class AlignerResult:
             return None
         t = np.where(np.isfinite(start), np.maximum(self.t_align_s[:, 2] - start, 0.0), self.t_align_s[:, 2])
         return summarize_times(t, self.censored[:, 2])
+
+    def subset(self, runs: slice) -> "AlignerResult":
+        """The same aligner's outcomes for a slice of the runs (every per-run array sliced)."""
+        return AlignerResult(name=self.name, t_align_s=self.t_align_s[runs], censored=self.censored[runs],
+                             final_error_rad=self.final_error_rad[runs], window_mean_rad=self.window_mean_rad[runs],
+                             window_std_rad=self.window_std_rad[runs], history_rad=self.history_rad[runs],
+                             extra={k: v[runs] for k, v in self.extra.items()},
+                             stuck=None if self.stuck is None else self.stuck[runs])
 
     def steady_std_rad(self) -> Array:
         return total_std(self.window_mean_rad, self.window_std_rad)
@@ -283,7 +292,8 @@ def model_warnings(sc: Scenario) -> list[str]:
 
 
 # ----------------------------------------------------------------------------------------
-def _white_gyro_n(sc: Scenario, noise_models: Sequence[Any] | None = None) -> float:
+def white_gyro_n(sc: Scenario, noise_models: Sequence[Any] | None = None) -> float:
+    """The east gyro's white coefficient N of the information limit [rad/sqrt(s)] (RMS over per-run models)."""
     if noise_models is not None:
         # RMS over runs: the pooled white-noise heading variance is linear in N^2
         n_r = [float(m.channels["gyro_x"].value("N")) if "gyro_x" in m.channels else 0.0 for m in noise_models]
@@ -361,6 +371,16 @@ def check_alignment_size(sc: Scenario, *, extra_per_run_bytes: float = 0.0) -> N
                  fixed_bytes=fixed, remedy="lower the simulation rate or the simulated time")
 
 
+def resolve_seed(sc: Scenario, seed: int | None, rng: np.random.Generator | None) -> int:
+    """The root seed of a simulation: ``seed``, else the scenario's, else drawn (from ``rng`` if
+    given, else from OS entropy)."""
+    if seed is None:
+        seed = sc.seed
+    if seed is None:
+        seed = int(rng.integers(0, 2**63)) if rng is not None else int(np.random.SeedSequence().entropy % (2**63))
+    return int(seed)
+
+
 def simulate_alignment(
     scenario: Scenario,
     *,
@@ -396,10 +416,7 @@ def simulate_alignment(
     AlignmentResult
     """
     sc = scenario
-    if seed is None:
-        seed = sc.seed
-    if seed is None:
-        seed = int(rng.integers(0, 2**63)) if rng is not None else int(np.random.SeedSequence().entropy % (2**63))
+    seed = resolve_seed(sc, seed, rng)
     check_alignment_size(sc)
     site = sc.site
     n = sc.n_steps
@@ -471,4 +488,4 @@ def simulate_alignment(
             extra={k: np.concatenate(v) for k, v in extras[name].items()}, stuck=cols[6],
         )
     return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=time_s[::stride],
-                           white_gyro_n_rad_rt_s=_white_gyro_n(sc, noise_models), _bound=bound)
+                           white_gyro_n_rad_rt_s=white_gyro_n(sc, noise_models), _bound=bound)

@@ -9,11 +9,12 @@ to zero (``unseen = "zero"``, optimistic).
 
 * **Bound rows**: the bound with the unseen terms at zero is one more covariance recursion per
   information set (a fraction of a second), so it is always computed.
-* **Aligner rows**: an aligner's result with the unseen terms at zero needs a Monte Carlo. It
-  is run only when some aligner channel is not aligned (an aligned channel stays aligned with
-  less noise), with :func:`unseen_zero_runs` runs (a fifth of the main runs, 10 to 20), on the same run seeds as the main
-  simulation (common random numbers) and, in ``predict``, the same coefficient draws. It is an
-  estimate: labelled with its number of runs; its verdict uses the same rule.
+* **Aligner rows**: an aligner's result with the unseen terms at zero needs a Monte Carlo:
+  :func:`unseen_zero_runs` runs (a fifth of the main runs, 10 to 20) with the unseen terms at
+  zero, which ride in the main Monte Carlo's vectorised walk (:func:`simulate_with_range`) on
+  the main runs' first seeds (common random numbers) and, in ``predict``, the same coefficient
+  draws of the fitted terms. The walk's cost is mostly per time step, so they add little. It is
+  an estimate, labelled with its number of runs; its verdict uses the same rule.
 
 A failing verdict is **driven by unseen terms** when it changes with them at zero (also from
 ``not achievable`` to ``not aligned``: the sensor limit came from them); the text names the
@@ -23,14 +24,18 @@ walk (gyro_x K) at its 95 % bound"). A failing verdict that stays with them at z
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+import numpy as np
+
 from ..units import RAD_TO_DEG
 from .bound import ALIGNER_INFORMATION, CHANNELS, AlignmentBound, scenario_bound
+from .verdict import classify
 
-__all__ = ["drop_unseen", "unseen_codes", "UnseenRange", "unseen_range", "apply_unseen", "UNSEEN_ZERO_RUNS",
-           "unseen_zero_runs"]
+__all__ = ["drop_unseen", "unseen_codes", "UnseenRange", "simulate_with_range", "apply_unseen",
+           "UNSEEN_ZERO_RUNS", "unseen_zero_runs"]
 
 #: Monte Carlo runs of the aligners with the unseen terms at zero: a fifth of the main runs, at
 #: least 10 and at most 20 (and never more than the main runs), so the optimistic end costs at
@@ -82,11 +87,11 @@ class UnseenRange:
     def to_dict(self) -> dict[str, Any]:
         return {"policy": "bound", "terms": list(self.codes),
                 "zero": {"bound": "the bound recomputed with the unseen terms at zero (every channel)",
-                         "aligners": (f"Monte Carlo of {self.runs} run(s) with the unseen terms at zero, the same run "
-                                      "seeds (and coefficient draws) as the main simulation: an estimate"
-                                      if self.result is not None else
-                                      "not simulated: every aligner channel is aligned with the unseen terms at "
-                                      "their bounds, so also without them"),
+                         "aligners": (f"Monte Carlo of {self.runs} run(s) with the unseen terms at zero, in the "
+                                      "same vectorised walk as the main runs (the Kalman aligner, designed from the "
+                                      "optimistic model, apart), on their first seeds and, in predict, their "
+                                      "coefficient draws: an estimate"
+                                      if self.result is not None else "not simulated"),
                          "runs": self.runs if self.result is not None else 0}}
 
 
@@ -94,39 +99,61 @@ def _optimistic_scenario(sc: Any) -> Any:
     return replace(sc, noise=replace(sc.noise, model=drop_unseen(sc.noise.model)[0]))
 
 
-def unseen_range(result: Any, *, runs: int | None = None, seed: int | None = None, noise_models: Any = None,
-                 progress: Any = None) -> UnseenRange | None:
-    """The optimistic end of ``result`` (an :class:`~inertia_cli.ins.simulate.AlignmentResult`)
-    when its scenario's noise model has upper-bound terms; None otherwise.
+class _Scaled:
+    """A progress sink counting ``factor`` of every advance (the optimistic runs ride along)."""
 
-    ``runs`` (default :func:`unseen_zero_runs` of the main runs) and ``seed`` (default the
-    main simulation's) set the optimistic Monte Carlo; ``noise_models`` gives per-run models with
-    the unseen terms at zero (``predict``'s draws): a sequence, of which the first ``runs`` are
-    used, or a callable ``n -> models of the first n runs`` (called only when the Monte Carlo runs).
+    def __init__(self, inner: Any, factor: float) -> None:
+        self.inner, self.factor = inner, factor
+
+    def advance(self, k: int = 1) -> None:
+        self.inner.advance(k * self.factor)
+
+
+def simulate_with_range(sc: Any, *, seed: int | None = None, rng: Any = None, progress: Any = None,
+                        noise_models: Sequence[Any] | None = None,
+                        zero_models: Callable[[int], Sequence[Any]] | None = None) -> Any:
+    """:func:`~inertia_cli.ins.simulate.simulate_alignment` of ``sc`` and, when its noise model
+    has terms the record could not see, the optimistic end of the range (module docstring), as
+    the result's ``unseen`` (:meth:`~inertia_cli.ins.simulate.AlignmentResult.annotated`).
+
+    The optimistic Monte Carlo (:func:`unseen_zero_runs` runs, the unseen terms at zero) rides
+    in the same vectorised walk as the main one: its run r gets the main run r's stream and,
+    with ``zero_models`` (``n -> the first n runs' models``, ``predict``'s paired draws), its
+    model. Each run depends only on its own stream and model, so the main result is the one a
+    call of ``simulate_alignment(sc, seed=seed, noise_models=noise_models)`` gives, bit for
+    bit; the walk costs little more (it is vectorised over runs). The Kalman aligner is designed
+    from its noise model, so its optimistic runs are a Kalman-only simulation of the optimistic
+    model (its filter designed without the unseen terms, as ``--unseen zero`` would); every
+    optimistic run is then run r of a plain simulation of the optimistic model (tested).
     """
-    from .simulate import simulate_alignment
+    from .simulate import AlignmentResult, resolve_seed, simulate_alignment, white_gyro_n
 
-    sc = result.scenario
-    if sc.noise.kind != "model" or sc.noise.model is None:
-        return None
-    codes = unseen_codes(sc.noise.model)
+    model = sc.noise.model if sc.noise.kind == "model" else None
+    codes = unseen_codes(model) if model is not None else []
     if not codes:
-        return None
-    opt = _optimistic_scenario(sc)
-    infos = sorted({ALIGNER_INFORMATION.get(a, "torqued") for a in result.aligners} | {"torqued"})
-    bounds = {info: scenario_bound(opt, info)[2] for info in infos}
-    failing = any(v["verdict"] != "aligned"
-                  for name, a in result.aligners.items()
-                  for v in a.verdicts(result.bound_for(name), sc.tolerance_rad, sc.confidence).values())
-    if not failing:
-        return UnseenRange(tuple(codes), bounds)
-    n = max(1, min(int(runs), sc.runs)) if runs is not None else unseen_zero_runs(sc.runs)
-    models = None
-    if noise_models is not None:
-        models = list(noise_models(n) if callable(noise_models) else noise_models)[:n]
-    res = simulate_alignment(replace(opt, runs=n), seed=result.seed if seed is None else seed, progress=progress,
-                             noise_models=models)
-    return UnseenRange(tuple(codes), bounds, res, n)
+        return simulate_alignment(sc, seed=seed, rng=rng, progress=progress, noise_models=noise_models)
+    seed = resolve_seed(sc, seed, rng)
+    runs = sc.runs
+    n = unseen_zero_runs(runs)
+    opt_sc = replace(_optimistic_scenario(sc), runs=n)
+    main_models = list(noise_models) if noise_models is not None else [model] * runs
+    zero = list(zero_models(n)) if zero_models is not None else [opt_sc.noise.model] * n
+    seeds = list(np.random.SeedSequence(seed).spawn(runs)) + list(np.random.SeedSequence(seed).spawn(n))
+    both = simulate_alignment(replace(sc, runs=runs + n), seed=seed, noise_models=main_models + zero[:n],
+                              run_seeds=seeds, progress=None if progress is None else _Scaled(progress, runs / (runs + n)))
+    main_sl, opt_sl = slice(0, runs), slice(runs, runs + n)
+    main = AlignmentResult(scenario=sc, seed=seed, aligners={k: a.subset(main_sl) for k, a in both.aligners.items()},
+                           history_time_s=both.history_time_s, white_gyro_n_rad_rt_s=white_gyro_n(sc, noise_models),
+                           _bound=both._bound)
+    opt_aligners = {k: a.subset(opt_sl) for k, a in both.aligners.items()}
+    if "kalman" in opt_aligners:  # the optimal aligner is designed from its model: the optimistic one, as --unseen zero
+        kal = simulate_alignment(replace(opt_sc, aligner="kalman"), seed=seed, noise_models=zero[:n])
+        opt_aligners["kalman"] = kal.aligners["kalman"]
+    opt = AlignmentResult(scenario=opt_sc, seed=seed, aligners=opt_aligners, history_time_s=both.history_time_s,
+                          white_gyro_n_rad_rt_s=white_gyro_n(opt_sc, zero[:n]))
+    infos = sorted({ALIGNER_INFORMATION.get(a, "torqued") for a in main.aligners} | {"torqued"})
+    bounds = {info: scenario_bound(opt_sc, info)[2] for info in infos}
+    return main.annotated(unseen=UnseenRange(tuple(codes), bounds, opt, n))
 
 
 def _names(bound_ch: dict[str, Any]) -> list[str]:
@@ -176,10 +203,14 @@ def apply_unseen(alignment: dict[str, Any], rng: UnseenRange) -> None:
             c["driven_by_unseen"] = driven
     opt = rng.result
     opt_dict = None
-    if opt is not None:
-        sc = opt.scenario
-        opt_dict = {name: a.verdicts(opt.bound_for(name), sc.tolerance_rad, sc.confidence)
-                    for name, a in opt.aligners.items()}
+    if opt is not None:  # the verdict words only: no budget of the optimistic bounds is needed
+        conf = opt.scenario.confidence
+        opt_dict = {}
+        for name, a in opt.aligners.items():
+            ok = rng.bounds[ALIGNER_INFORMATION.get(name, "torqued")].achievable()
+            opt_dict[name] = {ch: dict(zip(("verdict", "limited_by", "aligned_fraction"),
+                                           classify(a.time_summary(ch), conf, bool(ok[i]))))
+                              for i, ch in enumerate(CHANNELS)}
     for name, a in alignment.get("aligners", {}).items():
         info = ALIGNER_INFORMATION.get(name, "torqued")
         bd = bound_dicts.get(info) or {}

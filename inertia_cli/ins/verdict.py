@@ -28,7 +28,7 @@ from .bound import CHANNELS, AlignmentBound, dominant_dict
 from .metrics import TimeSummary
 
 __all__ = ["aligner_verdict", "stuck_runs", "STUCK_FRACTION", "VERDICTS", "ratio_text", "RATIO_CAP",
-           "attach_mc_attribution"]
+           "attach_mc_attribution", "classify"]
 
 #: Verdict values of an aligner's channel (stable; documented in docs/alignment.md).
 VERDICTS: tuple[str, str, str] = ("aligned", "not aligned", "not achievable")
@@ -58,6 +58,21 @@ def _g(x: float) -> str:
     return f"{x:.3g}"
 
 
+def classify(times: TimeSummary, confidence: float, bound_achievable: bool | None) -> tuple[str, str | None, float]:
+    """``(verdict, limited_by, aligned_fraction)`` of one channel (module docstring):
+    ``bound_achievable`` is whether the bound of the aligner's hardware is inside the tube
+    (None: no bound known)."""
+    runs = times.runs
+    aligned_runs = runs - times.censored
+    frac = aligned_runs / runs if runs else 0.0
+    aligned = frac >= confidence - 1e-12 if runs > 1 else aligned_runs == 1
+    if aligned:
+        return "aligned", None, frac
+    if bound_achievable is None:
+        return "not aligned", None, frac
+    return ("not aligned", "aligner", frac) if bound_achievable else ("not achievable", "sensor", frac)
+
+
 def aligner_verdict(
     channel: str,
     times: TimeSummary,
@@ -76,12 +91,12 @@ def aligner_verdict(
     """
     runs = times.runs
     aligned_runs = runs - times.censored
-    frac = aligned_runs / runs if runs else 0.0
-    aligned = frac >= confidence - 1e-12 if runs > 1 else aligned_runs == 1
+    i = CHANNELS.index(channel)
+    verdict, limited_by, frac = classify(times, confidence, None if bound is None else bool(bound.achievable()[i]))
+    aligned = verdict == "aligned"
     tol = tolerance_rad * RAD_TO_DEG
     rms = final_rms_rad * RAD_TO_DEG
     pct = f"{100 * confidence:.0f} %"
-    i = CHANNELS.index(channel)
     degenerate = bound is not None and bound.degenerate(i)
     b_std = None if bound is None else float(bound.final_std_rad[i]) * RAD_TO_DEG
     ratio = None if (not b_std or degenerate) else rms / b_std
@@ -92,7 +107,6 @@ def aligner_verdict(
         vs_bound = ""
     else:
         vs_bound = f", {ratio_text(ratio)} x the {which}bound {_g(b_std)} deg"  # type: ignore[arg-type]
-    limited_by = None
     if aligned:
         t = times.p95_s if confidence <= 0.95 else None
         when = f" by {t:.0f} s (p95)" if t is not None else ""
@@ -101,19 +115,15 @@ def aligner_verdict(
         if ratio is not None and runs > 1 and ratio < 1.0 - 3.0 / math.sqrt(2.0 * runs):
             reason += ("; below the bound by more than the Monte Carlo scatter: the simulated errors do not "
                        "follow the noise model the bound assumes")
-        verdict = "aligned"
     else:
         reason = (f"only {aligned_runs} of {runs} runs ({100 * frac:.0f} %) in the +/-{tol:g} deg tube at the end "
                   f"({pct} required); final RMS {_g(rms)} deg ({rms / tol:.2f} x the tube{vs_bound})")
         if stuck:
             reason += f"; {stuck} of {runs} runs never left their initial error"
-        verdict = "not aligned"
         if bound is not None:
-            if not bool(bound.achievable()[i]):
-                verdict, limited_by = "not achievable", "sensor"
+            if limited_by == "sensor":
                 reason += ". " + bound.limit_reason(i)
             else:
-                limited_by = "aligner"
                 reason += (f". The aligner is the limit, not the sensor: an optimal aligner on the same hardware "
                            f"({which}bound) would be inside the tube ({_g(bound.k * b_std)} deg at {pct})")  # type: ignore[operator]
     dom = None

@@ -295,7 +295,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         aligner).
     """
     from ..ins.simulate import simulate_alignment
-    from ..ins.unseen import unseen_range
+    from ..ins.unseen import simulate_with_range
 
     sc0 = _scenario(scenario)
     if aligner is not None:
@@ -328,7 +328,8 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     runs = int(runs)
     sim_seed = int(sim_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
     sc = _with_model(sc0, full, runs)
-    zero_models: Any = None
+    # unseen = "bound": the optimistic runs (unseen terms at zero) ride in the same walk (ins.unseen)
+    simulate = simulate_with_range if unseen == "bound" else simulate_alignment
     if propagate_uncertainty:
         n_draws = runs if draws is None else max(1, min(int(draws), runs))
         check_prediction_size(sc, runs, draws)  # before drawing the models
@@ -338,24 +339,27 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         notes.append(f"coefficient uncertainty propagated: {n_draws} models drawn from the 68 % CIs"
                      + (", one per run" if n_draws == runs else f", each shared by about {runs // n_draws} runs")
                      + " (docs/lot.md)")
-        result = simulate_alignment(sc, seed=sim_seed, progress=progress, noise_models=per_run)
+
+        def zero_models(n: int) -> list[Any]:
+            """The first n runs' models with the unseen terms at zero: the same draws of the fitted
+            terms (the draws consume no randomness for unseen terms), so the runs are paired."""
+            k = int(np.searchsorted(np.cumsum(sizes), n, side="left")) + 1  # draws the first n runs use
+            zero = draw_models(drop_unseen(full)[0], min(k, n_draws), rng=np.random.default_rng(draw_ss))
+            return [m for m, c in zip(zero, sizes) for _ in range(c)][:n]
+
+        kw: dict[str, Any] = {"noise_models": per_run}
         if unseen == "bound":
-            def zero_models(n: int) -> list[Any]:
-                """The first n runs' models with the unseen terms at zero: the same draws of the fitted
-                terms (the draws consume no randomness for unseen terms), so the runs are paired."""
-                k = int(np.searchsorted(np.cumsum(sizes), n, side="left")) + 1  # draws the first n runs use
-                zero = draw_models(drop_unseen(full)[0], min(k, n_draws), rng=np.random.default_rng(draw_ss))
-                return [m for m, c in zip(zero, sizes) for _ in range(c)][:n]
+            kw["zero_models"] = zero_models
+        result = simulate(sc, seed=sim_seed, progress=progress, **kw)
     else:
         n_draws, sizes = 1, [runs]
-        result = simulate_alignment(sc, seed=sim_seed, progress=progress)
+        result = simulate(sc, seed=sim_seed, progress=progress)
     contributions = None
     if attribute:
         attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
         contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed,
                                               progress=progress)
-    rng_zero = unseen_range(result, noise_models=zero_models, progress=progress) if unseen == "bound" else None
-    alignment = result.annotated(unseen=rng_zero, contributions=contributions).to_dict()
+    alignment = result.annotated(contributions=contributions).to_dict()
     if unseen == "zero" and dropped:
         alignment["unseen"] = {"policy": "zero", "terms": dropped,
                                "zero": {"bound": "the unseen terms are ignored everywhere (optimistic)",

@@ -61,9 +61,9 @@ def test_normal_gravity_uses_the_wgs84_constants() -> None:
 
 def test_white_information_limit_uses_the_synthesizer_relation() -> None:
     from inertia_cli.ins.scenario import NoiseSpec, Scenario
-    from inertia_cli.ins.simulate import _white_gyro_n
+    from inertia_cli.ins.simulate import white_gyro_n
     from inertia_cli.noise.synth import color_coefficients
 
     sc = Scenario(noise=NoiseSpec(kind="color", color="white", level=3.0), sample_rate_hz=25.0)
     n = color_coefficients("white", 3.0 * sc.noise.gyro_level_rad_s, 25.0)["N"]
-    assert _white_gyro_n(sc) == n == pytest.approx(3.0 * sc.noise.gyro_level_rad_s / 5.0)
+    assert white_gyro_n(sc) == n == pytest.approx(3.0 * sc.noise.gyro_level_rad_s / 5.0)

@@ -16,6 +16,7 @@ here test wiring, not statistics.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -24,7 +25,7 @@ from inertia_cli.ins.bound import scenario_bound, share_text
 from inertia_cli.ins.metrics import summarize_times
 from inertia_cli.ins.scenario import NoiseSpec, Scenario
 from inertia_cli.ins.simulate import simulate_alignment
-from inertia_cli.ins.unseen import drop_unseen, unseen_range
+from inertia_cli.ins.unseen import drop_unseen, simulate_with_range
 from inertia_cli.ins.verdict import aligner_verdict, ratio_text
 from inertia_cli.noise.model import ChannelNoise, NoiseModel, Term
 from inertia_cli.report.align_report import alignment_text, verdict_rows, verdict_summary
@@ -144,25 +145,31 @@ def test_the_optimistic_monte_carlo_costs_at_most_a_fifth_of_the_main_one() -> N
 
 def test_an_unseen_term_that_drives_a_verdict_is_named_with_the_verdict_at_zero() -> None:
     """Review finding 4: the bound's heading fails only because of K at its 95 % bound."""
-    sc = _sc(_fog_with_unseen_k(), t_max_s=300.0, runs=2, aligner="kalman")
-    res = simulate_alignment(sc, seed=5)
-    rng = unseen_range(res)
-    assert rng is not None and rng.codes == ("gyro K",)
+    sc = _sc(_fog_with_unseen_k(), t_max_s=300.0, runs=2, aligner="all")
+    res = simulate_with_range(sc, seed=5)
+    rng = res.unseen
+    assert rng is not None and rng.codes == ("gyro K",) and rng.runs == 2
+    # the main runs are those of the plain simulation, and the optimistic runs those of a plain
+    # simulation of the model without the unseen term (the --unseen zero result), bit for bit
+    plain = simulate_alignment(sc, seed=5)
+    zero = simulate_alignment(replace(sc, noise=replace(sc.noise, model=drop_unseen(sc.noise.model)[0])), seed=5)
+    for name in ("two-stage", "optimization", "kalman"):
+        assert np.array_equal(res.aligners[name].final_error_rad, plain.aligners[name].final_error_rad), name
+        assert np.array_equal(res.aligners[name].history_rad, plain.aligners[name].history_rad), name
+        assert np.array_equal(rng.result.aligners[name].final_error_rad, zero.aligners[name].final_error_rad), name
     opt = rng.bounds["torqued"]
     assert opt.achievable()[2]  # with K at zero the white noise alone is inside the tube
     # the optimistic bound is exactly the bound of the model without the unseen term
     alone = scenario_bound(_sc(drop_unseen(sc.noise.model)[0], t_max_s=300.0))[2]
     assert opt.final_std_rad == pytest.approx(alone.final_std_rad, rel=1e-12)
-    d = res.annotated(unseen=rng).to_dict()
+    d = res.to_dict()
     assert d["unseen"]["policy"] == "bound" and d["unseen"]["terms"] == ["gyro K"]
     bh = d["bound"]["channels"]["heading"]
     assert bh["verdict"] == "not achievable" and bh["unseen_zero"]["verdict"] == "achievable"
     assert bh["driven_by_unseen"] == "driven by unseen east gyro rate random walk (gyro_x K) at its 95 % bound"
     assert "(unseen: at its 95 % upper bound)" in bh["reason"] and "--unseen zero" in bh["reason"]
     kh = d["aligners"]["kalman"]["channels"]["heading"]
-    if kh["verdict"] != "aligned":  # the optimistic Monte Carlo ran (2 runs, the same seeds)
-        assert rng.result is not None and rng.runs == 2
-        assert kh["unseen_zero"]["runs"] == 2 and kh["unseen_zero"]["final_rms_deg"] > 0
+    assert kh["unseen_zero"]["runs"] == 2 and kh["unseen_zero"]["final_rms_deg"] > 0
     # the text's first lines say it, and mark the row
     text = alignment_text(d)
     head = text.splitlines()[:8]

@@ -44,11 +44,17 @@ def _predict(**kw):
     return predict_alignment(_fitted_model(), scenario=Scenario(t_max_s=100.0), runs=RUNS, seed=21, **kw)
 
 
+def _main(call):  # the main runs of the one simulation (the optimistic runs follow them)
+    return {"runs": RUNS, "models": None if call["models"] is None else call["models"][:RUNS]}
+
+
 def test_each_run_draws_its_own_coefficients_in_one_simulation(calls) -> None:
+    from inertia_cli.ins.unseen import unseen_zero_runs
+
     pred = _predict()
-    # one simulation of all runs; a second, shorter one only for the unseen terms at zero (below)
-    assert len(calls) <= 2 and calls[0]["runs"] == RUNS
-    models = calls[0]["models"]
+    # one simulation: all runs, plus the optimistic runs (the unseen K at zero) in the same walk
+    assert len(calls) == 1 and calls[0]["runs"] == RUNS + unseen_zero_runs(RUNS)
+    models = _main(calls[0])["models"]
     assert len(models) == RUNS
     n = [m.channels[c].value("N") for m in models for c in ("gyro_x", "gyro_y", "gyro_z")]
     assert len(set(n)) == 3 * RUNS  # every run and channel has its own fitted-N draw
@@ -62,28 +68,28 @@ def test_each_run_draws_its_own_coefficients_in_one_simulation(calls) -> None:
     assert any("one per run" in note for note in pred.notes)
 
 
-def test_the_unseen_zero_monte_carlo_pairs_the_draws_of_the_main_one(calls) -> None:
-    """The optimistic end (unseen terms at zero) is simulated only when a channel is not aligned,
-    with a fifth of the main runs (10 to 20, at most all), on the same draws of the fitted terms (paired)."""
+def test_the_unseen_zero_runs_pair_the_draws_of_the_main_ones(calls) -> None:
+    """The optimistic end (unseen terms at zero) rides in the same simulation, with a fifth of
+    the main runs (10 to 20, at most all), on the same draws of the fitted terms (paired)."""
     from inertia_cli.ins.unseen import unseen_zero_runs
 
     pred = _predict()
-    failing = any(c["verdict"] != "aligned" for a in pred.alignment["aligners"].values()
-                  for c in a["channels"].values())
-    assert len(calls) == (2 if failing else 1)
-    assert pred.alignment["unseen"]["terms"] == ["gyro K"]
-    if failing:
-        main, zero = calls
-        assert zero["runs"] == unseen_zero_runs(RUNS) == RUNS == len(zero["models"])  # 9 < 10: all
-        for m0, m1 in zip(main["models"], zero["models"]):
-            assert m1.channels["gyro_x"].value("K") == 0.0  # unseen: at zero
-            assert m1.channels["gyro_x"].value("N") == m0.channels["gyro_x"].value("N")  # same draw
+    n = unseen_zero_runs(RUNS)
+    assert n == RUNS  # fewer than 10 main runs: all of them
+    assert pred.alignment["unseen"]["terms"] == ["gyro K"] and pred.alignment["unseen"]["zero"]["runs"] == n
+    models = calls[0]["models"]
+    for m0, m1 in zip(models[:n], models[RUNS:RUNS + n]):
+        assert m1.channels["gyro_x"].value("K") == 0.0  # unseen: at zero
+        assert m1.channels["gyro_x"].value("N") == m0.channels["gyro_x"].value("N")  # the same draw
+    for c in pred.alignment["aligners"]["two-stage"]["channels"].values():
+        assert c["unseen_zero"]["runs"] == n and c["unseen_zero"]["verdict"] in ("aligned", "not aligned",
+                                                                                 "not achievable")
 
 
 def test_draws_groups_runs_under_fewer_models(calls) -> None:
     pred = _predict(draws=4)
-    assert len(calls) in (1, 2)  # the second: the unseen terms at zero
-    n = np.array([m.channels["gyro_x"].value("N") for m in calls[0]["models"]])
+    assert len(calls) == 1
+    n = np.array([m.channels["gyro_x"].value("N") for m in _main(calls[0])["models"]])
     # 9 runs over 4 draws: contiguous groups of 3, 2, 2, 2 runs
     groups = np.split(n, np.cumsum([3, 2, 2])[:])
     assert all(len(set(g)) == 1 for g in groups) and len(set(n)) == 4
@@ -93,5 +99,7 @@ def test_draws_groups_runs_under_fewer_models(calls) -> None:
 
 def test_without_propagation_the_fit_is_used_as_is(calls) -> None:
     pred = _predict(propagate_uncertainty=False)
-    assert calls[0]["models"] is None and all(c["models"] is None for c in calls)
+    assert len(calls) == 1
+    models = calls[0]["models"]  # the fitted model for every main run, then the optimistic ones
+    assert all(m is models[0] for m in models[:RUNS])
     assert pred.alignment["uncertainty"]["draws"] == 1
