@@ -3,7 +3,7 @@
 Run from the repository root::
 
     python benchmarks/health.py [--hours 10] [--keep DIR] [--csv] [--repeat 3]
-    python benchmarks/health.py --false-alarms 200
+    python benchmarks/health.py --false-alarms 200 [--samples 36000]
 
 Cost: a 10-hour, 100 Hz, six-channel recording (3.6 million rows; gyros white noise plus Earth
 rate, accelerometers white noise plus gravity) is written as canonical HDF5 (and with ``--csv``
@@ -13,7 +13,8 @@ the medians of wall and CPU time (all threads) and their ratio, and the screen a
 in-memory data in ns per sample. Timings on a loaded machine are noisy: the load average is
 printed, and the ratio is measured within one run. Target (issue 11): the screen adds < 20 %.
 
-False alarms (``--false-alarms N``): N clean 2-hour 100 Hz channels of each kind (white,
+False alarms (``--false-alarms N``): N clean 2-hour 100 Hz channels (``--samples``: of that many
+samples instead, e.g. 36000 = 1 h at 10 Hz, where the stationarity test works on 16-sample blocks) of each kind (white,
 white + flicker, white + random walk, flicker quantized at 8 LSB per sigma like the ADIS16405
 gyro, and at 1 LSB per sigma like its accelerometer) are screened; the table gives the fraction
 flagged by each check and by any. Design: at most ALPHA = 0.5 % per check, 2 % by any.
@@ -103,13 +104,13 @@ def cost(args: argparse.Namespace) -> None:
     print(f"load average after: {_load()}")
 
 
-def false_alarms(n_per_kind: int) -> None:
+def false_alarms(n_per_kind: int, n: int = 720_000) -> None:
     from inertia_cli.health import ALPHA, screen_recording
     from inertia_cli.model import Recording
     from inertia_cli.noise.model import NoiseModel
     from inertia_cli.noise.synth import synthesize_channel
 
-    fs, n = 100.0, 720_000
+    fs = 100.0
     nw = 1e-4
     sigma = nw * math.sqrt(fs)
     kinds = {
@@ -119,12 +120,13 @@ def false_alarms(n_per_kind: int) -> None:
         "8 LSB/sigma": (NoiseModel.from_coefficients("gyro", N=nw, B=nw / 10)["gyro_x"], sigma / 8),
         "1 LSB/sigma": (NoiseModel.from_coefficients("gyro", N=nw, B=nw / 10)["gyro_x"], sigma),
     }
-    print(f"false alarms: {n_per_kind} clean 2-h channels per kind at 100 Hz; design {ALPHA:.1%} per check, "
+    print(f"false alarms: {n_per_kind} clean channels of {n} samples per kind at 100 Hz; design {ALPHA:.1%} per check, "
           f"{4 * ALPHA:.0%} by any (load {_load()})")
-    print(f"{'kind':<14} {'outliers':>9} {'steps':>7} {'non-stat':>9} {'runs':>6} {'any':>6}")
+    print(f"{'kind':<14} {'outliers':>9} {'steps':>7} {'non-stat':>9} {'runs':>6} {'any':>6}  (taus tested, s)")
     total = np.zeros(5)
     for k, (kind, (model, lsb)) in enumerate(kinds.items()):
         c = np.zeros(5)
+        taus: tuple[float, ...] = ()
         for r in range(n_per_kind):
             x = synthesize_channel(model, n, fs, rng=np.random.default_rng([99, k, r])) + 3e-3
             if lsb is not None:
@@ -132,8 +134,10 @@ def false_alarms(n_per_kind: int) -> None:
             h = screen_recording(Recording.from_uniform({"gyro_x": x}, fs)).channels["gyro_x"]
             f = np.array([h.outliers > 0, len(h.steps) > 0, not h.stationary, len(h.runs) > 0], dtype=float)
             c += np.append(f, float(f.any()))
+            taus = tuple(s.tau_s for s in h.stationarity)
         total += c
-        print(f"{kind:<14} " + " ".join(f"{v / n_per_kind:>{w}.1%}" for v, w in zip(c, (9, 7, 9, 6, 6))))
+        print(f"{kind:<14} " + " ".join(f"{v / n_per_kind:>{w}.1%}" for v, w in zip(c, (9, 7, 9, 6, 6)))
+              + "  " + ", ".join(f"{t:g}" for t in taus))
     m = n_per_kind * len(kinds)
     print(f"{'all':<14} " + " ".join(f"{v / m:>{w}.1%}" for v, w in zip(total, (9, 7, 9, 6, 6))) + f"  ({m} channels)")
 
@@ -145,9 +149,10 @@ def main() -> None:
     ap.add_argument("--csv", action="store_true", help="also time the 270 MB bench CSV")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--false-alarms", type=int, default=0, metavar="N", help="N clean channels per kind instead")
+    ap.add_argument("--samples", type=int, default=720_000, help="samples per false-alarm channel (default 2 h at 100 Hz)")
     args = ap.parse_args()
     if args.false_alarms:
-        false_alarms(args.false_alarms)
+        false_alarms(args.false_alarms, args.samples)
     else:
         cost(args)
 

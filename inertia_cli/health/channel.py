@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..model import SI_UNIT, channel_kind
-from .blocks import BLOCK_SAMPLES, FRAME_SAMPLES, BlockSums, row_dots
+from .blocks import BLOCK_SAMPLES, FRAME_SAMPLES, SUB_BLOCK_SAMPLES, BlockSums, FineSums, row_dots
 from .outliers import (CLEAN_Z, MIN_OUTLIER_LSB, OutlierCandidates, block_levels, candidates, local_levels, lsb_of,
                        on_grid, outlier_threshold)
 from .result import ChannelHealth, StationarityTest, Step
@@ -31,6 +31,7 @@ class ChannelState:
     def __init__(self, name: str) -> None:
         self.name = name
         self.blocks = BlockSums()
+        self.fine = FineSums()
         self.cand = OutlierCandidates()
         self.runs = RunCounter()
         self.scale_sum = 0.0  # sum over frames of noise scale * frame length (for the average)
@@ -93,6 +94,7 @@ class ChannelState:
                             seg = dx[k * BLOCK_SAMPLES:(k + 1) * BLOCK_SAMPLES]
                             d2[k] = float(seg @ seg)
         self.prev_clean = float(xc[-1])
+        self.fine.add(xc, dx, i0)
         self.runs.update(x, t, i0)
         self._block_sums(xc, t, i0, nb, d2)
 
@@ -138,9 +140,17 @@ class ChannelState:
             y = tab[:, 0] / b
             a1 = tab[:, 1] / (2.0 * np.maximum(tab[:, 2], 1.0))
             steps, windows = detect_steps(y, a1, tab[:, 3], tab[:, 4].astype(np.int64), b / fs)
-            for s in steps:  # take the steps out before comparing segments
-                y[tab[:, 4] >= s.index] -= s.size
-            tests = stationarity_tests(y, tab[:, 1], tab[:, 2], b / fs, 1.0 / fs)
+            if not self.fine.active:
+                for s in steps:  # take the steps out before comparing segments
+                    y[tab[:, 4] >= s.index] -= s.size
+                tests = stationarity_tests(y, tab[:, 1], tab[:, 2], b / fs, 1.0 / fs)
+        if self.fine.active:  # a record shorter than FINE_MAX_SAMPLES: the test on sub-blocks
+            sums, d2, nd2 = self.fine.arrays()
+            yf = sums / SUB_BLOCK_SAMPLES
+            start = np.arange(yf.size) * SUB_BLOCK_SAMPLES
+            for s in steps:
+                yf[start >= s.index] -= s.size
+            tests = stationarity_tests(yf, d2, nd2, SUB_BLOCK_SAMPLES / fs, 1.0 / fs)
         runs, run_min = self.runs.classify(self.vmin, self.vmax)
         return ChannelHealth(
             channel=self.name, unit=unit, n_samples=n, noise_sigma=self.scale_sum / n if n else math.nan,

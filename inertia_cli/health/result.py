@@ -8,7 +8,7 @@ in ``docs/health.md`` (section JSON).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -27,7 +27,10 @@ __all__ = [
     "StationarityTest",
     "Step",
     "Verdict",
+    "clean_text",
     "health_dict",
+    "untested_min_samples",
+    "untested_text",
 ]
 
 Severity = Literal["warning", "bad"]
@@ -133,7 +136,19 @@ class ChannelHealth:
 
     @property
     def stationary(self) -> bool:
+        """No tested tau flagged (True also when the record was too short to test: see
+        :attr:`stationarity_tested`)."""
         return not any(s.flagged for s in self.stationarity)
+
+    @property
+    def stationarity_tested(self) -> bool:
+        """Whether the record was long enough for the stationarity test (any tau tested)."""
+        return bool(self.stationarity)
+
+    @property
+    def steps_tested(self) -> bool:
+        """Whether the record was long enough for the step test (any window tested)."""
+        return bool(self.step_windows_s)
 
     def run_samples(self, kind: str) -> int:
         """Samples in the reported runs of one kind (``stuck`` or ``clipped``)."""
@@ -149,10 +164,11 @@ class ChannelHealth:
             "worst_outliers": [vars(o) for o in self.worst_outliers],
             "noise_sigma": self.noise_sigma,
             "steps": len(self.steps),
+            "steps_tested": self.steps_tested,
             "step_list": [vars(s) for s in self.steps[:N_LISTED]],
             "step_windows_s": list(self.step_windows_s),
             "stationary": self.stationary,
-            "stationarity_tested": bool(self.stationarity),
+            "stationarity_tested": self.stationarity_tested,
             "stationarity": [vars(s) for s in self.stationarity],
             "stuck_runs": sum(1 for r in self.runs if r.kind == "stuck"),
             "clipped_runs": sum(1 for r in self.runs if r.kind == "clipped"),
@@ -194,15 +210,70 @@ class RecordingHealth:
         """Flagged samples over all channels."""
         return sum(c.outliers for c in self.channels.values())
 
+    def untested(self) -> dict[str, tuple[str, ...]]:
+        """The checks that could not run on some channels because the record is too short:
+        ``{"steps": channels, "stationarity": channels}`` (only the checks with any)."""
+        out: dict[str, tuple[str, ...]] = {}
+        for check, tested in (("steps", lambda c: c.steps_tested), ("stationarity", lambda c: c.stationarity_tested)):
+            names = tuple(n for n, c in self.channels.items() if not tested(c))
+            if names:
+                out[check] = names
+        return out
+
     def to_dict(self) -> dict[str, Any]:
         """The top-level ``health`` object of ``inertia info --json``."""
-        return {"verdict": self.verdict, "alpha": self.alpha, "findings": [f.to_dict() for f in self.findings]}
+        return {"verdict": self.verdict, "alpha": self.alpha, "findings": [f.to_dict() for f in self.findings],
+                "untested": [{"check": k, "channels": list(v), "min_samples": untested_min_samples(k)}
+                             for k, v in self.untested().items()]}
 
     def summary(self) -> str:
-        """One line: the verdict and the findings, for warnings and notes."""
+        """One line: the verdict and the findings (and what was not tested), for warnings and notes."""
+        head = f"recording health: {self.verdict}"
+        more = untested_text(self.to_dict()["untested"], len(self.channels))
+        if more:
+            head += f" ({more})"
         if not self.findings:
-            return "recording health: ok"
-        return f"recording health: {self.verdict}: " + "; ".join(f.message for f in self.findings)
+            return head
+        return f"{head}: " + "; ".join(f.message for f in self.findings)
+
+
+def untested_min_samples(check: str) -> int:
+    """The record length [samples] that ``check`` ("steps" or "stationarity") needs to run."""
+    from .blocks import BLOCK_SAMPLES, SUB_BLOCK_SAMPLES
+    from .stationarity import N_SEGMENTS, STATIONARITY_MIN_CLUSTERS
+    from .steps import STEP_MIN_WINDOWS
+
+    if check == "steps":
+        return STEP_MIN_WINDOWS * BLOCK_SAMPLES
+    return 2 * N_SEGMENTS * STATIONARITY_MIN_CLUSTERS * SUB_BLOCK_SAMPLES
+
+
+_CHECK_WORDS = {"outliers": "outliers", "steps": "steps", "stationarity": "non-stationarity",
+                "runs": "stuck runs", "units": "unit problems"}
+
+
+def untested_text(untested: Sequence[Mapping[str, Any]], n_channels: int) -> str:
+    """"untested (record too short): steps (needs 16384 samples)" from the JSON ``untested``
+    list (empty string when everything ran); names the channels when not all of them."""
+    if not untested:
+        return ""
+    parts = []
+    for u in untested:
+        word = _CHECK_WORDS.get(str(u.get("check")), str(u.get("check")))
+        chans = list(u.get("channels") or [])
+        where = "" if len(chans) >= n_channels else f" on {', '.join(chans)}"
+        parts.append(f"{word}{where} (needs {u.get('min_samples')} samples)")
+    return "untested, the record is too short: " + ", ".join(parts)
+
+
+def clean_text(untested: Sequence[Mapping[str, Any]], n_channels: int) -> str:
+    """"no outliers, steps, ... or unit problems" naming only the checks that ran on every channel,
+    then what was not tested: the words for a recording with no finding."""
+    skip = {str(u.get("check")) for u in untested if len(u.get("channels") or []) >= n_channels}
+    words = [w for k, w in _CHECK_WORDS.items() if k not in skip]
+    text = "no " + (", ".join(words[:-1]) + " or " + words[-1] if len(words) > 1 else words[0])
+    more = untested_text(untested, n_channels)
+    return text + ("; " + more if more else "")
 
 
 def health_dict(health: RecordingHealth) -> dict[str, Any]:

@@ -227,9 +227,12 @@ def _health_checks(health: Any, spec: QualificationSpec) -> list[CheckResult]:
                                    + (f" (largest {max(abs(s.z) for s in c.steps):.3g} sd)" if n else ""),
                                    float(n), float(h.max_steps), "steps"))
         if h.require_stationary:
-            if not c.stationarity:
+            if not c.stationarity_tested:
+                from ..health.result import untested_min_samples
+
                 out.append(CheckResult(f"health.{ch}.stationary", "marginal",
-                                       f"{ch}: the record is too short for the stationarity test"))
+                                       f"{ch}: stationarity untested: the record ({c.n_samples} samples) is shorter "
+                                       f"than the {untested_min_samples('stationarity')} samples the test needs"))
             else:
                 worst = max(c.stationarity, key=lambda s: s.spread)
                 out.append(CheckResult(f"health.{ch}.stationary", "pass" if c.stationary else "fail",

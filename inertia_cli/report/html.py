@@ -18,6 +18,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from ..health.result import clean_text, untested_text
 from ..lot.spec import display_unit
 from ..units import RAD_TO_DEG
 from .align_report import verdict_summary
@@ -336,15 +337,20 @@ def _health_section(health: Mapping[str, Any] | None, model: Mapping[str, Any] |
     css = {"ok": "pass", "warning": "marginal", "bad": "fail"}.get(verdict, "")
     head = f'<h3>Recording health &mdash; <span class="status {css}">{_e(verdict)}</span></h3>'
     findings = health.get("findings") or []
+    untested = health.get("untested") or []
+    n_ch = len(health.get("channels") or {})
+    more = untested_text(untested, n_ch)
     lst = ("<ul>" + "".join(f"<li>[{_e(f.get('severity'))}] {_e(f.get('message'))}</li>" for f in findings) + "</ul>"
-           if findings else '<p class="note">No outliers, steps, non-stationarity, stuck runs or unit problems found.</p>')
+           + (f'<p class="note">{_e(more[0].upper() + more[1:])}.</p>' if more else "")
+           if findings else f'<p class="note">{_e(clean_text(untested, n_ch).capitalize())}.</p>')
     chans = (model or {}).get("channels", {})
     rows = []
     for ch, c in (health.get("channels") or {}).items():
         rec = ((chans.get(ch) or {}).get("fit") or {}).get("outliers") or {}
         handled = f"{rec.get('removed', 0)} removed" if rec.get("policy") == "remove" else "kept"
         stat = ("yes" if c.get("stationary") else "no") if c.get("stationarity_tested") else "untested"
-        rows.append([_e(ch), _e(c.get("outliers")), _e(handled if rec else "-"), _e(c.get("steps")), _e(stat),
+        steps = c.get("steps") if c.get("steps_tested", True) else "untested"
+        rows.append([_e(ch), _e(c.get("outliers")), _e(handled if rec else "-"), _e(steps), _e(stat),
                      _e(c.get("stuck_runs", 0) + c.get("clipped_runs", 0))])
     table = _table(["channel", "outliers", "in the fit", "steps", "stationary", "stuck/clipped runs"], rows) if rows else ""
     return head + lst + table
@@ -412,11 +418,17 @@ def _distribution_plots(lot: Mapping[str, Any], sensors: Sequence[Mapping[str, A
         out = {o["sensor"] for o in e.get("outliers", [])}
         jitter = np.linspace(-0.25, 0.25, len(x)) if len(x) > 1 else np.zeros(1)
         colors = ["C3" if i in out else "C0" for i in ids]
-        ax.scatter(x, jitter, c=colors, s=14)
+        cis = e.get("ci68") or {}
+        for xi, yi, i, c in zip(x, jitter, ids, colors):  # each sensor's own 68 % CI
+            ci = cis.get(i)
+            if ci is not None:
+                ax.plot([ci[0] / f, ci[1] / f], [yi, yi], color=c, lw=1)
+        ax.scatter(x, jitter, c=colors, s=14, zorder=3)
         med = e["median"] / f
         ax.axvline(med, color="k", lw=1)
-        if e.get("sigma_mad"):
-            sm = e["sigma_mad"] / f
+        spread = max(e.get("sigma_mad") or 0.0, e.get("ci_half_width") or 0.0)
+        if spread and e.get("outliers_tested", True):
+            sm = spread / f
             ax.axvspan(med - thr * sm, med + thr * sm, color="0.85", zorder=0)
         ax.set_yticks([])
         ax.set_ylim(-1, 1)
@@ -424,7 +436,8 @@ def _distribution_plots(lot: Mapping[str, Any], sensors: Sequence[Mapping[str, A
         ax.tick_params(labelsize=7)
     for ax in list(axs.flat)[len(panels):]:
         ax.axis("off")
-    fig.suptitle(f"coefficients across the lot: median (line), +/- {thr:g} robust sigma (grey), outliers red",
+    fig.suptitle(f"coefficients across the lot with their 68 % CIs: median (line), +/- {thr:g} x max(robust sigma, "
+                 "median CI half-width) (grey), outliers red",
                  fontsize=9)
     fig.tight_layout()
     return _png(fig)
@@ -437,12 +450,16 @@ def _lot_stats_table(lot: Mapping[str, Any]) -> str:
         for term, e in terms.items():
             label, f = display_unit(kind, term)
             scale = (lambda v: None if v is None else v / f)
+            flagged = ", ".join(f"{o['sensor']} (z {o['z']:+.3g})" for o in e.get("outliers", []))
+            tested = e.get("outliers_tested", True)
             rows.append([_e(ch), _e(term), _e(label), _e(e.get("n")), _e(e.get("n_upper_bound", 0)),
                          _num(scale(e.get("median"))), _num(scale(e.get("sigma_mad"))),
+                         _num(scale(e.get("ci_half_width"))),
                          _num(scale(e.get("min"))), _num(scale(e.get("max"))),
-                         _e(", ".join(o["sensor"] for o in e.get("outliers", [])) or "none")])
+                         _e(flagged or "none") if tested or not e.get("n") else
+                         f'<span class="note">not tested: {_e(e.get("note"))}</span>'])
     return _table(["channel", "term", "unit", "n fitted", "n upper-bound", "median", "robust sigma (1.4826 MAD)",
-                   "min", "max", "outliers"], rows)
+                   "median 68 % CI half-width", "min", "max", "outliers"], rows)
 
 
 def _provenance(doc: Mapping[str, Any], sensors: Sequence[Mapping[str, Any]]) -> str:
@@ -458,6 +475,17 @@ def _provenance(doc: Mapping[str, Any], sensors: Sequence[Mapping[str, Any]]) ->
     return "<h3>How to regenerate</h3>" + _table(["", ""], rows) + hashes
 
 
+def _not_passed_cell(checks: Sequence[Mapping[str, Any]]) -> str:
+    """The checks that did not pass, grouped and labelled by status, worst first:
+    "ERROR (1): read; FAIL (2): gyro_x.N, ...; MARGINAL (1): gyro_y.B"."""
+    groups = []
+    for status in ("error", "fail", "marginal"):
+        names = [c["check"] for c in checks if c.get("status") == status]
+        if names:
+            groups.append(f'<span class="status {status}">{status} ({len(names)})</span>: ' + _e(", ".join(names)))
+    return "; ".join(groups) or "all checks pass"
+
+
 def _lot_section(doc: Mapping[str, Any], index: int) -> tuple[str, list[tuple[Mapping[str, Any], str]]]:
     sensors = doc.get("sensors", [])
     anchors = [(s, f"lot{index}-s{i}") for i, s in enumerate(sensors)]
@@ -469,9 +497,8 @@ def _lot_section(doc: Mapping[str, Any], index: int) -> tuple[str, list[tuple[Ma
              f"(exit code {_e(doc.get('exit_code'))}).</p>"]
     rows, classes = [], []
     for s, a in anchors:
-        bad = [ch["check"] for ch in s.get("checks", []) if ch["status"] in ("fail", "error", "marginal")]
         rows.append([f'<a href="#{a}">{_e(s["id"])}</a>', f'<span class="status">{_e(s["status"])}</span>',
-                     _e(", ".join(bad) or "all checks pass"), _e(verdict_summary(s.get("alignment"))),
+                     _not_passed_cell(s.get("checks", [])), _e(verdict_summary(s.get("alignment"))),
                      f"<code>{_e(s.get('file'))}</code>"])
         classes.append(s["status"])
     parts.append(_table(["sensor", "result", "checks not passed", "alignment verdict", "file"], rows, classes))

@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..lot.spec import display_unit
+from ..lot.stats import MIN_LOT_SENSORS
 
 __all__ = ["qualify_text", "budget_text"]
 
@@ -39,9 +40,11 @@ def qualify_text(summary: Mapping[str, Any]) -> str:
                     + ([verdict_summary(s.get("alignment"))] if predicted else []))
     out = [_grid(["sensor", "result", "checks pass/marginal/fail/error"] + (["alignment verdict"] if predicted else []),
                  rows), ""]
-    bad = [(s["id"], c) for s in summary["sensors"] for c in s["checks"] if c["status"] != "pass"]
+    rank = {"error": 0, "fail": 1, "marginal": 2}
+    bad = [(s["id"], c) for s in summary["sensors"]
+           for c in sorted((c for c in s["checks"] if c["status"] != "pass"), key=lambda c: rank.get(c["status"], 3))]
     if bad:
-        out.append("checks not passed:")
+        out.append("checks not passed (worst first per sensor):")
         out += [f"  {sid}  {c['check']}  {c['status'].upper()}: {c['message']}" for sid, c in bad]
         out.append("")
     srows, bounded = [], 0
@@ -52,11 +55,16 @@ def qualify_text(summary: Mapping[str, Any]) -> str:
                 continue
             label, f = display_unit("gyro" if ch.startswith("gyro") else "accel", term)
             sc = lambda v: None if v is None else v / f  # noqa: E731
+            flagged = ", ".join(f"{o['sensor']} (z {o['z']:+.3g})" for o in e["outliers"]) or "-"
             srows.append([ch, term, label, str(e["n"]), _g(sc(e["median"])), _g(sc(e["sigma_mad"])),
-                          ", ".join(o["sensor"] for o in e["outliers"]) or "-"])
+                          _g(sc(e.get("ci_half_width"))),
+                          flagged if e.get("outliers_tested", True) else
+                          f"untested ({'n < ' + str(MIN_LOT_SENSORS) if e['n'] < MIN_LOT_SENSORS else 'no spread'})"])
     if srows:
-        out.append(f"lot statistics (outlier: |x - median| > {summary['lot']['outlier_threshold']:g} x 1.4826 MAD):")
-        out.append(_grid(["channel", "term", "unit", "n", "median", "robust sigma", "outliers"], srows))
+        out.append(f"lot statistics (outlier: |x - median| > {summary['lot']['outlier_threshold']:g} sigma, sigma the "
+                   "robust spread 1.4826 MAD floored by the 68 % CI half-widths; from "
+                   f"{MIN_LOT_SENSORS} sensors on; docs/lot.md):")
+        out.append(_grid(["channel", "term", "unit", "n", "median", "robust sigma", "CI half-width", "outliers"], srows))
     if bounded:
         out.append(f"({bounded} channel/term pairs with upper bounds only are not listed; see --json / --report)")
     if srows or bounded:

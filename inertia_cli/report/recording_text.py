@@ -6,6 +6,7 @@ Gyro statistics are shown in deg/h, accelerometer means in mg and standard devia
 
 from __future__ import annotations
 
+from ..health.result import clean_text, untested_text
 from ..io.summary import IngestResult, RecordingSummary
 from ..model import channel_kind
 from ..units import MG_TO_M_S2, RAD_S_TO_DPH, UG_TO_M_S2
@@ -25,8 +26,10 @@ def render_summary(s: RecordingSummary, *, title: str | None = None) -> str:
     h = s.health
     if h is not None:
         n = len(h.findings)
-        lines.append(f"  health       {h.verdict}" + (f" ({n} finding{'s' if n != 1 else ''}, below)" if n else
-                                                      " (no outliers, steps, non-stationarity, stuck runs or unit problems)"))
+        untested = h.to_dict()["untested"]
+        more = untested_text(untested, len(h.channels))
+        lines.append(f"  health       {h.verdict}" + (f" ({n} finding{'s' if n != 1 else ''}, below" + (f"; {more})" if more else ")")
+                                                      if n else f" ({clean_text(untested, len(h.channels))})"))
     lines.append(f"  samples      {s.n_samples}")
     lines.append(f"  sample rate  {s.sample_rate_hz:.9g} Hz")
     lines.append(f"  duration     {s.duration_s:.6g} s ({s.duration_s / 3600:.4g} h), starting at t = {s.t0_s:.6g} s")
@@ -47,8 +50,8 @@ def render_summary(s: RecordingSummary, *, title: str | None = None) -> str:
         row: tuple[str, ...] = (name, c.input_unit, *_display(name, c.mean, c.std))
         if h is not None:
             ch = h.channels[name]
-            stat = ("yes" if ch.stationary else "no") if ch.stationarity else "untested"
-            row += (str(ch.outliers), str(len(ch.steps)), stat)
+            stat = ("yes" if ch.stationary else "no") if ch.stationarity_tested else "untested"
+            row += (str(ch.outliers), str(len(ch.steps)) if ch.steps_tested else "untested", stat)
         rows.append(row)
     ncol = len(rows[0])
     widths = [max(len(r[i]) for r in rows) for i in range(ncol)]
