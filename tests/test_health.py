@@ -16,6 +16,10 @@ from inertia_cli.health import (
     ALPHA,
     BLOCK_SAMPLES,
     FRAME_SAMPLES,
+    N_SEGMENTS,
+    STATIONARITY_MIN_CLUSTERS,
+    STEP_MIN_WINDOWS,
+    SUB_BLOCK_SAMPLES,
     HealthScreen,
     remove_outliers,
     screen_recording,
@@ -233,12 +237,104 @@ def test_block_merging_keeps_memory_bounded(monkeypatch: pytest.MonkeyPatch) -> 
 
 def test_short_records() -> None:
     rng = np.random.default_rng(11)
-    for n in (100, 255, 1000, 40_000):
+    for n in (100, 255, 1000, 8191, 8192, 16_383, 16_384, 40_000):
         x = rng.standard_normal(n) * 1e-3
         x[n // 2] += 0.1  # 100 sigma
         h = _screen(x)
         assert h.outliers == 1 and h.outlier_index[0] == n // 2
         assert h.steps == () and h.stationary
+        # the step test needs 64 blocks of 256 samples; the stationarity test 16 half segments
+        # of 32 blocks of 16 samples (docs/health.md)
+        assert h.steps_tested == (n >= STEP_MIN_WINDOWS * BLOCK_SAMPLES)
+        assert h.stationarity_tested == (n >= 2 * N_SEGMENTS * STATIONARITY_MIN_CLUSTERS * SUB_BLOCK_SAMPLES)
+        assert h.to_dict()["steps_tested"] == h.steps_tested
+
+
+# -----------------------------------------------------------------------------------------
+# stationarity on records of a few ten-thousand samples (review finding 7): 16-sample blocks
+# -----------------------------------------------------------------------------------------
+
+FS10 = 10.0
+
+
+def _white_rw_10hz(seed: int, n: int) -> np.ndarray:
+    ch = NoiseModel.from_coefficients("gyro", N=N_WHITE, K=math.sqrt(3.0) * N_WHITE / 100.0)["gyro_x"]
+    return synthesize_channel(ch, n, FS10, rng=np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("n", [8192, 36_000])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_noise_doubling_halfway_found_in_short_records(n: int, seed: int) -> None:
+    """The issue's case at 1 h at 10 Hz (the README example) and at the shortest record tested:
+    clean -> stationary with the taus 1, 16 (, 64) samples; white sigma 1 -> 2 halfway -> not
+    stationary, at one sample with ADEV ratio 2 (within its statistical error: each half
+    segment's one-sample ADEV from n / 16 samples, +/- 1 / sqrt(n / 16) ~ 4 % at 8192)."""
+    x = _white_rw_10hz(seed, n)
+    clean = screen_recording(Recording.from_uniform({"gyro_x": x}, FS10)).channels["gyro_x"]
+    taus = [1, 16] + ([64] if n >= 2 * N_SEGMENTS * STATIONARITY_MIN_CLUSTERS * 64 else [])
+    assert [round(t.tau_s * FS10) for t in clean.stationarity] == taus
+    assert clean.stationary and clean.outliers <= 2 and clean.steps == ()
+    extra = synthesize_channel(NoiseModel.from_coefficients("gyro", N=math.sqrt(3.0) * N_WHITE)["gyro_x"],
+                               n, FS10, rng=np.random.default_rng(50 + seed))
+    x[n // 2:] += extra[n // 2:]
+    h = screen_recording(Recording.from_uniform({"gyro_x": x}, FS10)).channels["gyro_x"]
+    assert not h.stationary
+    one = h.stationarity[0]
+    assert one.tau_s == pytest.approx(1 / FS10) and one.flagged
+    assert one.adev_ratio == pytest.approx(2.0, rel=0.15)
+    assert len(h.steps) == 0
+    if n > FRAME_SAMPLES:
+        # (at 8192 samples the record is one outlier frame whose blocks are half quiet, half
+        # noisy: the outlier test's relative block level then sits between the two and gives
+        # about one false outlier per record, 0-3 over 20 seeds; at 36,000 none over 20)
+        assert h.outliers == 0
+
+
+def test_short_record_stationarity_follows_the_steps_and_the_chunks() -> None:
+    """A bias step is taken out of the sub-block series too (it makes no non-stationarity), and
+    the sub-block sums do not depend on how the record arrives."""
+    n = 60_000
+    x = _white_rw_10hz(7, n)
+    x[n // 3:] += 0.5 * SIGMA
+    t = np.arange(n) / FS10
+    results = []
+    for chunk in (n, 777, 32_768 + 5):
+        scr = HealthScreen(["gyro_x"], FS10)
+        for i in range(0, n, chunk):
+            scr.update(t[i:i + chunk], {"gyro_x": x[i:i + chunk]})
+        results.append(scr.finish().channels["gyro_x"])
+    a = results[0]
+    assert len(a.steps) == 1 and a.stationary and len(a.stationarity) == 3
+    for b in results[1:]:
+        assert a.stationarity == b.stationarity and a.steps == b.steps
+
+
+@pytest.mark.slow
+def test_false_alarms_over_100_clean_channels_of_1h_at_10hz() -> None:
+    """As the 100-channel check below, on 36,000-sample channels (where the stationarity test
+    works on 16-sample blocks): at most 2 flagged by any check, 4 ALPHA = 2 % expected at most.
+    (Over 10,000 such channels, benchmarks/health.py --false-alarms 2000 --samples 36000:
+    0.4 % non-stationary, 0.8 % by any check.)"""
+    flagged = []
+    for k, model in enumerate(_clean_kinds().values()):
+        for r in range(25):
+            x = synthesize_channel(model, 36_000, FS10, rng=np.random.default_rng([2027, k, r])) + 3e-3
+            if k == 3:
+                x = np.round(x / (SIGMA / 8)) * (SIGMA / 8)
+            h = screen_recording(Recording.from_uniform({"gyro_x": x}, FS10)).channels["gyro_x"]
+            assert h.stationarity_tested
+            if h.outliers or h.steps or not h.stationary or h.runs:
+                flagged.append((k, r))
+    assert len(flagged) <= 2, flagged
+
+
+def _clean_kinds() -> dict:
+    return {
+        "white": NoiseModel.from_coefficients("gyro", N=N_WHITE)["gyro_x"],
+        "flicker": NoiseModel.from_coefficients("gyro", N=N_WHITE, B=N_WHITE / math.sqrt(30))["gyro_x"],
+        "rw": NoiseModel.from_coefficients("gyro", N=N_WHITE, K=math.sqrt(3) * N_WHITE / 30)["gyro_x"],
+        "quantized": NoiseModel.from_coefficients("gyro", N=N_WHITE, B=N_WHITE / 10)["gyro_x"],
+    }
 
 
 # -----------------------------------------------------------------------------------------
@@ -292,12 +388,7 @@ def test_false_alarms_over_100_clean_channels() -> None:
     """25 channels each of white, white + flicker, white + random walk, and white + flicker
     quantized like a MEMS ADC (8 LSB per sigma): at most 2 % (2 channels) flagged by any check.
     Each of the four checks holds ALPHA = 0.5 % per channel, so the expected count is at most 2."""
-    kinds = {
-        "white": NoiseModel.from_coefficients("gyro", N=N_WHITE)["gyro_x"],
-        "flicker": NoiseModel.from_coefficients("gyro", N=N_WHITE, B=N_WHITE / math.sqrt(30))["gyro_x"],
-        "rw": NoiseModel.from_coefficients("gyro", N=N_WHITE, K=math.sqrt(3) * N_WHITE / 30)["gyro_x"],
-        "quantized": NoiseModel.from_coefficients("gyro", N=N_WHITE, B=N_WHITE / 10)["gyro_x"],
-    }
+    kinds = _clean_kinds()
     flagged = []
     for k, (kind, model) in enumerate(kinds.items()):
         for r in range(25):

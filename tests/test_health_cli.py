@@ -66,10 +66,44 @@ def test_ingest_json_has_health(cli, spiky: Path, tmp_path: Path) -> None:  # ty
 
 
 def test_clean_file_says_ok(cli, fixtures_dir: Path) -> None:  # type: ignore[no-untyped-def]
+    # the README example: 1 h at 10 Hz (36,000 samples): every check ran, nothing found
+    r = cli("info", fixtures_dir / "recordings" / "example_fog_imu.h5")
+    assert r.exit_code == 0
+    assert "health       ok (no outliers, steps, non-stationarity, stuck runs or unit problems)\n" in r.stdout
+    assert "untested" not in r.stdout
+    d = json.loads(cli("info", fixtures_dir / "recordings" / "example_fog_imu.h5", "--json").stdout)
+    assert d["health"] == {"verdict": "ok", "alpha": 0.005, "findings": [], "untested": []}
+    for c in d["channels"].values():
+        h = c["health"]
+        assert h["stationarity_tested"] and h["stationary"] and h["steps_tested"]
+        assert [t["tau_s"] for t in h["stationarity"]] == pytest.approx([0.1, 1.6, 6.4])
+
+
+def test_too_short_to_test_says_untested(cli, fixtures_dir: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    # static_imu.h5: 12,000 samples: the stationarity test runs (from 8192), the step test does
+    # not (it needs 64 blocks of 256 samples): the line names only what ran, then what did not
     r = cli("info", fixtures_dir / "recordings" / "static_imu.h5")
-    assert r.exit_code == 0 and "health       ok (no outliers" in r.stdout
+    assert r.exit_code == 0
+    assert ("health       ok (no outliers, non-stationarity, stuck runs or unit problems; untested, the record is "
+            "too short: steps (needs 16384 samples))") in r.stdout
+    rows = [ln.split() for ln in r.stdout.splitlines() if ln.strip().startswith(("gyro_", "accel_"))]
+    assert rows and all(row[-3:] == ["0", "untested", "yes"] for row in rows)
     d = json.loads(cli("info", fixtures_dir / "recordings" / "static_imu.h5", "--json").stdout)
-    assert d["health"] == {"verdict": "ok", "alpha": 0.005, "findings": []}
+    assert d["health"]["untested"] == [{"check": "steps", "channels": list(d["channels"]), "min_samples": 16384}]
+    # 5,000 samples: neither; the summary must not claim "no non-stationarity"
+    from inertia_cli.io import write_hdf5
+    from inertia_cli.model import Recording, RecordingMeta
+
+    x = 1e-4 + SIGMA * np.random.default_rng(3).standard_normal(5000)
+    p = tmp_path / "short.h5"
+    write_hdf5(Recording.from_uniform({"gyro_z": x}, FS, meta=RecordingMeta(attributes={"noise_only": 1})), p)
+    r = cli("info", p)
+    line = next(ln for ln in r.stdout.splitlines() if ln.startswith("  health"))
+    assert line == ("  health       ok (no outliers, stuck runs or unit problems; untested, the record is too short: "
+                    "steps (needs 16384 samples), non-stationarity (needs 8192 samples))")
+    assert "non-stationarity," not in line.split(";")[0]
+    row = next(ln for ln in r.stdout.splitlines() if ln.strip().startswith("gyro_z")).split()
+    assert row[-2:] == ["untested", "untested"]
 
 
 def test_fit_warns_and_removes(cli, spiky: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
@@ -138,6 +172,33 @@ def test_qualify_health_limits(cli, spiky: Path, tmp_path: Path) -> None:  # typ
     assert r.exit_code == 0, r.stderr
     s = json.loads(r.stdout)["sensors"][0]
     assert s["model"]["channels"]["gyro_z"]["fit"]["outliers"]["removed"] == 12
+
+
+def test_qualify_short_record_stationarity_untested(cli, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """Below 8192 samples require_stationary is marginal and says "untested"; the report's health
+    section does not claim "no non-stationarity"."""
+    from inertia_cli.io import write_hdf5
+    from inertia_cli.model import Recording, RecordingMeta
+
+    x = 1e-4 + SIGMA * np.random.default_rng(5).standard_normal(6000)
+    p = tmp_path / "short.h5"
+    write_hdf5(Recording.from_uniform({"gyro_z": x}, FS, meta=RecordingMeta(attributes={"noise_only": 1})), p)
+    spec = _spec(tmp_path, "[health]\nrequire_stationary = true\nmax_steps = 0\n")
+    html = tmp_path / "q.html"
+    r = cli("qualify", p, "--spec", spec, "--json", "-", "--workers", "1", "--seed", "3", "--quiet", "--report", html)
+    assert r.exit_code == 0, r.stderr
+    checks = {c["check"]: c for c in json.loads(r.stdout)["sensors"][0]["checks"]}
+    st = checks["health.gyro_z.stationary"]
+    assert st["status"] == "marginal"
+    assert st["message"] == ("gyro_z: stationarity untested: the record (6000 samples) is shorter than the 8192 "
+                             "samples the test needs")
+    assert checks["health.gyro_z.steps"]["status"] == "marginal"
+    assert checks["health.gyro_z.steps"]["message"].startswith("gyro_z: steps untested: the record (6000 samples)")
+    text = html.read_text()
+    assert "No outliers, stuck runs or unit problems found" not in text  # the old wording
+    assert ("No outliers, stuck runs or unit problems; untested, the record is too short: steps (needs 16384 "
+            "samples), non-stationarity (needs 8192 samples).") in text
+    assert "<td>untested</td><td>untested</td>" in text  # steps and stationary columns
 
 
 @pytest.mark.parametrize(("body", "message"), [

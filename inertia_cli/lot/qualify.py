@@ -219,7 +219,13 @@ def _health_checks(health: Any, spec: QualificationSpec) -> list[CheckResult]:
                                    f"{ch}: {c.outliers} outlier(s), rate {c.outlier_rate:.3g} "
                                    f"{'<=' if ok else '>'} {h.max_outlier_rate:.3g}",
                                    c.outlier_rate, h.max_outlier_rate, "fraction"))
-        if h.max_steps is not None:
+        if h.max_steps is not None and not c.steps_tested:
+            from ..health.result import untested_min_samples
+
+            out.append(CheckResult(f"health.{ch}.steps", "marginal",
+                                   f"{ch}: steps untested: the record ({c.n_samples} samples) is shorter than the "
+                                   f"{untested_min_samples('steps')} samples the step test needs"))
+        elif h.max_steps is not None:
             n = len(c.steps)
             ok = n <= h.max_steps
             out.append(CheckResult(f"health.{ch}.steps", "pass" if ok else "fail",

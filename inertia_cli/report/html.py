@@ -20,6 +20,7 @@ from typing import Any
 
 from ..health.result import clean_text, untested_text
 from ..lot.spec import display_unit
+from ..lot.stats import MIN_LOT_SENSORS
 from ..units import RAD_TO_DEG
 from .align_report import verdict_summary
 
@@ -443,6 +444,11 @@ def _distribution_plots(lot: Mapping[str, Any], sensors: Sequence[Mapping[str, A
     return _png(fig)
 
 
+def _untested_why(e: Mapping[str, Any]) -> str:
+    n = int(e.get("n") or 0)
+    return f"n = {n} < {MIN_LOT_SENSORS}" if n < MIN_LOT_SENSORS else "no spread"
+
+
 def _lot_stats_table(lot: Mapping[str, Any]) -> str:
     rows = []
     for ch, terms in (lot.get("coefficients") or {}).items():
@@ -456,8 +462,8 @@ def _lot_stats_table(lot: Mapping[str, Any]) -> str:
                          _num(scale(e.get("median"))), _num(scale(e.get("sigma_mad"))),
                          _num(scale(e.get("ci_half_width"))),
                          _num(scale(e.get("min"))), _num(scale(e.get("max"))),
-                         _e(flagged or "none") if tested or not e.get("n") else
-                         f'<span class="note">not tested: {_e(e.get("note"))}</span>'])
+                         "&ndash;" if not e.get("n") else _e(flagged or "none") if tested else
+                         f'<span class="note">not tested ({_e(_untested_why(e))})</span>'])
     return _table(["channel", "term", "unit", "n fitted", "n upper-bound", "median", "robust sigma (1.4826 MAD)",
                    "median 68 % CI half-width", "min", "max", "outliers"], rows)
 

@@ -106,9 +106,14 @@ def test_lot_statistics_flag_the_deviant_sensor(summary) -> None:
     gy = summary["lot"]["coefficients"]["gyro_y"]["N"]
     assert gy["n"] == 6 and gy["median"] == pytest.approx(GYRO_N, rel=0.06)
     flagged = {o["sensor"]: o["z"] for o in gy["outliers"]}
-    # s02 is 4x its lot; with N known to ~1 % the robust z-score is far beyond 3.5. (The
-    # 10-minute s05 may be flagged too: its estimate scatters more than the lot's tiny MAD.)
-    assert flagged.get("s02", 0) > 20
+    # s02 is 4x its lot; with N known to ~1 % the robust z-score is far beyond 3.5. The
+    # 10-minute s05 scatters more than the lot's tiny MAD, but within its own (wider) CI: the
+    # floor of the spread keeps it unflagged (docs/lot.md, Lot statistics)
+    assert flagged.get("s02", 0) > 20 and set(flagged) == {"s02"}
+    # no coefficient of this one-model lot (s02's N and s04's accel B planted) flags anyone else
+    others = {(ch, term, o["sensor"]) for ch, terms in summary["lot"]["coefficients"].items()
+              for term, e in terms.items() for o in e["outliers"]}
+    assert others <= {("gyro_y", "N", "s02"), ("accel_x", "B", "s04")}
 
 
 def test_cli_exit_code_junit_json_and_report(lot_dir, cli, tmp_path) -> None:
