@@ -212,6 +212,10 @@ def test_result_does_not_depend_on_the_chunks() -> None:
         assert np.array_equal(a.outlier_index, b.outlier_index)
         assert a.steps == b.steps and a.stationarity == b.stationarity and a.noise_sigma == b.noise_sigma
     assert a.outliers == 20 and len(a.steps) == 1
+    # 110,649 samples: the stationarity test runs on the 16-sample sub-blocks (the same whatever
+    # the chunks), with the step taken out of them: stationary at 1, 16, 64 samples (256 needs
+    # 16 x 32 x 256 = 131,072)
+    assert a.stationary and [round(s.tau_s * FS) for s in a.stationarity] == [1, 16, 64]
 
 
 def test_block_merging_keeps_memory_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -288,25 +292,6 @@ def test_noise_doubling_halfway_found_in_short_records(n: int, seed: int) -> Non
         # noisy: the outlier test's relative block level then sits between the two and gives
         # about one false outlier per record, 0-3 over 20 seeds; at 36,000 none over 20)
         assert h.outliers == 0
-
-
-def test_short_record_stationarity_follows_the_steps_and_the_chunks() -> None:
-    """A bias step is taken out of the sub-block series too (it makes no non-stationarity), and
-    the sub-block sums do not depend on how the record arrives."""
-    n = 60_000
-    x = _white_rw_10hz(7, n)
-    x[n // 3:] += 0.5 * SIGMA
-    t = np.arange(n) / FS10
-    results = []
-    for chunk in (n, 777, 32_768 + 5):
-        scr = HealthScreen(["gyro_x"], FS10)
-        for i in range(0, n, chunk):
-            scr.update(t[i:i + chunk], {"gyro_x": x[i:i + chunk]})
-        results.append(scr.finish().channels["gyro_x"])
-    a = results[0]
-    assert len(a.steps) == 1 and a.stationary and len(a.stationarity) == 3
-    for b in results[1:]:
-        assert a.stationarity == b.stationarity and a.steps == b.steps
 
 
 @pytest.mark.slow

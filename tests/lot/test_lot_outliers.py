@@ -14,27 +14,9 @@ import numpy as np
 import pytest
 
 from inertia_cli.lot.stats import MIN_LOT_SENSORS, ci_half_width, lot_statistics, robust_summary
-from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS, UG_TO_M_S2
+from inertia_cli.units import DEG_TO_RAD
 
-GYRO_N = 0.001 * DEG_TO_RAD / RTHOUR_TO_RTS
-GYRO_B = 0.003 * DPH_TO_RAD_S
-ACCEL_N = 20 * UG_TO_M_S2
-ACCEL_B = 5 * UG_TO_M_S2
-
-
-def _model(gyro_n_x: float = GYRO_N, accel_b_y: float = ACCEL_B):  # type: ignore[no-untyped-def]
-    from inertia_cli.noise.model import ChannelNoise, NoiseModel, Term
-
-    def ch(kind: str, n: float, b: float) -> ChannelNoise:
-        return ChannelNoise(kind, {"N": Term(n), "B": Term(b)})
-
-    return NoiseModel({
-        "gyro_x": ch("gyro", gyro_n_x, GYRO_B), "gyro_y": ch("gyro", GYRO_N, GYRO_B),
-        "gyro_z": ch("gyro", GYRO_N, GYRO_B),
-        "accel_x": ch("accel", ACCEL_N, ACCEL_B), "accel_y": ch("accel", ACCEL_N, accel_b_y),
-        "accel_z": ch("accel", ACCEL_N, ACCEL_B),
-    })
-
+from lot_helpers import ACCEL_B, GYRO_N, nb_model
 
 @pytest.fixture(scope="module")
 def lot() -> list[dict]:
@@ -48,7 +30,7 @@ def lot() -> list[dict]:
     sensors = []
     for i, ss in enumerate(np.random.SeedSequence(2).spawn(6)):
         planted = i == 5
-        model = _model(1.25 * GYRO_N if planted else GYRO_N, 2.5 * ACCEL_B if planted else ACCEL_B)
+        model = nb_model({"gyro_x": 1.25 * GYRO_N} if planted else {}, {"accel_y": 2.5 * ACCEL_B} if planted else {})
         rec = synthesize_recording(model, 1800.0, 10.0, rng=np.random.default_rng(ss), lat_rad=45 * DEG_TO_RAD)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the fit's notes (Allan / PSD cross-check) do not matter here

@@ -21,7 +21,9 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 
-from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS, UG_TO_M_S2
+from inertia_cli.units import DEG_TO_RAD
+
+from lot_helpers import ACCEL_B, GYRO_N, nb_model
 
 
 SPEC = """
@@ -36,27 +38,13 @@ min_duration_s = 1200
 allow_gaps = false
 """
 
-GYRO_N = 0.001 * DEG_TO_RAD / RTHOUR_TO_RTS
-GYRO_B = 0.003 * DPH_TO_RAD_S
-ACCEL_N = 20 * UG_TO_M_S2  # 20 ug/sqrt(Hz)
-ACCEL_B = 5 * UG_TO_M_S2
 EXPECTED = {"s00": "pass", "s01": "pass", "s02": "fail", "s03": "pass", "s04": "fail", "s05": "fail",
             "zz_corrupt": "error"}
 FAILED_CHECK = {"s02": "gyro_y.N", "s04": "accel_x.B", "s05": "quality.duration"}
 
 
 def _model(gyro_n_y=GYRO_N, accel_b_x=ACCEL_B):
-    from inertia_cli.noise.model import ChannelNoise, NoiseModel, Term
-
-    def ch(kind, n, b):
-        return ChannelNoise(kind, {"N": Term(n), "B": Term(b)})
-
-    return NoiseModel({
-        "gyro_x": ch("gyro", GYRO_N, GYRO_B), "gyro_y": ch("gyro", gyro_n_y, GYRO_B),
-        "gyro_z": ch("gyro", GYRO_N, GYRO_B),
-        "accel_x": ch("accel", ACCEL_N, accel_b_x), "accel_y": ch("accel", ACCEL_N, ACCEL_B),
-        "accel_z": ch("accel", ACCEL_N, ACCEL_B),
-    })
+    return nb_model({"gyro_y": gyro_n_y}, {"accel_x": accel_b_x})
 
 
 @pytest.fixture(scope="module")
