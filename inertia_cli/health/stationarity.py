@@ -51,9 +51,9 @@ def stationarity_tests(y: NDArray[np.float64], d2: NDArray[np.float64], nd2: NDA
     if np.all(s2 > 0):
         u_all.append((tau0, np.log(s2 / (2.0 * n2))))
     yh = y[:n_used].reshape(2 * J, hb)
+    c = np.concatenate((np.zeros((2 * J, 1)), np.cumsum(yh, axis=1)), axis=1)
     L = 1
     while hb >= STATIONARITY_MIN_CLUSTERS * L:
-        c = np.concatenate((np.zeros((2 * J, 1)), np.cumsum(yh, axis=1)), axis=1)
         s = (c[:, L:] - c[:, :-L]) / L
         d = s[:, L:] - s[:, :-L]
         a = 0.5 * np.mean(d * d, axis=1)
