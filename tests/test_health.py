@@ -17,9 +17,9 @@ from inertia_cli.health import (
     BLOCK_SAMPLES,
     FRAME_SAMPLES,
     N_SEGMENTS,
+    STATIONARITY_MIN_BLOCKS,
     STATIONARITY_MIN_CLUSTERS,
     STEP_MIN_WINDOWS,
-    SUB_BLOCK_SAMPLES,
     HealthScreen,
     remove_outliers,
     screen_recording,
@@ -235,8 +235,24 @@ def test_block_merging_keeps_memory_bounded(monkeypatch: pytest.MonkeyPatch) -> 
     # every merged block holds the exact sums of its samples (cleaned samples: none here)
     k = tab.shape[0] // 2
     assert tab[k, 0] == pytest.approx(x[k * size:(k + 1) * size].sum(), rel=1e-12)
+    # and the within-block sums of squared differences at 16 and 64 samples, with their counts
+    base = x[k * size:(k + 1) * size].reshape(-1, BLOCK_SAMPLES)
+    _, s16, s64 = health.blocks.within_block_sums(base)
+    assert tab[k, 3:7] == pytest.approx([s16.sum(), 15 * base.shape[0], s64.sum(), 9 * base.shape[0]], rel=1e-12)
     assert len(h.steps) == 1 and abs(h.steps[0].index - N_2H // 3) <= h.steps[0].window_s * FS
     assert h.stationary
+
+
+def test_within_block_sums_by_hand() -> None:
+    from inertia_cli.health.blocks import within_block_sums
+
+    b = np.random.default_rng(2).standard_normal((3, BLOCK_SAMPLES)) + 5.0
+    total, s16, s64 = within_block_sums(b)
+    m = b.reshape(3, 16, 16).mean(axis=2)  # 16-sample means
+    w = np.array([[m[i, k:k + 4].mean() for k in range(13)] for i in range(3)])  # overlapping 64-sample means
+    assert total == pytest.approx(b.sum(axis=1), rel=1e-13)
+    assert s16 == pytest.approx(((m[:, 1:] - m[:, :-1]) ** 2).sum(axis=1), rel=1e-12)  # 15 adjacent pairs
+    assert s64 == pytest.approx(((w[:, 4:] - w[:, :-4]) ** 2).sum(axis=1), rel=1e-12)  # 9 pairs one window apart
 
 
 def test_short_records() -> None:
@@ -248,9 +264,9 @@ def test_short_records() -> None:
         assert h.outliers == 1 and h.outlier_index[0] == n // 2
         assert h.steps == () and h.stationary
         # the step test needs 64 blocks of 256 samples; the stationarity test 16 half segments
-        # of 32 blocks of 16 samples (docs/health.md)
+        # of 2 blocks of 256 samples, 32 clusters of the 16-sample tau (docs/health.md)
         assert h.steps_tested == (n >= STEP_MIN_WINDOWS * BLOCK_SAMPLES)
-        assert h.stationarity_tested == (n >= 2 * N_SEGMENTS * STATIONARITY_MIN_CLUSTERS * SUB_BLOCK_SAMPLES)
+        assert h.stationarity_tested == (n >= 2 * N_SEGMENTS * STATIONARITY_MIN_BLOCKS * BLOCK_SAMPLES)
         assert h.to_dict()["steps_tested"] == h.steps_tested
 
 

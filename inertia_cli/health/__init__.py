@@ -5,7 +5,7 @@ A streaming screen of a recording at rest, run by ``inertia info``, ``ingest``, 
 the readers produce (``update(time_s, channels)``, SI units) and re-blocks them into frames of
 :data:`FRAME_SAMPLES`, so its result does not depend on the chunk size and its memory is a
 frame plus per-block sums (at most :data:`MAX_BLOCKS` of them per channel: blocks are merged in
-pairs beyond that; and, for records shorter than :data:`FINE_MAX_SAMPLES`, per-sub-block sums). :meth:`HealthScreen.finish` returns a frozen :class:`RecordingHealth`.
+pairs beyond that). :meth:`HealthScreen.finish` returns a frozen :class:`RecordingHealth`.
 :func:`screen_recording` runs it over an in-memory :class:`~inertia_cli.model.Recording`;
 :func:`remove_outliers` replaces the flagged samples by linear interpolation.
 
@@ -34,7 +34,7 @@ Layout
 from __future__ import annotations
 
 # the public names, and every constant and type alias as importable from here as before the split
-from .blocks import BLOCK_SAMPLES, FINE_MAX_SAMPLES, FRAME_BLOCKS, FRAME_SAMPLES, MAX_BLOCKS, SUB_BLOCK_SAMPLES
+from .blocks import BLOCK_SAMPLES, FRAME_BLOCKS, FRAME_SAMPLES, MAX_BLOCKS, SUB_BLOCK_SAMPLES, WITHIN_BLOCK_TAUS
 from .outliers import (CANDIDATE_Z, CLEAN_Z, MAX_BLOCK_LEVEL, MAX_CANDIDATES, MEDIAN_STRIDE, MIN_OUTLIER_LSB,
                        outlier_threshold)
 from .policy import (OUTLIER_POLICIES, OutlierPolicy, check_outlier_policy, declared_units_of, remove_outliers,
@@ -43,7 +43,7 @@ from .result import (ALPHA, N_LISTED, ChannelHealth, Finding, Outlier, Recording
                      StationarityTest, Step, Verdict, health_dict)
 from .runs import MAX_REPEAT_PROBABILITY, MIN_RUN_SAMPLES
 from .screen import BAD_FRACTION, HealthScreen, screen_recording
-from .stationarity import N_SEGMENTS, STATIONARITY_MIN_CLUSTERS, STATIONARITY_MIN_SPREAD
+from .stationarity import N_SEGMENTS, STATIONARITY_MIN_BLOCKS, STATIONARITY_MIN_CLUSTERS, STATIONARITY_MIN_SPREAD
 from .steps import STEP_MIN_WINDOWS, STEP_MIN_Z
 
 __all__ = [

@@ -5,12 +5,15 @@ each frame into blocks of :data:`BLOCK_SAMPLES` (the local median, and the unit 
 series the step and stationarity tests work on). :class:`BlockSums` keeps, per block, the sum
 of the (cleaned) samples, the sum of squared first differences, their count, the block's start
 time and first index: at most :data:`MAX_BLOCKS` rows, neighbouring blocks being merged in
-pairs beyond that, so memory stays bounded whatever the record length.
+pairs beyond that, so memory stays bounded whatever the record length. Per block it also keeps
+the sums of squared differences of adjacent :data:`SUB_BLOCK_SAMPLES`-sample means (and of
+overlapping 4 x SUB_BLOCK_SAMPLES-sample means) inside the block: the Allan variance at those
+taus within each block, so that the stationarity test sees taus shorter than a block, and runs
+on records of a few ten-thousand samples (``docs/health.md``, Non-stationarity).
 
-:class:`FineSums` keeps the same sums per sub-block of :data:`SUB_BLOCK_SAMPLES` for the first
-:data:`FINE_MAX_SAMPLES` samples only: the stationarity test of a record shorter than that works
-on them (``docs/health.md``, Non-stationarity), so that it runs on records of a few ten-thousand
-samples; a longer record has enough 256-sample blocks and the sub-blocks are dropped.
+Row layout (:data:`N_SUMS` summed columns, then the block's first time and index): sum of the
+(cleaned) samples; sum dx^2 and its count (one sample); sum of squared differences at
+SUB_BLOCK_SAMPLES and its count; the same at 4 x SUB_BLOCK_SAMPLES; t0; index0.
 """
 
 from __future__ import annotations
@@ -18,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BLOCK_SAMPLES", "FINE_MAX_SAMPLES", "FRAME_BLOCKS", "FRAME_SAMPLES", "MAX_BLOCKS", "SUB_BLOCK_SAMPLES",
-           "BlockSums", "FineSums", "row_dots"]
+__all__ = ["BLOCK_SAMPLES", "FRAME_BLOCKS", "FRAME_SAMPLES", "MAX_BLOCKS", "N_COLS", "N_PAIRS_16", "N_PAIRS_64", "N_SUMS", "SUB_BLOCK_SAMPLES",
+           "WITHIN_BLOCK_TAUS", "BlockSums", "row_dots", "within_block_sums"]
 
 #: Samples per block: the local median of the outlier test and the unit of the block series
 #: that the step and stationarity tests work on.
@@ -30,13 +33,18 @@ FRAME_BLOCKS: int = 128
 FRAME_SAMPLES: int = BLOCK_SAMPLES * FRAME_BLOCKS
 #: Per-block sums kept per channel (blocks merge in pairs beyond it).
 MAX_BLOCKS: int = 1 << 16
-#: Samples per sub-block: the block series of the stationarity test on records shorter than
-#: FINE_MAX_SAMPLES (it divides BLOCK_SAMPLES, so the tau grid 16 * 4^k samples is the same).
+#: The short taus of the stationarity test inside each block: 1 (the squared first
+#: differences), SUB_BLOCK_SAMPLES and 4 x SUB_BLOCK_SAMPLES samples; with the block taus
+#: 256 x 4^k they make the grid 1, 16 x 4^k samples.
 SUB_BLOCK_SAMPLES: int = 16
-#: Sub-block sums are kept while the record is shorter than this: from 2^19 samples on, the
-#: 256-sample blocks give each of the stationarity test's 16 half segments at least 128 blocks,
-#: i.e. two block taus (1 and 4 blocks) with 32 clusters each.
-FINE_MAX_SAMPLES: int = 1 << 19
+WITHIN_BLOCK_TAUS: tuple[int, ...] = (1, SUB_BLOCK_SAMPLES, 4 * SUB_BLOCK_SAMPLES)
+#: Differences per block at SUB_BLOCK_SAMPLES (adjacent means) and at 4 x SUB_BLOCK_SAMPLES
+#: (overlapping means one window apart) that :func:`within_block_sums` sums.
+N_PAIRS_16: int = BLOCK_SAMPLES // SUB_BLOCK_SAMPLES - 1
+N_PAIRS_64: int = BLOCK_SAMPLES // SUB_BLOCK_SAMPLES - 2 * 4 + 1
+#: Summed columns of a block row (see the module docstring), and all columns.
+N_SUMS: int = 7
+N_COLS: int = N_SUMS + 2
 
 
 class BlockSums:
@@ -44,13 +52,13 @@ class BlockSums:
 
     def __init__(self) -> None:
         self.level = 0
-        self.parts: list[NDArray[np.float64]] = []  # rows: sum x (cleaned), sum dx^2, n dx, t0, index0
+        self.parts: list[NDArray[np.float64]] = []  # rows: N_SUMS sums, t0, index0 (module docstring)
         self.n = 0
         self.carry: NDArray[np.float64] | None = None  # a partial block: sums, and base blocks in it
         self.carry_n = 0
 
     def add(self, rows: NDArray[np.float64]) -> None:
-        """Append base blocks (shape (k, 5)); the resolution may coarsen on the way."""
+        """Append base blocks (shape (k, N_COLS)); the resolution may coarsen on the way."""
         if self.level == 0 and self.carry is None:  # no merging yet: store as they are
             self._store(rows)
             return
@@ -67,9 +75,9 @@ class BlockSums:
                     self._store(row[None, :])
             else:
                 whole = (rows.shape[0] // group) * group
-                r = rows[:whole].reshape(-1, group, 5)
+                r = rows[:whole].reshape(-1, group, N_COLS)
                 merged = r.sum(axis=1)
-                merged[:, 3:] = r[:, 0, 3:]  # start time and index of the first base block
+                merged[:, N_SUMS:] = r[:, 0, N_SUMS:]  # start time and index of the first base block
                 rows = rows[whole:]
                 self._store(merged)
 
@@ -79,9 +87,9 @@ class BlockSums:
         if self.n > MAX_BLOCKS:
             allr = np.concatenate(self.parts)
             even = allr.shape[0] // 2 * 2
-            r = allr[:even].reshape(-1, 2, 5)
+            r = allr[:even].reshape(-1, 2, N_COLS)
             merged = r.sum(axis=1)
-            merged[:, 3:] = r[:, 0, 3:]
+            merged[:, N_SUMS:] = r[:, 0, N_SUMS:]
             self.level += 1
             self.parts, self.n = [merged], merged.shape[0]
             if even < allr.shape[0]:  # the odd block becomes the start of the next one
@@ -90,56 +98,47 @@ class BlockSums:
                 self.carry_n = (1 << (self.level - 1)) + self.carry_n
 
     def table(self) -> NDArray[np.float64]:
-        return np.concatenate(self.parts) if self.parts else np.empty((0, 5))
-
-
-class FineSums:
-    """Per-sub-block sums (of the cleaned samples, and of their squared first differences) of
-    the first :data:`FINE_MAX_SAMPLES` samples of a channel; ``active`` turns False (and the
-    sums are dropped) once the channel is longer.
-
-    Sub-block k holds samples ``[k * SUB_BLOCK_SAMPLES, (k + 1) * SUB_BLOCK_SAMPLES)``; the
-    first one has no first difference of its first sample (``n_d2`` counts them).
-    """
-
-    def __init__(self) -> None:
-        self.active = True
-        self.sums: list[NDArray[np.float64]] = []
-        self.d2: list[NDArray[np.float64]] = []
-        self.n = 0  # sub-blocks
-
-    def add(self, x_clean: NDArray[np.float64], dx: NDArray[np.float64], i0: int) -> None:
-        """Sub-blocks of one frame (cleaned samples ``x_clean``, their differences ``dx``, the
-        frame's first sample index ``i0``, a multiple of SUB_BLOCK_SAMPLES)."""
-        if not self.active:
-            return
-        if i0 + x_clean.size >= FINE_MAX_SAMPLES:
-            self.active, self.sums, self.d2, self.n = False, [], [], 0
-            return
-        k = x_clean.size // SUB_BLOCK_SAMPLES
-        if k == 0:
-            return
-        m = k * SUB_BLOCK_SAMPLES
-        self.sums.append(x_clean[:m].reshape(k, SUB_BLOCK_SAMPLES) @ np.ones(SUB_BLOCK_SAMPLES))
-        self.d2.append(row_dots(dx[:m].reshape(k, SUB_BLOCK_SAMPLES)))
-        self.n += k
-
-    def arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Sums of samples, sums of squared differences and their counts, per sub-block."""
-        sums = np.concatenate(self.sums) if self.sums else np.empty(0)
-        d2 = np.concatenate(self.d2) if self.d2 else np.empty(0)
-        nd2 = np.full(sums.size, float(SUB_BLOCK_SAMPLES))
-        if nd2.size:
-            nd2[0] -= 1  # the first sample has no predecessor
-        return sums, d2, nd2
+        return np.concatenate(self.parts) if self.parts else np.empty((0, N_COLS))
 
 
 def _merge_rows(first: NDArray[np.float64], more: NDArray[np.float64]) -> NDArray[np.float64]:
     out = first.copy()
     if more.shape[0]:
-        out[:3] += more[:, :3].sum(axis=0)
+        out[:N_SUMS] += more[:, :N_SUMS].sum(axis=0)
     return out
 
+
+def _within_block_matrix() -> NDArray[np.float64]:
+    """(per, 1 + N_PAIRS_16 + N_PAIRS_64): from the SUB_BLOCK_SAMPLES-sample means of a block to
+    its sum, the differences of adjacent means and of overlapping 4-mean windows one window
+    apart (one matrix product does all three)."""
+    per = BLOCK_SAMPLES // SUB_BLOCK_SAMPLES
+    out = np.zeros((per, 1 + N_PAIRS_16 + N_PAIRS_64))
+    out[:, 0] = SUB_BLOCK_SAMPLES
+    for k in range(N_PAIRS_16):
+        out[k + 1, 1 + k] += 1.0
+        out[k, 1 + k] -= 1.0
+    for k in range(N_PAIRS_64):
+        out[k + 4:k + 8, 1 + N_PAIRS_16 + k] += 0.25
+        out[k:k + 4, 1 + N_PAIRS_16 + k] -= 0.25
+    return out
+
+
+_WITHIN = _within_block_matrix()
+_SUB_MEAN = np.full(SUB_BLOCK_SAMPLES, 1.0 / SUB_BLOCK_SAMPLES)
+
+
+def within_block_sums(blocks: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                              NDArray[np.float64]]:
+    """Per block (rows of ``blocks``, BLOCK_SAMPLES samples each): the sum of its samples, and the
+    sums of squared differences of adjacent SUB_BLOCK_SAMPLES-sample means (N_PAIRS_16 = 15 per
+    block) and of overlapping 4 x SUB_BLOCK_SAMPLES-sample means one window apart (N_PAIRS_64 =
+    9 per block) [unit^2]."""
+    nb = blocks.shape[0]
+    per = BLOCK_SAMPLES // SUB_BLOCK_SAMPLES
+    m = (blocks.reshape(nb * per, SUB_BLOCK_SAMPLES) @ _SUB_MEAN).reshape(nb, per)
+    f = m @ _WITHIN
+    return f[:, 0], row_dots(f[:, 1:1 + N_PAIRS_16]), row_dots(f[:, 1 + N_PAIRS_16:])
 
 
 def row_dots(a: NDArray[np.float64]) -> NDArray[np.float64]:

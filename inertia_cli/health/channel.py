@@ -14,7 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..model import SI_UNIT, channel_kind
-from .blocks import BLOCK_SAMPLES, FRAME_SAMPLES, SUB_BLOCK_SAMPLES, BlockSums, FineSums, row_dots
+from .blocks import (BLOCK_SAMPLES, FRAME_SAMPLES, N_COLS, N_PAIRS_16, N_PAIRS_64, N_SUMS, WITHIN_BLOCK_TAUS, BlockSums,
+                     row_dots, within_block_sums)
 from .outliers import (CLEAN_Z, MIN_OUTLIER_LSB, OutlierCandidates, block_levels, candidates, local_levels, lsb_of,
                        on_grid, outlier_threshold)
 from .result import ChannelHealth, StationarityTest, Step
@@ -31,7 +32,6 @@ class ChannelState:
     def __init__(self, name: str) -> None:
         self.name = name
         self.blocks = BlockSums()
-        self.fine = FineSums()
         self.cand = OutlierCandidates()
         self.runs = RunCounter()
         self.scale_sum = 0.0  # sum over frames of noise scale * frame length (for the average)
@@ -94,7 +94,6 @@ class ChannelState:
                             seg = dx[k * BLOCK_SAMPLES:(k + 1) * BLOCK_SAMPLES]
                             d2[k] = float(seg @ seg)
         self.prev_clean = float(xc[-1])
-        self.fine.add(xc, dx, i0)
         self.runs.update(x, t, i0)
         self._block_sums(xc, t, i0, nb, d2)
 
@@ -106,15 +105,20 @@ class ChannelState:
         self.sum_clean += float(xc[m:].sum()) - (n - m) * self.shift
         if n_full == 0 or d2 is None:
             return
-        rows = np.empty((n_full, 5))
-        rows[:, 0] = xc[:m].reshape(n_full, BLOCK_SAMPLES).sum(axis=1)
-        self.sum_clean += float(rows[:, 0].sum()) - m * self.shift
+        rows = np.empty((n_full, N_COLS))
+        sums, s16, s64 = within_block_sums(xc[:m].reshape(n_full, BLOCK_SAMPLES))
+        rows[:, 0] = sums
+        self.sum_clean += float(sums.sum()) - m * self.shift
         rows[:, 1] = d2
         rows[:, 2] = BLOCK_SAMPLES
         if i0 == 0:
             rows[0, 2] -= 1  # the first sample has no predecessor
-        rows[:, 3] = t[:m:BLOCK_SAMPLES]
-        rows[:, 4] = i0 + np.arange(0, m, BLOCK_SAMPLES)
+        rows[:, 3] = s16
+        rows[:, 4] = N_PAIRS_16
+        rows[:, 5] = s64
+        rows[:, 6] = N_PAIRS_64
+        rows[:, N_SUMS] = t[:m:BLOCK_SAMPLES]
+        rows[:, N_SUMS + 1] = i0 + np.arange(0, m, BLOCK_SAMPLES)
         self.blocks.add(rows)
 
     # --- the whole channel -----------------------------------------------------------
@@ -139,18 +143,12 @@ class ChannelState:
             b = BLOCK_SAMPLES << self.blocks.level
             y = tab[:, 0] / b
             a1 = tab[:, 1] / (2.0 * np.maximum(tab[:, 2], 1.0))
-            steps, windows = detect_steps(y, a1, tab[:, 3], tab[:, 4].astype(np.int64), b / fs)
-            if not self.fine.active:
-                for s in steps:  # take the steps out before comparing segments
-                    y[tab[:, 4] >= s.index] -= s.size
-                tests = stationarity_tests(y, tab[:, 1], tab[:, 2], b / fs, 1.0 / fs)
-        if self.fine.active:  # a record shorter than FINE_MAX_SAMPLES: the test on sub-blocks
-            sums, d2, nd2 = self.fine.arrays()
-            yf = sums / SUB_BLOCK_SAMPLES
-            start = np.arange(yf.size) * SUB_BLOCK_SAMPLES
-            for s in steps:
-                yf[start >= s.index] -= s.size
-            tests = stationarity_tests(yf, d2, nd2, SUB_BLOCK_SAMPLES / fs, 1.0 / fs)
+            t_blk, i_blk = tab[:, N_SUMS], tab[:, N_SUMS + 1]
+            steps, windows = detect_steps(y, a1, t_blk, i_blk.astype(np.int64), b / fs)
+            for s in steps:  # take the steps out before comparing segments
+                y[i_blk >= s.index] -= s.size
+            within = {k: (tab[:, 1 + 2 * j], tab[:, 2 + 2 * j]) for j, k in enumerate(WITHIN_BLOCK_TAUS)}
+            tests = stationarity_tests(y, within, b, fs)
         runs, run_min = self.runs.classify(self.vmin, self.vmax)
         return ChannelHealth(
             channel=self.name, unit=unit, n_samples=n, noise_sigma=self.scale_sum / n if n else math.nan,

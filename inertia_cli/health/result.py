@@ -239,13 +239,13 @@ class RecordingHealth:
 
 def untested_min_samples(check: str) -> int:
     """The record length [samples] that ``check`` ("steps" or "stationarity") needs to run."""
-    from .blocks import BLOCK_SAMPLES, SUB_BLOCK_SAMPLES
-    from .stationarity import N_SEGMENTS, STATIONARITY_MIN_CLUSTERS
+    from .blocks import BLOCK_SAMPLES
+    from .stationarity import N_SEGMENTS, STATIONARITY_MIN_BLOCKS
     from .steps import STEP_MIN_WINDOWS
 
     if check == "steps":
         return STEP_MIN_WINDOWS * BLOCK_SAMPLES
-    return 2 * N_SEGMENTS * STATIONARITY_MIN_CLUSTERS * SUB_BLOCK_SAMPLES
+    return 2 * N_SEGMENTS * STATIONARITY_MIN_BLOCKS * BLOCK_SAMPLES
 
 
 _CHECK_WORDS = {"outliers": "outliers", "steps": "steps", "stationarity": "non-stationarity",
