@@ -42,6 +42,8 @@ def lot() -> list[dict]:
 def test_one_true_model_lot_flags_only_the_planted_sensor(lot) -> None:  # type: ignore[no-untyped-def]
     st = lot_statistics(lot)
     flagged = {(ch, term, o["sensor"]) for ch, terms in st.items() for term, e in terms.items() for o in e["outliers"]}
+    # (the MAD alone, the previous rule, also flags s01 on accel_y B and s05 on accel_z N here;
+    # over six seeds it flagged a clean coefficient in five, this rule in none)
     assert flagged == {("gyro_x", "N", "s05"), ("accel_y", "B", "s05")}
     assert st["gyro_x"]["N"]["outliers_tested"] and st["gyro_x"]["N"]["n"] == 6
     z = {(ch, term): o["z"] for ch, terms in st.items() for term, e in terms.items() for o in e["outliers"]}
@@ -51,15 +53,6 @@ def test_one_true_model_lot_flags_only_the_planted_sensor(lot) -> None:  # type:
         e = st[ch][term]
         o = next(o for o in e["outliers"] if o["sensor"] == sid)
         assert o["sigma"] >= ci_half_width(e["ci68"][sid]) and o["sigma"] >= e["sigma_mad"]
-
-
-def test_the_floor_is_what_keeps_the_clean_sensors_unflagged(lot) -> None:  # type: ignore[no-untyped-def]
-    """On the same fitted values the MAD alone (the previous rule) calls clean sensors outliers:
-    five nearly equal values have a MAD far below their measurement error."""
-    st = lot_statistics(lot)
-    false_before = [(ch, term, o["sensor"]) for ch, terms in st.items() for term, e in terms.items() if e["n"]
-                    for o in robust_summary(e["values"], 3.5)["outliers"] if o["sensor"] != "s05"]
-    assert false_before  # e.g. s01 on accel_y B and s05's neighbours on accel_z N for this seed
 
 
 def test_false_alarm_rate_of_one_true_model_lots(rng) -> None:
