@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/health.py [--hours 10] [--keep DIR] [--csv] [--repeat 3]
+    python benchmarks/health.py [--hours 10] [--keep DIR] [--csv] [--repeat 3] [--stat median|min]
     python benchmarks/health.py --false-alarms 200 [--samples 36000]
 
 Cost: a 10-hour, 100 Hz, six-channel recording (3.6 million rows; gyros white noise plus Earth
@@ -11,7 +11,9 @@ as the bench CSV of ``benchmarks/ingest.py``), then ``inertia_cli.api.info`` run
 without the screen, interleaved, ``--repeat`` times each, in this one process; the table gives
 the medians of wall and CPU time (all threads) and their ratio, and the screen alone on the
 in-memory data in ns per sample. Timings on a loaded machine are noisy: the load average is
-printed, and the ratio is measured within one run. Target (issue 11): the screen adds < 20 %.
+printed, and the ratio is measured within one run; ``--stat min`` takes the fastest of the
+repeats instead of the median (on a shared machine the least disturbed, closest to the cost
+itself). Target (issue 11): the screen adds < 20 %.
 
 False alarms (``--false-alarms N``): N clean 2-hour 100 Hz channels (``--samples``: of that many
 samples instead, e.g. 36000 = 1 h at 10 Hz, where the stationarity test works on 16-sample blocks) of each kind (white,
@@ -80,6 +82,7 @@ def cost(args: argparse.Namespace) -> None:
             make_csv(csv, args.hours)
         files.append(csv)
     print(f"load average before: {_load()}")
+    print(f"{args.stat} of {args.repeat} interleaved runs each")
     print(f"{'file':<22} {'info s (wall)':>14} {'+health s':>10} {'ratio':>7} {'info s (CPU)':>13} {'+health s':>10} {'ratio':>7}")
     for f in files:
         api.info(f, health=False)  # warm the page cache and the imports
@@ -89,8 +92,9 @@ def cost(args: argparse.Namespace) -> None:
                 w0, c0 = time.perf_counter(), time.process_time()
                 api.info(f, health=h)
                 times[h].append((time.perf_counter() - w0, time.process_time() - c0))
-        w = {h: statistics.median(x[0] for x in v) for h, v in times.items()}
-        c = {h: statistics.median(x[1] for x in v) for h, v in times.items()}
+        stat = min if args.stat == "min" else statistics.median
+        w = {h: stat(x[0] for x in v) for h, v in times.items()}
+        c = {h: stat(x[1] for x in v) for h, v in times.items()}
         print(f"{f.name:<22} {w[False]:>14.3f} {w[True]:>10.3f} {w[True] / w[False] - 1:>+7.1%} "
               f"{c[False]:>13.3f} {c[True]:>10.3f} {c[True] / c[False] - 1:>+7.1%}")
     rec = read_recording(files[0])
@@ -148,6 +152,7 @@ def main() -> None:
     ap.add_argument("--keep", type=Path, default=None, help="folder to keep the recordings in (reused if present)")
     ap.add_argument("--csv", action="store_true", help="also time the 270 MB bench CSV")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--stat", choices=("median", "min"), default="median", help="statistic of the repeats")
     ap.add_argument("--false-alarms", type=int, default=0, metavar="N", help="N clean channels per kind instead")
     ap.add_argument("--samples", type=int, default=720_000, help="samples per false-alarm channel (default 2 h at 100 Hz)")
     args = ap.parse_args()
