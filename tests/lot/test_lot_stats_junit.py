@@ -103,3 +103,39 @@ def test_sensor_status_and_exit_code_rules() -> None:
     assert lot_exit_code([{"status": "pass"}, {"status": "fail"}]) == 1
     assert lot_exit_code([{"status": "pass"}, {"status": "error"}]) == 1
     assert lot_exit_code([{"status": "error"}, {"status": "error"}]) == 3
+
+
+def _rendered_summary() -> dict:
+    d = _summary()
+    d["sensors"][0]["checks"].insert(1, {"check": "health.gyro_x.stationary", "status": "marginal", "message": "m"})
+    d.update({"counts": {"sensors": 2, "pass": 0, "marginal": 0, "fail": 1, "error": 1}, "status": "fail",
+              "exit_code": 1, "seed": 1, "lot": {"outlier_threshold": 3.5, "coefficients": lot_statistics(
+                  [{"id": f"s{i}", "model": _model(1.0 + 0.01 * i)} for i in range(4)])}})
+    return d
+
+
+def test_report_marks_which_checks_failed_and_which_are_marginal() -> None:
+    """The lot table's "checks not passed" column groups the checks by status, worst first, each
+    group labelled (review: it mixed MARGINAL and FAIL without saying which)."""
+    from inertia_cli.report.html import render_html
+
+    html = render_html([_rendered_summary()])
+    row = html[html.index('<a href="#lot0-s0">s1</a>'):]
+    row = row[:row.index("</tr>")]
+    assert ('<span class="status fail">fail (1)</span>: gyro_x.N; <span class="status marginal">marginal (2)</span>: '
+            "health.gyro_x.stationary, gyro_x.B") in row
+    bad = html[html.index('<a href="#lot0-s1">bad</a>'):]
+    assert '<span class="status error">error (1)</span>: read' in bad[:bad.index("</tr>")]
+    # four sensors: the lot statistics say the outliers were not tested
+    assert "not tested (n = 4 &lt; 5)" in html
+
+
+def test_text_lists_checks_worst_first_with_their_status() -> None:
+    from inertia_cli.report.lot_text import qualify_text
+
+    out = qualify_text(_rendered_summary())
+    lines = out[out.index("checks not passed"):].splitlines()[1:4]
+    assert [ln.split()[:3] for ln in lines] == [["s1", "gyro_x.N", "FAIL:"],
+                                                ["s1", "health.gyro_x.stationary", "MARGINAL:"],
+                                                ["s1", "gyro_x.B", "MARGINAL:"]]
+    assert "untested (n < 5)" in out
