@@ -2,8 +2,8 @@
 
 Run from the repository root::
 
-    python benchmarks/health.py [--hours 10] [--keep DIR] [--csv] [--repeat 3]
-    python benchmarks/health.py --false-alarms 200
+    python benchmarks/health.py [--hours 10] [--keep DIR] [--csv] [--repeat 3] [--stat median|min]
+    python benchmarks/health.py --false-alarms 200 [--samples 36000]
 
 Cost: a 10-hour, 100 Hz, six-channel recording (3.6 million rows; gyros white noise plus Earth
 rate, accelerometers white noise plus gravity) is written as canonical HDF5 (and with ``--csv``
@@ -11,9 +11,12 @@ as the bench CSV of ``benchmarks/ingest.py``), then ``inertia_cli.api.info`` run
 without the screen, interleaved, ``--repeat`` times each, in this one process; the table gives
 the medians of wall and CPU time (all threads) and their ratio, and the screen alone on the
 in-memory data in ns per sample. Timings on a loaded machine are noisy: the load average is
-printed, and the ratio is measured within one run. Target (issue 11): the screen adds < 20 %.
+printed, and the ratio is measured within one run; ``--stat min`` takes the fastest of the
+repeats instead of the median (on a shared machine the least disturbed, closest to the cost
+itself). Target (issue 11): the screen adds < 20 %.
 
-False alarms (``--false-alarms N``): N clean 2-hour 100 Hz channels of each kind (white,
+False alarms (``--false-alarms N``): N clean 2-hour 100 Hz channels (``--samples``: of that many
+samples instead, e.g. 36000 = 1 h at 10 Hz, where the stationarity test works on 16-sample blocks) of each kind (white,
 white + flicker, white + random walk, flicker quantized at 8 LSB per sigma like the ADIS16405
 gyro, and at 1 LSB per sigma like its accelerometer) are screened; the table gives the fraction
 flagged by each check and by any. Design: at most ALPHA = 0.5 % per check, 2 % by any.
@@ -79,6 +82,7 @@ def cost(args: argparse.Namespace) -> None:
             make_csv(csv, args.hours)
         files.append(csv)
     print(f"load average before: {_load()}")
+    print(f"{args.stat} of {args.repeat} interleaved runs each")
     print(f"{'file':<22} {'info s (wall)':>14} {'+health s':>10} {'ratio':>7} {'info s (CPU)':>13} {'+health s':>10} {'ratio':>7}")
     for f in files:
         api.info(f, health=False)  # warm the page cache and the imports
@@ -88,8 +92,9 @@ def cost(args: argparse.Namespace) -> None:
                 w0, c0 = time.perf_counter(), time.process_time()
                 api.info(f, health=h)
                 times[h].append((time.perf_counter() - w0, time.process_time() - c0))
-        w = {h: statistics.median(x[0] for x in v) for h, v in times.items()}
-        c = {h: statistics.median(x[1] for x in v) for h, v in times.items()}
+        stat = min if args.stat == "min" else statistics.median
+        w = {h: stat(x[0] for x in v) for h, v in times.items()}
+        c = {h: stat(x[1] for x in v) for h, v in times.items()}
         print(f"{f.name:<22} {w[False]:>14.3f} {w[True]:>10.3f} {w[True] / w[False] - 1:>+7.1%} "
               f"{c[False]:>13.3f} {c[True]:>10.3f} {c[True] / c[False] - 1:>+7.1%}")
     rec = read_recording(files[0])
@@ -103,13 +108,13 @@ def cost(args: argparse.Namespace) -> None:
     print(f"load average after: {_load()}")
 
 
-def false_alarms(n_per_kind: int) -> None:
+def false_alarms(n_per_kind: int, n: int = 720_000) -> None:
     from inertia_cli.health import ALPHA, screen_recording
     from inertia_cli.model import Recording
     from inertia_cli.noise.model import NoiseModel
     from inertia_cli.noise.synth import synthesize_channel
 
-    fs, n = 100.0, 720_000
+    fs = 100.0
     nw = 1e-4
     sigma = nw * math.sqrt(fs)
     kinds = {
@@ -119,12 +124,13 @@ def false_alarms(n_per_kind: int) -> None:
         "8 LSB/sigma": (NoiseModel.from_coefficients("gyro", N=nw, B=nw / 10)["gyro_x"], sigma / 8),
         "1 LSB/sigma": (NoiseModel.from_coefficients("gyro", N=nw, B=nw / 10)["gyro_x"], sigma),
     }
-    print(f"false alarms: {n_per_kind} clean 2-h channels per kind at 100 Hz; design {ALPHA:.1%} per check, "
+    print(f"false alarms: {n_per_kind} clean channels of {n} samples per kind at 100 Hz; design {ALPHA:.1%} per check, "
           f"{4 * ALPHA:.0%} by any (load {_load()})")
-    print(f"{'kind':<14} {'outliers':>9} {'steps':>7} {'non-stat':>9} {'runs':>6} {'any':>6}")
+    print(f"{'kind':<14} {'outliers':>9} {'steps':>7} {'non-stat':>9} {'runs':>6} {'any':>6}  (taus tested, s)")
     total = np.zeros(5)
     for k, (kind, (model, lsb)) in enumerate(kinds.items()):
         c = np.zeros(5)
+        taus: tuple[float, ...] = ()
         for r in range(n_per_kind):
             x = synthesize_channel(model, n, fs, rng=np.random.default_rng([99, k, r])) + 3e-3
             if lsb is not None:
@@ -132,8 +138,10 @@ def false_alarms(n_per_kind: int) -> None:
             h = screen_recording(Recording.from_uniform({"gyro_x": x}, fs)).channels["gyro_x"]
             f = np.array([h.outliers > 0, len(h.steps) > 0, not h.stationary, len(h.runs) > 0], dtype=float)
             c += np.append(f, float(f.any()))
+            taus = tuple(s.tau_s for s in h.stationarity)
         total += c
-        print(f"{kind:<14} " + " ".join(f"{v / n_per_kind:>{w}.1%}" for v, w in zip(c, (9, 7, 9, 6, 6))))
+        print(f"{kind:<14} " + " ".join(f"{v / n_per_kind:>{w}.1%}" for v, w in zip(c, (9, 7, 9, 6, 6)))
+              + "  " + ", ".join(f"{t:g}" for t in taus))
     m = n_per_kind * len(kinds)
     print(f"{'all':<14} " + " ".join(f"{v / m:>{w}.1%}" for v, w in zip(total, (9, 7, 9, 6, 6))) + f"  ({m} channels)")
 
@@ -144,10 +152,12 @@ def main() -> None:
     ap.add_argument("--keep", type=Path, default=None, help="folder to keep the recordings in (reused if present)")
     ap.add_argument("--csv", action="store_true", help="also time the 270 MB bench CSV")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--stat", choices=("median", "min"), default="median", help="statistic of the repeats")
     ap.add_argument("--false-alarms", type=int, default=0, metavar="N", help="N clean channels per kind instead")
+    ap.add_argument("--samples", type=int, default=720_000, help="samples per false-alarm channel (default 2 h at 100 Hz)")
     args = ap.parse_args()
     if args.false_alarms:
-        false_alarms(args.false_alarms)
+        false_alarms(args.false_alarms, args.samples)
     else:
         cost(args)
 

@@ -21,7 +21,9 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 
-from inertia_cli.units import DEG_TO_RAD, DPH_TO_RAD_S, RTHOUR_TO_RTS, UG_TO_M_S2
+from inertia_cli.units import DEG_TO_RAD
+
+from lot_helpers import ACCEL_B, GYRO_N, nb_model
 
 
 SPEC = """
@@ -36,27 +38,13 @@ min_duration_s = 1200
 allow_gaps = false
 """
 
-GYRO_N = 0.001 * DEG_TO_RAD / RTHOUR_TO_RTS
-GYRO_B = 0.003 * DPH_TO_RAD_S
-ACCEL_N = 20 * UG_TO_M_S2  # 20 ug/sqrt(Hz)
-ACCEL_B = 5 * UG_TO_M_S2
 EXPECTED = {"s00": "pass", "s01": "pass", "s02": "fail", "s03": "pass", "s04": "fail", "s05": "fail",
             "zz_corrupt": "error"}
 FAILED_CHECK = {"s02": "gyro_y.N", "s04": "accel_x.B", "s05": "quality.duration"}
 
 
 def _model(gyro_n_y=GYRO_N, accel_b_x=ACCEL_B):
-    from inertia_cli.noise.model import ChannelNoise, NoiseModel, Term
-
-    def ch(kind, n, b):
-        return ChannelNoise(kind, {"N": Term(n), "B": Term(b)})
-
-    return NoiseModel({
-        "gyro_x": ch("gyro", GYRO_N, GYRO_B), "gyro_y": ch("gyro", gyro_n_y, GYRO_B),
-        "gyro_z": ch("gyro", GYRO_N, GYRO_B),
-        "accel_x": ch("accel", ACCEL_N, accel_b_x), "accel_y": ch("accel", ACCEL_N, ACCEL_B),
-        "accel_z": ch("accel", ACCEL_N, ACCEL_B),
-    })
+    return nb_model({"gyro_y": gyro_n_y}, {"accel_x": accel_b_x})
 
 
 @pytest.fixture(scope="module")
@@ -106,9 +94,14 @@ def test_lot_statistics_flag_the_deviant_sensor(summary) -> None:
     gy = summary["lot"]["coefficients"]["gyro_y"]["N"]
     assert gy["n"] == 6 and gy["median"] == pytest.approx(GYRO_N, rel=0.06)
     flagged = {o["sensor"]: o["z"] for o in gy["outliers"]}
-    # s02 is 4x its lot; with N known to ~1 % the robust z-score is far beyond 3.5. (The
-    # 10-minute s05 may be flagged too: its estimate scatters more than the lot's tiny MAD.)
-    assert flagged.get("s02", 0) > 20
+    # s02 is 4x its lot; with N known to ~1 % the robust z-score is far beyond 3.5. The
+    # 10-minute s05 scatters more than the lot's tiny MAD, but within its own (wider) CI: the
+    # floor of the spread keeps it unflagged (docs/lot.md, Lot statistics)
+    assert flagged.get("s02", 0) > 20 and set(flagged) == {"s02"}
+    # no coefficient of this one-model lot (s02's N and s04's accel B planted) flags anyone else
+    others = {(ch, term, o["sensor"]) for ch, terms in summary["lot"]["coefficients"].items()
+              for term, e in terms.items() for o in e["outliers"]}
+    assert others <= {("gyro_y", "N", "s02"), ("accel_x", "B", "s04")}
 
 
 def test_cli_exit_code_junit_json_and_report(lot_dir, cli, tmp_path) -> None:
