@@ -163,46 +163,72 @@ class Term:
         ``given``: set by hand (e.g. a datasheet value).
     message : str or None
         Why a term is an upper bound or absent, or any note.
+    joint_bound : float or None [same unit]
+        ``upper-bound`` terms only: the value the model uses (synthesis, prediction, the
+        exports), at most ``value``. When the fitted terms are held at their estimates (as the
+        model holds them), the upper bounds of a channel cannot all be at their own bounds at
+        once and still pass through the data; ``joint_bound`` is each bounded term scaled by
+        the channel's common factor so that they do (``docs/fit.md``, step 7). None: the term
+        is used at ``value`` (models written before the field, hand-written bounds).
     """
 
     value: float
     ci68: tuple[float, float] | None = None
     status: TermStatus = "given"
     message: str | None = None
+    joint_bound: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "value", _nonneg(self.value, "term value"))
         object.__setattr__(self, "ci68", _interval(self.ci68, "term ci68"))
         _check_status(self.status, "term status")
         object.__setattr__(self, "message", _opt_str(self.message, "term message"))
+        if self.joint_bound is not None:
+            jb = _nonneg(self.joint_bound, "term joint_bound")
+            if self.status != "upper-bound":
+                raise InputDataError(f"term joint_bound: only an upper-bound term has one, got status {self.status!r}")
+            if jb > self.value * (1.0 + 1e-12):
+                raise InputDataError(f"term joint_bound: expected a value <= the term's own bound {self.value!r}, "
+                                     f"got {jb!r}")
+            object.__setattr__(self, "joint_bound", jb)
 
     @property
     def effective(self) -> float:
-        """The value the model uses: 0 when ``absent``, else :attr:`value`."""
-        return 0.0 if self.status == "absent" else self.value
+        """The value the model uses: 0 when ``absent``, :attr:`joint_bound` when an
+        ``upper-bound`` term has one, else :attr:`value`."""
+        if self.status == "absent":
+            return 0.0
+        return self.joint_bound if self.joint_bound is not None else self.value
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON object ``{"value", "ci68", "status", "message"}``."""
-        return {
+        """JSON object ``{"value", "ci68", "status", "message"}`` (+ ``"joint_bound"`` when set)."""
+        out: dict[str, Any] = {
             "value": self.value,
             "ci68": list(self.ci68) if self.ci68 is not None else None,
             "status": self.status,
             "message": self.message,
         }
+        if self.joint_bound is not None:
+            out["joint_bound"] = self.joint_bound
+        return out
 
     @classmethod
     def from_dict(cls, d: Any, *, where: str = "term") -> Term:
         """Parse a term object (or a bare number, read as ``status="given"``)."""
         if isinstance(d, (int, float)) and not isinstance(d, bool):
             return cls(_nonneg(d, where), None, "given", None)
-        _check_keys(d, where, ("value", "ci68", "status", "message"), ("value",))
+        _check_keys(d, where, ("value", "ci68", "status", "message", "joint_bound"), ("value",))
         status = _check_status(d.get("status", "given"), f"{where}.status")
-        return cls(
-            _nonneg(d["value"], f"{where}.value"),
-            _interval(d.get("ci68"), f"{where}.ci68"),
-            status,
-            _opt_str(d.get("message"), f"{where}.message"),
-        )
+        value = _nonneg(d["value"], f"{where}.value")
+        jb = d.get("joint_bound")
+        if jb is not None:
+            jb = _nonneg(jb, f"{where}.joint_bound")
+            if status != "upper-bound":
+                raise InputDataError(f"{where}.joint_bound: only an upper-bound term has one, got status {status!r}")
+            if jb > value * (1.0 + 1e-12):
+                raise InputDataError(f"{where}.joint_bound: expected a value <= {where}.value = {value!r}, got {jb!r}")
+        return cls(value, _interval(d.get("ci68"), f"{where}.ci68"), status,
+                   _opt_str(d.get("message"), f"{where}.message"), jb)
 
 
 _ABSENT = Term(0.0, None, "absent", None)

@@ -51,7 +51,7 @@ def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> 
         full = model.channels[name]
         # the fitted total and the implied PSD use the detected terms only (bounds are not values)
         ch = dataclasses.replace(full, terms={
-            k: (t if t.status in ("fitted", "given") else dataclasses.replace(t, status="absent"))
+            k: (t if t.status in ("fitted", "given") else dataclasses.replace(t, status="absent", joint_bound=None))
             for k, t in full.terms.items()
         })
         al = run.allan.channels[name]

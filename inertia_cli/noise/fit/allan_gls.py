@@ -536,21 +536,23 @@ def _finish(ch: _Channel, full: _Fit, use_filter: bool, delta: float, chi2_0: fl
 
     bounded = [nm for nm in FIT_TERMS if status.get(nm) == "upper-bound"]
     bounds_info: dict[str, dict[str, float]] = {nm: {"alone": value[nm]} for nm in bounded}
-    lam = _joint_bound_scale(ch, red, {nm: value[nm] ** 2 for nm in bounded}) if len(bounded) > 1 else 1.0
-    if lam < 1.0:
-        for nm in bounded:
-            value[nm] = math.sqrt(lam) * bounds_info[nm]["alone"]
-            ci68[nm] = (0.0, min(ci68[nm][1], value[nm]))  # type: ignore[index]
-            others = ", ".join(o for o in bounded if o != nm)
-            message[nm] = (f"{message[nm]}; joint 95 % bound with {others}: each at {100 * lam:.3g} % of its own "
-                           f"bound (theta), so that the model with all of them at their bounds stays within "
-                           f"Delta chi^2 = 2.71 of the best fit (alone: {bounds_info[nm]['alone']:.4g})")
-    for nm in bounded:
-        bounds_info[nm]["joint"] = value[nm]
+    joint: dict[str, float] = {}
     if bounded:
-        notes.append(f"upper bounds are profile bounds (Delta chi^2 = 2.71, the detected terms refitted)"
-                     + (f"; {', '.join(bounded)} scaled together to {100 * lam:.3g} % (in theta) so that they "
-                        "hold jointly" if lam < 1.0 else ""))
+        lam = _joint_bound_scale(ch, red, {nm: value[nm] ** 2 for nm in bounded})
+        for nm in bounded:
+            joint[nm] = math.sqrt(lam) * value[nm]
+            bounds_info[nm]["joint"] = joint[nm]
+            bounds_info[nm]["scale_theta"] = lam
+            if lam < 1.0:
+                others = ", ".join(o for o in bounded if o != nm)
+                message[nm] = (f"{message[nm]}; used at {joint[nm]:.4g} (joint_bound: {100 * lam:.3g} % of its own "
+                               f"bound in theta{', together with ' + others if others else ''}), so that the model "
+                               "with the fitted terms at their estimates and every bound at its joint value stays "
+                               "within Delta chi^2 = 2.71 of the best fit")
+        notes.append("upper bounds are profile bounds (Delta chi^2 = 2.71, the detected terms refitted); the model "
+                     f"uses {', '.join(bounded)} at {100 * lam:.3g} % of their own bounds (theta, joint_bound) so "
+                     "that, with the fitted terms at their estimates, it stays within Delta chi^2 = 2.71 of the "
+                     "best fit")
 
     names = names_r
     full = red
@@ -614,6 +616,7 @@ def _finish(ch: _Channel, full: _Fit, use_filter: bool, delta: float, chi2_0: fl
         chi2=full.chi2, dof=dof, reduced_chi2=full.chi2 / dof if dof > 0 else math.nan, n_iter=full.n_iter,
         converged=True,
         notes=tuple(notes), delta=delta, chi2_no_delta=chi2_0, lrt=lrt, lines=tuple(lines_out), bounds=bounds_info,
+        joint_bound=joint,
         short_tau_filter=filt, columns=tuple(names), theta_all=x.copy(),
         design=full.design.A.copy(), sigma=ch.sigma0.copy(), y_log=ch.gls.y.copy(),
     )
@@ -643,21 +646,33 @@ def _select(ch: _Channel, full: _Fit) -> tuple[dict[str, float], list[str], _Fit
 
 
 def _joint_bound_scale(ch: _Channel, red: _Fit, theta_ub: dict[str, float]) -> float:
-    """Largest lam in (0, 1] such that the model with every bounded term at lam * its own
-    profile bound (theta) and the detected columns refitted is within Delta chi^2 = 2.71 of the
-    best fit ``red``: the bounds then hold together, as synth and predict use them."""
+    """Largest lam in (0, 1] such that the fitted model ``red`` *as it stands* (its columns at
+    their estimates, as synth and predict hold them) plus every bounded term at lam * its own
+    profile bound (theta) is within Delta chi^2 = 2.71 of the best fit, and so is every
+    smaller lam.
+
+    Each own bound refits the detected terms (they shrink to make room for the term), so the
+    bounds put on top of the unchanged estimates overshoot the data where the bounded terms
+    dominate (the longest taus): the ADIS16405 gyros' used model reached 2-4x the measured
+    ADEV at 650-2600 s. lam is one parameter along a direction the own bounds fix, hence
+    the one-sided 95 % point of chi^2_1."""
     assert ch.gls is not None
     cols = _columns(ch.tau, ch.m, ch.fs, list(theta_ub), (), (), False)
     off_unit = cols.A @ np.array([theta_ub[nm] for nm in cols.names])
+    base = red.design.A @ red.x
     target = red.chi2 + DCHI2_UB95
 
     def excess(lam: float) -> float:
-        _, f, _ = ch.gls.solve(red.design.A, [red.x], offset=lam * off_unit)  # type: ignore[union-attr]
-        return f - target
+        return ch.gls.chi2_of(base + lam * off_unit) - target  # type: ignore[union-attr]
 
-    if excess(1.0) <= 0:
+    if excess(1.0) <= 0 and all(excess(v) <= 0 for v in np.geomspace(1e-6, 1.0, 25)[:-1]):
         return 1.0
-    return float(brentq(excess, 1e-9, 1.0, xtol=1e-4, rtol=1e-4))
+    lo = 0.0
+    for v in np.geomspace(1e-9, 1.0, 37):  # first exceedance going up from 0
+        if excess(float(v)) > 0:
+            return float(brentq(excess, lo, float(v), xtol=1e-9, rtol=1e-6)) if lo > 0 or excess(0.0) <= 0 else 0.0
+        lo = float(v)
+    return 1.0
 
 
 def _refit(ch: _Channel, full: _Fit, keep: Sequence[str], warm: _Fit | None = None) -> _Fit:

@@ -79,7 +79,9 @@ class ChannelFit:
     (why a term is a bound or absent). ``gauss_markov`` holds dicts with ``sigma``,
     ``tau_c_s``, ``sigma_ci68``, ``tau_c_ci68``, ``sigma_ub95``, ``z`` and ``significant``.
     ``tau_s`` / ``avar`` are the points the estimator used and ``model_avar`` the fitted
-    model there (None if the estimator has no joint model). :meth:`fit_info` is the ``fit``
+    model there (None if the estimator has no joint model). ``joint_bound`` maps the
+    ``upper-bound`` terms to the value the model uses for them together
+    (:attr:`~inertia_cli.noise.model.Term.joint_bound`; empty: each at its own bound). :meth:`fit_info` is the ``fit``
     block of the model JSON; :meth:`to_channel` turns the result into a
     :class:`~inertia_cli.noise.model.ChannelNoise`.
     """
@@ -95,6 +97,7 @@ class ChannelFit:
     model_avar: NDArray[np.float64] | None = None
     gauss_markov: tuple[dict[str, Any], ...] = ()
     notes: tuple[str, ...] = field(default_factory=tuple)
+    joint_bound: dict[str, float] = field(default_factory=dict)
 
     def fit_info(self) -> dict[str, Any]:
         """The ``fit`` block of the noise-model JSON (SI)."""
@@ -179,7 +182,8 @@ def channel_from_fit(kind: str, fit: ChannelFit, *, extra: dict[str, Any]) -> Ch
     same observability rule as the IEEE terms).
     """
     terms = {
-        name: Term(fit.value[name], fit.ci68[name], fit.status[name], fit.message[name])  # type: ignore[arg-type]
+        name: Term(fit.value[name], fit.ci68[name], fit.status[name], fit.message[name],  # type: ignore[arg-type]
+                   fit.joint_bound.get(name) if fit.status[name] == "upper-bound" else None)
         for name in FIT_TERMS
     }
     gms = []
