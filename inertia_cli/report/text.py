@@ -39,6 +39,8 @@ def adequacy_line(name: str, a: Any) -> str:
           f"{round(a.get('share_in_ci95', 0) * a.get('n_taus', 0))} of {a.get('n_taus', 0)} taus")
     if a.get("verdict") == "poor":
         return f"{name}: model POOR ({ev}): {a.get('reason')}"
+    if a.get("caution"):
+        return f"{name}: model adequate ({ev}); caution: {a.get('caution')}"
     return f"{name}: model adequate ({ev})"
 
 

@@ -16,7 +16,9 @@ For every channel, over the taus the fit used:
 Verdict: ``poor`` when delta exceeds :data:`DELTA_TOL`, or when an innovation of the
 log residual (its one-step prediction error in increasing tau, whitened by the covariance of
 the points widened by DELTA_TOL^2: research note s. 4, T2) exceeds the 0.1 % family-wise
-normal quantile; otherwise ``adequate``. The reason says which taus and what the curve does
+normal quantile, or when the model as synth / predict use it leaves the measured curve's
+simultaneous 95 % band (:func:`used_model_check`); otherwise ``adequate``, with a
+``caution`` when the used model leaves a tau's own 95 % interval by more than the tolerance. The reason says which taus and what the curve does
 there. (Long records make tiny misfits significant at the shortest taus, where nu ~ 1e5;
 the tolerance is what separates "explained within a few per cent" from "not explained".)
 """
@@ -35,7 +37,7 @@ from scipy.stats import norm
 from ..model import ChannelNoise
 from .common import default_edf, slope_alpha
 
-__all__ = ["DELTA_TOL", "assess", "concave_taus"]
+__all__ = ["DELTA_TOL", "assess", "concave_taus", "used_model_check", "USED_BAND_LEVEL"]
 
 #: Largest model-discrepancy floor (relative AVAR, about half of it in ADEV) still ``adequate``.
 DELTA_TOL = 0.10
@@ -77,6 +79,66 @@ def concave_taus(tau: NDArray[np.float64], y: NDArray[np.float64], cov: NDArray[
         if s < -z:
             out.append((float(tau[j]), s))
     return out
+
+
+#: coverage of the band the used model must stay in (simultaneous over the taus, Bonferroni)
+USED_BAND_LEVEL = 0.95
+
+
+def _bound_contribution(channel: ChannelNoise, tau: NDArray[np.float64]) -> NDArray[np.float64]:
+    """AVAR of the channel's ``upper-bound`` terms as the model uses them (joint bounds) [unit^2]."""
+    from ..model import avar_basis
+
+    names = [t for t, x in channel.terms.items() if x.status == "upper-bound" and x.effective > 0]
+    out = np.zeros(tau.size)
+    if names:
+        out += avar_basis(tau, names) @ np.array([channel.terms[t].effective ** 2 for t in names])
+    for g in channel.gauss_markov:
+        if g.status == "upper-bound":
+            out += g.avar(tau)
+    return out
+
+
+def used_model_check(tau: NDArray[np.float64], meas: NDArray[np.float64], nu: NDArray[np.float64],
+                     used: NDArray[np.float64], *, delta_tol: float = DELTA_TOL,
+                     level: float = USED_BAND_LEVEL) -> dict[str, Any]:
+    """Where the model as synth / predict use it leaves the measured curve.
+
+    At each tau the chi-square interval of the measured AVAR (nu EDF), widened x/÷ (1 +
+    delta_tol) (the tolerance of the verdict): ``band`` is the simultaneous ``level`` band
+    (two-sided (1 - level)/k per tau, Bonferroni over the k taus: under an exact model the
+    chance that any tau leaves it is at most 1 - level), ``ci95`` each tau's own 95 % interval
+    (about one tau in twenty leaves it by chance: a caution, not a verdict).
+
+    Parameters
+    ----------
+    tau, meas, nu, used : (k,) arrays [s], [unit^2], [-], [unit^2]
+        Taus, measured AVAR, its EDF and the model's AVAR.
+
+    Returns
+    -------
+    dict
+        ``taus_outside_band`` / ``taus_outside_ci95`` (lists of taus), ``outside_band`` and
+        ``outside_ci95`` (lists of ``{"tau_s", "ratio", "limit"}``: the model/measured ADEV
+        and the nearer end of the widened interval, also as model/measured ADEV).
+    """
+    k = max(tau.size, 1)
+    out: dict[str, Any] = {"level": level, "delta_tol": delta_tol}
+    for key, a in (("band", (1.0 - level) / (2 * k)), ("ci95", 0.025)):
+        lo = nu / chi2_dist.ppf(1.0 - a, nu) / (1.0 + delta_tol)
+        hi = nu / chi2_dist.ppf(a, nu) * (1.0 + delta_tol)
+        r = used / meas
+        bad = np.flatnonzero((r < lo) | (r > hi))
+        out[f"taus_outside_{key}"] = [float(tau[i]) for i in bad]
+        out[f"outside_{key}"] = [{"tau_s": float(tau[i]), "ratio": float(math.sqrt(r[i])),
+                                  "limit": float(math.sqrt(hi[i] if r[i] > hi[i] else lo[i]))} for i in bad]
+    return out
+
+
+def _outside_text(rows: list[dict[str, Any]]) -> str:
+    parts = [f"{r['tau_s']:.4g} s ({r['ratio']:.3g}x the measured ADEV, the interval ends at {r['limit']:.3g}x)"
+             for r in rows[:6]]
+    return ", ".join(parts) + (" ..." if len(rows) > 6 else "")
 
 
 def _ranges(taus: list[float]) -> str:
@@ -140,6 +202,21 @@ def assess(fit: Any, channel: ChannelNoise, data: Any, *, delta_tol: float = DEL
         reasons.append("the measured curve is concave at " + _ranges([t for t, _ in concave])
                        + ": a bump that no sum of power-law terms can follow (a spectral line, a narrow-band "
                        "hump, a filter or an environmental cycle; the PSD tells which)")
+    # the model as synth / predict use it: the fitted model (with the nuisance terms it left
+    # out of the used model on purpose: the filter, the lines) plus the bounds at their joint
+    # values; an estimator without a joint model is checked on the used model itself
+    used_check = (model + _bound_contribution(channel, tau)) if fit.model_avar is not None else used
+    um = used_model_check(tau, meas, nu, np.maximum(used_check, 1e-300), delta_tol=delta_tol)
+    if um["outside_band"]:
+        reasons.append("the model as synth and predict use it (upper bounds at their joint bounds) leaves the "
+                       f"measured curve's simultaneous {100 * USED_BAND_LEVEL:.3g} % band widened by the "
+                       f"{100 * delta_tol:.3g} % tolerance at " + _outside_text(um["outside_band"]))
+    caution = None
+    if not reasons and um["outside_ci95"]:
+        caution = ("the model as synth and predict use it leaves the 95 % interval of the measured ADEV (widened "
+                   f"by the {100 * delta_tol:.3g} % tolerance) at " + _outside_text(um["outside_ci95"])
+                   + "; within the simultaneous band over all taus, so not a misfit, but the prediction rests "
+                   "on a model above (or below) the data there")
     verdict = "poor" if reasons else "adequate"
     out: dict[str, Any] = {
         "verdict": verdict,
@@ -152,6 +229,8 @@ def assess(fit: Any, channel: ChannelNoise, data: Any, *, delta_tol: float = DEL
         "taus_outside": [float(t) for t in tau[miss]],
         "concave_taus": [float(t) for t, _ in concave],
         "n_taus": int(tau.size),
+        "used_model": um,
+        "caution": caution,
     }
     chi2 = getattr(fit, "chi2_no_delta", None)
     dof = getattr(fit, "dof", None)
