@@ -2,19 +2,25 @@
 
 - ADIS16405 units 2 and 3 (raw recordings): per channel the fitted coefficients, the ratio of
   the model's ADEV (as synth/predict use it: upper bounds at their bounds) to the measured one
-  at the octave taus from 0.02 s to T/30 (median, min, max), the same for one synthesized
-  record (seed 100 + unit), gyro B against the floor read-off (min ADEV beyond 10 s / 0.664,
+  at the octave taus from 0.02 s to T/30 (median, min, max), the same for synthesized records
+  (``--seeds`` records, seeds 100 * unit + k; one record's ADEV at T/30 scatters by about
+  16 %): the median over seeds of the per-record median ratio, the median over seeds of each
+  record's [min, max], and the share of seeds whose every tau is within [0.6, 1.6]; gyro B
+  against the floor read-off (min ADEV beyond 10 s / 0.664,
   over all taus and over 10 s..T/10), and the adequacy verdict with its discrepancy floor.
 - NavChip (avar package table): per axis the joint fit, the avlr recipe applied to the fitted
   model, and both against the published pooled avlr values; the model/table ratio.
 - imu_utils curves (xsens, gx4, 16448): model/curve ratio for tau >= 10/rate up to T/30.
 
-Run from the repository root: ``python benchmarks/fit_real.py``.
+Run from the repository root: ``python benchmarks/fit_real.py [--seeds 20] [--only adis]``.
+Prints the load average and the wall and CPU time.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
+import os
 import sys
 import time
 import warnings
@@ -54,14 +60,19 @@ def coeffs(ch) -> str:  # type: ignore[no-untyped-def]
         if term.status == "absent":
             continue
         v, u = to_display(ch.kind, t, term.value)
-        out.append(f"{t}{'<' if term.status == 'upper-bound' else '='}{v:.3g}")
+        jb = getattr(term, "joint_bound", None)
+        if term.status == "upper-bound" and jb is not None and jb < term.value:
+            vj, _ = to_display(ch.kind, t, jb)
+            out.append(f"{t}<{v:.3g}({vj:.3g})")
+        else:
+            out.append(f"{t}{'<' if term.status == 'upper-bound' else '='}{v:.3g}")
     return " ".join(out)
 
 
-def adis() -> None:
+def adis(n_seeds: int) -> None:
     print("== ADIS16405: model ADEV / measured, octave taus 0.02 s .. T/30 ==")
     print(f"{'unit':<5}{'channel':<9}{'coefficients (display units)':<48}{'model med [min,max]':<24}"
-          f"{'1 synth med [min,max]':<24}{'B/floor all, <=T/10':<20}verdict")
+          f"{f'{n_seeds} synth med [min,max] in':<30}{'B/floor all, <=T/10':<20}verdict")
     for unit in (2, 3):
         rec = read_recording(REAL / f"adis16405_imu{unit}.csv.gz", columns=ADIS_COLUMNS, gyro_unit="deg/s",
                              accel_unit="g")
@@ -71,21 +82,30 @@ def adis() -> None:
             model = fit_noise_model(rec)
         dt = time.perf_counter() - t0
         tau, meas = octave_adev(rec)
-        syn_rec = synthesize_recording(model, rec.duration_s, rec.sample_rate_hz, rng=np.random.default_rng(100 + unit),
-                                       noise_only=True)
-        _, syn = octave_adev(syn_rec)
         sel = (tau >= 0.02 - 1e-12) & (tau <= rec.duration_s / 30)
+        syn_r: dict[str, list[np.ndarray]] = {c: [] for c in model.channels}
+        for k in range(n_seeds):
+            seed = 100 + unit if n_seeds == 1 else 100 * unit + k
+            syn_rec = synthesize_recording(model, rec.duration_s, rec.sample_rate_hz, rng=np.random.default_rng(seed),
+                                           noise_only=True)
+            _, syn = octave_adev(syn_rec)
+            for c in model.channels:
+                syn_r[c].append(syn[c][sel] / meas[c][sel])
         for name, ch in model.channels.items():
             r = ch.adev(tau[sel]) / meas[name][sel]
-            rs = syn[name][sel] / meas[name][sel]
+            rs_all = np.array(syn_r[name])
+            within = np.mean(np.all((rs_all >= 0.6) & (rs_all <= 1.6), axis=1))
+            syn_txt = (f"{np.median(np.median(rs_all, axis=1)):.3f} [{np.median(rs_all.min(axis=1)):.2f},"
+                       f"{np.median(rs_all.max(axis=1)):.2f}] {100 * within:.0f}%")
             bf = ""
             if ch.kind == "gyro":
                 f_all = meas[name][tau > 10].min() / 0.664
                 f_t10 = meas[name][(tau > 10) & (tau <= rec.duration_s / 10)].min() / 0.664
                 bf = f"{ch.value('B') / f_all:.2f}, {ch.value('B') / f_t10:.2f} ({ch.terms['B'].status[0]})"
             a = ch.adequacy
+            caution = " caution" if a.get("caution") else ""
             print(f"{unit:<5}{name:<9}{coeffs(ch):<48}{np.median(r):.3f} [{r.min():.2f},{r.max():.2f}]".ljust(86)
-                  + f"{np.median(rs):.3f} [{rs.min():.2f},{rs.max():.2f}]".ljust(24) + f"{bf:<20}{a['verdict']}"
+                  + syn_txt.ljust(30) + f"{bf:<20}{a['verdict']}{caution}"
                   f" (delta {100 * a['delta_avar']:.3g} %)")
         print(f"     fit time, 6 channels (Allan included): {dt:.2f} s")
 
@@ -145,8 +165,20 @@ def imu_utils() -> None:
 
 
 if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20, help="synthesized records per ADIS unit (1: seed 100 + unit)")
+    ap.add_argument("--only", choices=("adis", "navchip", "imu_utils"), default=None)
+    args = ap.parse_args()
     if REAL is None:
         sys.exit("../shared/data/real not found")
-    adis()
-    navchip()
-    imu_utils()
+    print(f"load average at start: {os.getloadavg()}")
+    t_wall, t_cpu = time.perf_counter(), os.times()
+    if args.only in (None, "adis"):
+        adis(args.seeds)
+    if args.only in (None, "navchip"):
+        navchip()
+    if args.only in (None, "imu_utils"):
+        imu_utils()
+    c = os.times()
+    print(f"\nwall {time.perf_counter() - t_wall:.1f} s, CPU (user+sys) {c.user - t_cpu.user + c.system - t_cpu.system:.1f} s;"
+          f" load average at end: {os.getloadavg()}")
