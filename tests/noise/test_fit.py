@@ -572,8 +572,8 @@ def test_fit_noise_model_source_comes_from_the_recording() -> None:
 def test_upper_bound_value_and_ci68_follow_the_documented_rule(rng: np.random.Generator) -> None:
     """docs/noise-model.md: an upper-bound term's value is its profile 95 % bound (the largest
     value the data allow at Delta chi^2 = 2.71, the other terms refitted) and ci68 = [0, the
-    profile 68 % upper end]: 0 = ci68[0] < ci68[1] <= value (several bounds are scaled
-    together so that they hold jointly, which can bring value down to ci68[1]). A 95 % bound on a term that is
+    profile 68 % upper end]: 0 = ci68[0] < ci68[1] <= value (the value the model uses with the
+    other bounds, ``joint_bound``, is separate: tests/noise/test_fit_bounds.py). A 95 % bound on a term that is
     present but too weak to detect lies above the truth in >= 95 % of records: K = 3e-5 in
     2-minute records (unseen, test_short_record_gives_upper_bound_for_k), 20 records: at
     least 17 bounds above the truth (P(X <= 16 | n = 20, p = 0.95) = 1.6 %).

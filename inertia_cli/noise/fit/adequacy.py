@@ -81,8 +81,10 @@ def concave_taus(tau: NDArray[np.float64], y: NDArray[np.float64], cov: NDArray[
     return out
 
 
-#: coverage of the band the used model must stay in (simultaneous over the taus, Bonferroni)
-USED_BAND_LEVEL = 0.95
+#: coverage of the band the used model must stay in (simultaneous over the taus, Bonferroni):
+#: a family-wise false "poor" rate of at most 1 % on exact-model data (measured: 1 of 100 and
+#: 0 of 200, docs/fit.md; at 95 % it was 4 of 100 on the N + B + K case)
+USED_BAND_LEVEL = 0.99
 
 
 def _bound_contribution(channel: ChannelNoise, tau: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -101,7 +103,7 @@ def _bound_contribution(channel: ChannelNoise, tau: NDArray[np.float64]) -> NDAr
 
 def used_model_check(tau: NDArray[np.float64], meas: NDArray[np.float64], nu: NDArray[np.float64],
                      used: NDArray[np.float64], *, delta_tol: float = DELTA_TOL,
-                     level: float = USED_BAND_LEVEL) -> dict[str, Any]:
+                     level: float = USED_BAND_LEVEL, n_band: int | None = None) -> dict[str, Any]:
     """Where the model as synth / predict use it leaves the measured curve.
 
     At each tau the chi-square interval of the measured AVAR (nu EDF), widened x/÷ (1 +
@@ -114,6 +116,10 @@ def used_model_check(tau: NDArray[np.float64], meas: NDArray[np.float64], nu: ND
     ----------
     tau, meas, nu, used : (k,) arrays [s], [unit^2], [-], [unit^2]
         Taus, measured AVAR, its EDF and the model's AVAR.
+    n_band : int, optional
+        Number of taus the band is simultaneous over (default k; :func:`assess` passes all
+        the fitted taus while checking only the long ones, so the band is not narrowed by
+        the choice of taus checked).
 
     Returns
     -------
@@ -122,7 +128,7 @@ def used_model_check(tau: NDArray[np.float64], meas: NDArray[np.float64], nu: ND
         ``outside_ci95`` (lists of ``{"tau_s", "ratio", "limit"}``: the model/measured ADEV
         and the nearer end of the widened interval, also as model/measured ADEV).
     """
-    k = max(tau.size, 1)
+    k = max(n_band if n_band is not None else tau.size, 1)
     out: dict[str, Any] = {"level": level, "delta_tol": delta_tol}
     for key, a in (("band", (1.0 - level) / (2 * k)), ("ci95", 0.025)):
         lo = nu / chi2_dist.ppf(1.0 - a, nu) / (1.0 + delta_tol)
@@ -206,14 +212,21 @@ def assess(fit: Any, channel: ChannelNoise, data: Any, *, delta_tol: float = DEL
     # out of the used model on purpose: the filter, the lines) plus the bounds at their joint
     # values; an estimator without a joint model is checked on the used model itself
     used_check = (model + _bound_contribution(channel, tau)) if fit.model_avar is not None else used
-    um = used_model_check(tau, meas, nu, np.maximum(used_check, 1e-300), delta_tol=delta_tol)
+    # the long taus: from the used model's ADEV minimum on, where the rising terms (K, R and the
+    # bounds) take over; the shorter taus are judged by delta and the innovations above
+    i_min = int(np.argmin(used)) if np.all(np.isfinite(used)) else 0
+    long_ = np.arange(tau.size) >= i_min
+    um = used_model_check(tau[long_], meas[long_], nu[long_], np.maximum(used_check[long_], 1e-300),
+                          delta_tol=delta_tol, n_band=tau.size)
+    um["from_tau_s"] = float(tau[i_min])
     if um["outside_band"]:
-        reasons.append("the model as synth and predict use it (upper bounds at their joint bounds) leaves the "
-                       f"measured curve's simultaneous {100 * USED_BAND_LEVEL:.3g} % band widened by the "
-                       f"{100 * delta_tol:.3g} % tolerance at " + _outside_text(um["outside_band"]))
+        reasons.append("at the long taus the model as synth and predict use it (upper bounds at their joint "
+                       f"bounds) leaves the measured curve's simultaneous {100 * USED_BAND_LEVEL:.3g} % band widened "
+                       f"by the {100 * delta_tol:.3g} % tolerance at " + _outside_text(um["outside_band"]))
     caution = None
     if not reasons and um["outside_ci95"]:
-        caution = ("the model as synth and predict use it leaves the 95 % interval of the measured ADEV (widened "
+        caution = ("at the long taus the model as synth and predict use it leaves the 95 % interval of the "
+                   "measured ADEV (widened "
                    f"by the {100 * delta_tol:.3g} % tolerance) at " + _outside_text(um["outside_ci95"])
                    + "; within the simultaneous band over all taus, so not a misfit, but the prediction rests "
                    "on a model above (or below) the data there")
