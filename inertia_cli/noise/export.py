@@ -27,8 +27,10 @@ Formats
     A flat table, one row per channel and coefficient, with value, 68 % interval, status,
     SI unit and message.
 
-Terms reported as ``upper-bound`` are exported at their 95 % bound (conservative for a
-filter); ``absent`` terms as 0. Both are named in the file's comments.
+Terms reported as ``upper-bound`` are exported at the bound the model uses (conservative for
+a filter: ``Term.joint_bound`` when the fit gives one, else the term's own 95 % bound; the
+``csv`` table lists the own bound, as the model JSON's ``value``); ``absent`` terms as 0.
+Both are named in the file's comments.
 """
 
 from __future__ import annotations
