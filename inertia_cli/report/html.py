@@ -194,7 +194,7 @@ def _coefficient_table(model: Mapping[str, Any] | None) -> str:
         fit_rows.append([_e(n), f'<span class="status">{_e(a.get("verdict") or "-")}</span>',
                          _num(r.get("median")), _num(r.get("worst")), _num(a.get("share_in_ci95")),
                          _num((c.get("fit") or {}).get("reduced_chi2")), _num(a.get("delta_avar")),
-                         _e(a.get("reason") or "")])
+                         _e(a.get("reason") or (f"caution: {a['caution']}" if a.get("caution") else ""))])
         fit_classes.append("fail" if a.get("verdict") == "poor" else "")
     out = _table(head, rows, classes) + _table(
         ["channel", "model adequacy", "model/measured ADEV median", "worst", "share of taus in 95 % CI",
