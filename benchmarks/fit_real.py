@@ -131,14 +131,14 @@ def navchip() -> None:
         parts = []
         for t, sc in SCALES[ch.kind].items():
             idx = np.array(list(sc)) - 1
-            parts.append(f"{t}: fit {ch.value(t):.3g} ({ch.value(t) / AVLR[ch.kind][t]:.2f}{'<' if ch.terms[t].status == 'upper-bound' else ''})"
+            parts.append(f"{t}: fit {ch.terms[t].value:.3g} ({ch.terms[t].value / AVLR[ch.kind][t]:.2f}{'<' if ch.terms[t].status == 'upper-bound' else ''})"
                          f" recipe {recipe(t, tc.tau_s[idx], madev[idx]) / AVLR[ch.kind][t]:.2f}")
         r = madev / tc.adev
         sel = tc.tau_s <= tc.n_samples / 250 / 30
         print(f"{name:<9}" + " | ".join(parts) + f" | B {ch.value('B'):.3g} | ratio med {np.median(r):.3f}, "
               f"[{r[sel].min():.2f},{r[sel].max():.2f}] up to T/30 | {ch.adequacy['verdict']} (delta "
               f"{100 * ch.adequacy['delta_avar']:.3g} %)")
-    ks = [model.channels[c].value("K") for c in ("accel_x", "accel_y", "accel_z")]
+    ks = [model.channels[c].terms["K"].value for c in ("accel_x", "accel_y", "accel_z")]
     print(f"accel K geometric mean / avlr: {math.exp(np.mean(np.log(ks))) / AVLR['accel']['K']:.2f} "
           f"({', '.join(model.channels[c].terms['K'].status for c in ('accel_x', 'accel_y', 'accel_z'))})")
 
