@@ -219,3 +219,14 @@ def test_exact_model_fits_rarely_fail_the_used_model_band() -> None:
         fit = fit_avar(tau, av, m, n, edf_func=edf_allantools)
         out += bool(assess(fit, fit.to_channel("gyro"), None)["used_model"]["outside_band"])
     assert out <= 1, out
+
+
+def test_text_table_prints_the_caution_after_the_verdict() -> None:
+    """The first screen leads with the verdict; an adequate channel's caution follows it."""
+    from inertia_cli.report.text import adequacy_line
+
+    a = {"verdict": "adequate", "ratio": {"min": 0.9, "max": 1.9, "median": 1.0}, "share_in_ci95": 0.9,
+         "n_taus": 10, "caution": "at the long taus ... 655 s (1.91x the measured ADEV, the interval ends at 1.66x)"}
+    line = adequacy_line("gyro_x", a)
+    assert line.startswith("gyro_x: model adequate (") and line.endswith("; caution: " + a["caution"])
+    assert adequacy_line("gyro_x", {**a, "caution": None}).endswith("of 10 taus)")

@@ -104,6 +104,31 @@ def test_adis_gyro_bias_instability_is_fitted_near_the_floor_and_every_channel_h
 
 
 @pytest.mark.slow
+def test_adis_bounds_are_used_jointly(adis) -> None:  # type: ignore[no-untyped-def]
+    """Issue 9: "a model with the term at its bound must still pass through the measured
+    curve". Unit 3's gyros have K and R both unseen; with each at its own bound on top of the
+    fitted terms, gyro_z's model reached 1.53x the measured ADEV at 328 s (T/30). Used at their
+    joint bounds (one common factor, docs/fit.md step 8) the model stays at most 1.45x up to
+    T/30 on every channel (measured 1.43-1.47 with the fitted K alone at 1.41 on unit 2
+    accel_y; 1.5 is the limit here, inside the issue's 1.6), each joint value is at most the
+    term's own bound, and where two terms are bounded it is strictly lower (s < 0.9)."""
+    for unit, (rec, model) in adis.items():
+        tau, meas = _octave_adev(rec)
+        sel = (tau >= 0.02 - 1e-12) & (tau <= rec.duration_s / 30)
+        for name, ch in model.channels.items():
+            r = ch.adev(tau[sel]) / meas[name][sel]
+            assert r.max() <= 1.5, (unit, name, r)
+            bounded = [t for t, x in ch.terms.items() if x.status == "upper-bound"]
+            for t in bounded:
+                x = ch.terms[t]
+                assert x.joint_bound is not None and x.joint_bound <= x.value and ch.value(t) == x.joint_bound
+                if len(bounded) >= 2:
+                    assert x.joint_bound < math.sqrt(0.9) * x.value, (unit, name, t)
+            assert "used_model" in ch.adequacy and (ch.adequacy["caution"] is None
+                                                     or "long taus" in ch.adequacy["caution"])
+
+
+@pytest.mark.slow
 def test_adis_low_pass_filter_is_a_nuisance_not_quantization(adis) -> None:  # type: ignore[no-untyped-def]
     """The ADIS16405 output filter (lag-1 ACF 0.17 on the gyros; AVAR 38 % below the white
     line at m = 1, research note s. 5.2) is fitted as the negative 1/tau^2 nuisance and Q is
