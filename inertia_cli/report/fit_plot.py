@@ -28,6 +28,13 @@ __all__ = ["plot_fit"]
 _COLORS = {"Q": "tab:purple", "N": "tab:blue", "B": "tab:green", "K": "tab:orange", "R": "tab:red"}
 
 
+def _bound_label(t: Any) -> str:
+    """Legend suffix of an upper-bound term: drawn at the value the model uses."""
+    if t.joint_bound is not None and t.joint_bound < t.value:
+        return " (joint 95 % bound, as used)"
+    return " (95 % bound)"
+
+
 def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Draw ``run`` (a :class:`~inertia_cli.noise.fit.FitRun` with diagnostics) to ``path``.
 
@@ -70,7 +77,7 @@ def plot_fit(run: Any, path: str | os.PathLike[str], *, force: bool = False) -> 
                 continue
             ls = "-" if t.status in ("fitted", "given") else ":"
             ax.loglog(grid, np.sqrt(comps[term]), ls, color=_COLORS[term], lw=1,
-                      label=f"{term}{' (95 % bound)' if t.status == 'upper-bound' else ''}")
+                      label=f"{term}{_bound_label(t) if t.status == 'upper-bound' else ''}")
         for k, _ in enumerate(ch.gauss_markov, start=1):
             ax.loglog(grid, np.sqrt(comps[f"GM{k}"]), "--", color="tab:brown", lw=1, label=f"GM{k}")
         fit = full.fit or {}
