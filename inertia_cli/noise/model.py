@@ -168,7 +168,7 @@ class Term:
         exports), at most ``value``. When the fitted terms are held at their estimates (as the
         model holds them), the upper bounds of a channel cannot all be at their own bounds at
         once and still pass through the data; ``joint_bound`` is each bounded term scaled by
-        the channel's common factor so that they do (``docs/fit.md``, step 7). None: the term
+        the channel's common factor so that they do (``docs/fit.md``, step 8). None: the term
         is used at ``value`` (models written before the field, hand-written bounds).
     """
 
