@@ -28,7 +28,7 @@ from scipy.special import ndtri  # = scipy.stats.norm.ppf, without importing sci
 from ..units import DPH_TO_RAD_S, RAD_TO_DEG
 from .error_model import ErrorSource, LinearErrorModel
 
-__all__ = ["CovarianceRun", "covariance_recursion", "error_budget", "AlignmentBound", "confidence_k",
+__all__ = ["CovarianceRun", "covariance_recursion", "covariance_recursion_numpy", "error_budget", "error_budget_numpy", "AlignmentBound", "confidence_k",
            "CHANNELS", "BOUND_CURVE_POINTS", "scenario_bound", "INFORMATION_SETS", "ALIGNER_INFORMATION",
            "share_text", "dominant_dict", "UNSEEN_WORDS"]
 
@@ -89,8 +89,43 @@ class CovarianceRun:
     p_final: Array
 
 
+def _csr(mat: Array) -> tuple[NDArray[np.int64], NDArray[np.int64], Array]:
+    """Row starts, columns and values of the non-zeros of a dense matrix (CSR, row by row)."""
+    rows, cols = np.nonzero(mat)
+    ptr = np.zeros(mat.shape[0] + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=mat.shape[0]), out=ptr[1:])
+    return ptr, cols.astype(np.int64), np.ascontiguousarray(mat[rows, cols], dtype=np.float64)
+
+
+def _use_kernels() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # pragma: no cover - numba is a dependency; the numpy loops are the fallback
+        return False
+    return True
+
+
 def covariance_recursion(model: LinearErrorModel, n_steps: int) -> CovarianceRun:
-    """Covariance of the optimal filter over ``n_steps`` steps (readings at steps 0..n-1)."""
+    """Covariance of the optimal filter over ``n_steps`` steps (readings at steps 0..n-1).
+
+    Compiled (:func:`inertia_cli.ins.bound_kernels.covariance_loop`, sparse ``phi``); equal
+    to :func:`covariance_recursion_numpy` to rounding (tested).
+    """
+    if not _use_kernels():  # pragma: no cover
+        return covariance_recursion_numpy(model, n_steps)
+    from .bound_kernels import covariance_loop
+
+    ns = model.n_states
+    p = np.ascontiguousarray(model.p0.sum(axis=0), dtype=np.float64)
+    std = np.empty((n_steps + 1, 3))
+    gains = np.empty((n_steps, model.h.shape[0], ns))
+    covariance_loop(*_csr(model.phi), *_csr(model.h), np.ascontiguousarray(model.qd.sum(axis=0)),
+                    np.ascontiguousarray(model.r.sum(axis=0), dtype=np.float64), p, std, gains)
+    return CovarianceRun(std_rad=std, gains=gains, p_final=p)
+
+
+def covariance_recursion_numpy(model: LinearErrorModel, n_steps: int) -> CovarianceRun:
+    """The numpy loop of :func:`covariance_recursion` (the oracle of the compiled kernel, tests)."""
     phi, h = model.phi, model.h
     qd = model.qd.sum(axis=0)
     r = model.r.sum(axis=0)
@@ -122,8 +157,28 @@ def error_budget(model: LinearErrorModel, run: CovarianceRun) -> Array:
     Backward (adjoint) pass: ``L`` maps the state error at the current step to the final
     attitude error; each source's process noise, measurement noise and initial covariance add
     ``diag(L Q L^T)``. The process-noise sums are accumulated as ``sum_k L_k^T L_k`` per channel
-    and contracted with every source's constant Q_d once at the end.
+    and contracted with every source's constant Q_d once at the end. Compiled
+    (:func:`inertia_cli.ins.bound_kernels.budget_loop`); equal to :func:`error_budget_numpy` to
+    rounding (tested).
     """
+    if not _use_kernels():  # pragma: no cover
+        return error_budget_numpy(model, run)
+    from .bound_kernels import budget_loop
+
+    ns = model.n_states
+    lmat = np.zeros((3, ns))
+    lmat[:, :3] = np.eye(3)
+    acc = np.zeros((3, ns, ns))
+    c_r = np.zeros((model.h.shape[0], 3))
+    budget_loop(*_csr(model.phi), *_csr(model.h), np.ascontiguousarray(run.gains), lmat, acc, c_r)
+    var_q = np.einsum("anm,snm->sa", acc, model.qd)
+    var_r = model.r @ c_r  # (S, M) @ (M, 3)
+    var_p0 = np.einsum("an,snm,am->sa", lmat, model.p0, lmat)
+    return var_q + var_r + var_p0
+
+
+def error_budget_numpy(model: LinearErrorModel, run: CovarianceRun) -> Array:
+    """The numpy loop of :func:`error_budget` (the oracle of the compiled kernel, tests)."""
     phi, h = model.phi, model.h
     ns = model.n_states
     n_steps = run.gains.shape[0]

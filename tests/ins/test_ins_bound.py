@@ -173,3 +173,32 @@ def test_geo_held_bound_reads_the_gyros() -> None:
     assert np.all(geo.std_rad[100:, 2] < torq.std_rad[100:, 2])
     with pytest.raises(ValueError, match="information"):
         build_error_model(SITE, dt_s=0.1, n_steps=10, gyro=[None] * 3, accel=[None] * 3, information="x")
+
+
+@pytest.mark.parametrize("information", ["torqued", "geo-held"])
+def test_compiled_recursion_and_budget_equal_the_numpy_loops(information: str) -> None:
+    # issue 13: the recursion and the backward pass are a compiled kernel with a sparse phi;
+    # the numpy loops (dense BLAS products) are the oracle. Every coloured term and the
+    # constant biases, so every kind of shaping state is in the model; different summation
+    # orders agree to rounding (about 1e-15 of each quantity's scale).
+    from inertia_cli.ins.bound import covariance_recursion_numpy, error_budget_numpy
+
+    gyro = _ch("gyro", N=N_NAV, B=0.003 * DPH_TO_RAD_S, K=1e-4 * DPH_TO_RAD_S / 60.0, R=1e-3 * DPH_TO_RAD_S / 3600,
+               Q=1e-6)
+    accel = _ch("accel", N=10 * UG_TO_M_S2, B=10 * UG_TO_M_S2, Q=1e-5, K=1e-7, R=1e-9)
+    n = 1500
+    m = build_error_model(SITE, dt_s=0.1, n_steps=n, gyro=[gyro] * 3, accel=[accel] * 3, prior_rad=(0.07,) * 3,
+                          gyro_bias_sigma_rad_s=(1e-7,) * 3, accel_bias_sigma_m_s2=(1e-4,) * 3,
+                          information=information)
+    assert np.count_nonzero(m.phi) < m.n_states**2 / 4  # the sparse path is the one exercised
+    got, want = covariance_recursion(m, n), covariance_recursion_numpy(m, n)
+    np.testing.assert_allclose(got.std_rad, want.std_rad, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(got.gains, want.gains, rtol=0, atol=1e-12 * np.abs(want.gains).max())
+    np.testing.assert_allclose(got.p_final, want.p_final, rtol=0, atol=1e-12 * np.abs(want.p_final).max())
+    b_got, b_want = error_budget(m, got), error_budget_numpy(m, want)
+    total = b_want.sum(axis=0)
+    assert np.all(np.abs(b_got - b_want) <= 1e-12 * total)
+    assert b_got.sum(axis=0) == pytest.approx(got.std_rad[-1] ** 2, rel=1e-8)
+    # the numbers repeat exactly from call to call (no threads, no fast-math reordering)
+    again = covariance_recursion(m, n)
+    assert np.array_equal(again.std_rad, got.std_rad) and np.array_equal(again.gains, got.gains)

@@ -5,8 +5,8 @@ The pin (``fixtures/golden/predict_example_seed1.json``, generator ``predict_pin
 test) was written by the code before the speed-up. Everything the Monte Carlo produces (draws,
 aligner errors and times, transients, the attribution re-runs) and the fit must be equal
 exactly; the bound (covariance recursion and error budget, now a compiled kernel that sums in a
-different order than numpy's BLAS) to a relative 1e-12 (its rounding differences are about
-1e-15). Every string (verdicts, reasons with their formatted numbers) must be equal exactly.
+different order than numpy's BLAS) to a relative 1e-12, or 1e-15 absolute for budget sources
+with a negligible share (its rounding differences are about 1e-15 of each channel's total). Every string (verdicts, reasons with their formatted numbers) must be equal exactly.
 """
 
 from __future__ import annotations
@@ -24,6 +24,10 @@ from predict_pin import PIN, pinned_numbers, run_example  # noqa: E402
 
 #: Relative tolerance of the numbers derived from the bound's covariance recursion.
 BOUND_RTOL = 1e-12
+#: ... and absolute tolerance: a budget source whose share is negligible (1e-17 of the channel's
+#: variance) carries the rounding of the channel's total, relative 1e-15 of the total, not of
+#: itself; its std [deg] and share are then compared to 1e-15.
+BOUND_ATOL = 1e-15
 #: Keys whose numbers come from the bound (the recursion or its error budget).
 _BOUND_KEYS = ("bound", "bound_geo_held", "bound_std_deg", "bound_ratio", "dominant_term")
 
@@ -42,8 +46,8 @@ def _compare(got: Any, want: Any, path: str, from_bound: bool, diffs: list[str])
         for i, (g, w) in enumerate(zip(got, want)):
             _compare(g, w, f"{path}[{i}]", from_bound, diffs)
     elif isinstance(want, float) and isinstance(got, float) and from_bound:
-        if not (got == want or math.isclose(got, want, rel_tol=BOUND_RTOL, abs_tol=1e-300)):
-            diffs.append(f"{path}: {got!r} != {want!r} (rtol {BOUND_RTOL})")
+        if not math.isclose(got, want, rel_tol=BOUND_RTOL, abs_tol=BOUND_ATOL):
+            diffs.append(f"{path}: {got!r} != {want!r} (rtol {BOUND_RTOL}, atol {BOUND_ATOL})")
     elif got != want or type(got) is not type(want):
         diffs.append(f"{path}: {got!r} != {want!r}")
 
@@ -58,11 +62,14 @@ def test_readme_example_keeps_its_numbers_for_seed_1() -> None:
 
 
 def test_the_comparison_catches_a_changed_number() -> None:
-    """The comparison itself: a Monte Carlo number must match exactly, a bound number to 1e-12."""
-    want = {"aligners": {"x": {"rms": 0.1}}, "bound": {"std_deg": 0.2}}
-    for got, n in (({"aligners": {"x": {"rms": 0.1 * (1 + 1e-15)}}, "bound": {"std_deg": 0.2}}, 1),
-                   ({"aligners": {"x": {"rms": 0.1}}, "bound": {"std_deg": 0.2 * (1 + 1e-14)}}, 0),
-                   ({"aligners": {"x": {"rms": 0.1}}, "bound": {"std_deg": 0.2 * (1 + 1e-9)}}, 1)):
+    """The comparison itself: a Monte Carlo number must match exactly, a bound number to 1e-12
+    (or 1e-15 absolute), a string exactly."""
+    want = {"aligners": {"x": {"rms": 0.1, "verdict": "aligned"}}, "bound": {"std_deg": 0.2, "tiny": 1e-20}}
+    cases = (({"rms": 0.1 * (1 + 1e-15)}, {}, 1), ({}, {"std_deg": 0.2 * (1 + 1e-14)}, 0),
+             ({}, {"std_deg": 0.2 * (1 + 1e-9)}, 1), ({}, {"tiny": 2e-20}, 0), ({}, {"tiny": 1e-20 + 2e-15}, 1),
+             ({"verdict": "not aligned"}, {}, 1), ({"rms": 0.1}, {}, 0))
+    for aligner, bound, n in cases:
+        got = {"aligners": {"x": {**want["aligners"]["x"], **aligner}}, "bound": {**want["bound"], **bound}}
         diffs: list[str] = []
         _compare(got, want, "p", False, diffs)
         assert len(diffs) == n, (got, diffs)
