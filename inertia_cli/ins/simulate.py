@@ -40,7 +40,7 @@ from .two_stage import run_two_stage
 from .verdict import aligner_verdict, stuck_runs
 
 __all__ = ["simulate_alignment", "check_alignment_size", "AlignmentResult", "AlignerResult", "CHANNELS", "SCHEMA",
-           "resolve_seed", "white_gyro_n"]
+           "resolve_seed", "white_gyro_n", "RunSet", "ride_along_result"]
 
 Array = NDArray[np.float64]
 SCHEMA = "inertia.alignment/1"
@@ -52,6 +52,9 @@ _SENSOR_CHANNELS = ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z
 HISTORY_STEP_S = 1.0
 #: Target memory per batch [bytes] (noise + histories).
 _BATCH_BYTES = 4.0e8
+#: Target memory of one walk when other run sets ride along (``ride_along``) [bytes]: their
+#: batches join a walk up to this size (the per-step cost of a walk is mostly fixed).
+_WALK_BYTES = 8.0e8
 
 
 class _Advance(Protocol):
@@ -193,6 +196,8 @@ class AlignmentResult:
     unseen: Any = field(default=None, repr=False, compare=False)
     #: The Monte Carlo attribution of the heading error (``inertia_cli.lot.predict.heading_contributions``).
     contributions: dict[str, Any] | None = field(default=None, repr=False, compare=False)
+    #: The result of a :class:`RunSet` that rode in this simulation's walk (``ride_along``).
+    ride_along: Any = field(default=None, repr=False, compare=False)
 
     def annotated(self, *, unseen: Any = None, contributions: dict[str, Any] | None = None) -> "AlignmentResult":
         """A copy carrying the optimistic range and / or the Monte Carlo attribution, which
@@ -354,20 +359,23 @@ def _metrics(time_s: Array, ang: Array, sc: Scenario, stride: int) -> tuple[Arra
 _RUN_BYTES = 400 + 2 * 150
 
 
-def check_alignment_size(sc: Scenario, *, extra_per_run_bytes: float = 0.0) -> None:
+def check_alignment_size(sc: Scenario, *, extra_per_run_bytes: float = 0.0, ride_along_runs: int = 0) -> None:
     """Refuse (:class:`~inertia_cli.errors.ResourceError`, exit 4), before any work, a simulation
-    that cannot fit in memory: the time axis and one batch of working arrays, plus per run its
+    that cannot fit in memory: the time axis and one batch of working arrays (one walk of
+    :data:`_WALK_BYTES` when ``ride_along_runs`` more runs ride along), plus per run its
     decimated transients (float32, every :data:`HISTORY_STEP_S`) and results, held to the end.
     ``extra_per_run_bytes`` adds what a caller holds per run (a drawn noise model)."""
     from ..resources import check_memory
 
     n = sc.n_steps
     m = n // max(1, int(round(HISTORY_STEP_S / sc.dt_s))) + 1
-    bytes_per_run = (n + 1) * (48 + 48 + 96)  # the batch's worst case (noisy), as simulate_alignment sizes it
-    fixed = 8.0 * (n + 1) + min(sc.runs, max(1, int(_BATCH_BYTES // bytes_per_run))) * bytes_per_run
+    bytes_per_run = _bytes_per_run(sc, True)  # the batch's worst case (noisy), as simulate_alignment sizes it
+    runs = sc.runs + int(ride_along_runs)
+    walk = _BATCH_BYTES if not ride_along_runs else _WALK_BYTES
+    fixed = 8.0 * (n + 1) + min(runs, max(1, int(walk // bytes_per_run))) * bytes_per_run
     per_run = _RUN_BYTES + len(sc.aligners) * 12.0 * m + extra_per_run_bytes
-    check_memory(f"alignment simulation of {sc.runs:,} run{'' if sc.runs == 1 else 's'} of {n + 1:,} steps ({sc.t_max_s:g} s at "
-                 f"{sc.sample_rate_hz:g} Hz)", per_item_bytes=per_run, items=sc.runs, item="run",
+    check_memory(f"alignment simulation of {runs:,} run{'' if runs == 1 else 's'} of {n + 1:,} steps ({sc.t_max_s:g} s at "
+                 f"{sc.sample_rate_hz:g} Hz)", per_item_bytes=per_run, items=runs, item="run",
                  fixed_bytes=fixed, remedy="lower the simulation rate or the simulated time")
 
 
@@ -381,6 +389,54 @@ def resolve_seed(sc: Scenario, seed: int | None, rng: np.random.Generator | None
     return int(seed)
 
 
+@dataclass(frozen=True)
+class RunSet:
+    """A Monte Carlo set of the same scenario that rides in another simulation's vectorised walk
+    (``simulate_alignment(ride_along=...)``): its root seed, one noise model per run and one
+    stream per run. Its runs are batched as a simulation of their own, so each has the numbers
+    of ``simulate_alignment(replace(scenario, runs=len(run_seeds)), seed=seed,
+    noise_models=noise_models, run_seeds=run_seeds)``, bit for bit (``lot.predict``'s heading
+    attribution)."""
+
+    seed: int
+    noise_models: Sequence[Any]
+    run_seeds: Sequence[np.random.SeedSequence]
+
+    @property
+    def runs(self) -> int:
+        return len(self.run_seeds)
+
+
+@dataclass
+class _Set:
+    """One simulation of a walk: its streams, per-run models (None entries: the scenario's
+    noise) and the weight of its runs in the progress count."""
+
+    run_ss: list[np.random.SeedSequence]
+    models: list[Any] | None
+    weight: float = 1.0
+
+
+def _check_models(noise_models: Sequence[Any] | None, runs: int) -> list[Any] | None:
+    if noise_models is None:
+        return None
+    models = list(noise_models)
+    if len(models) != runs:
+        raise UsageError(f"noise_models: expected one model per run ({runs}), got {len(models)}")
+    if not all(hasattr(m, "channels") for m in models):
+        raise UsageError("noise_models: expected a sequence of NoiseModel")
+    return models
+
+
+def _bytes_per_run(sc: Scenario, noisy: bool) -> int:
+    return (sc.n_steps + 1) * (48 + 48 + (48 + 48 if noisy else 0))
+
+
+def _walk_runs(sc: Scenario, noisy: bool) -> int:
+    """Most runs walked together when run sets ride along (:data:`_WALK_BYTES`)."""
+    return max(1, int(_WALK_BYTES // _bytes_per_run(sc, noisy)))
+
+
 def simulate_alignment(
     scenario: Scenario,
     *,
@@ -389,6 +445,8 @@ def simulate_alignment(
     progress: _Advance | None = None,
     noise_models: Sequence[Any] | None = None,
     run_seeds: Sequence[np.random.SeedSequence] | None = None,
+    ride_along: RunSet | None = None,
+    progress_runs: int | None = None,
 ) -> AlignmentResult:
     """Simulate the scenario's aligners over ``scenario.runs`` Monte Carlo runs.
 
@@ -401,7 +459,7 @@ def simulate_alignment(
     rng : numpy.random.Generator, optional
         Used only to draw the root seed when no seed is given.
     progress : object with ``advance(k)``, optional
-        Advanced by the number of runs finished.
+        Advanced by the number of runs finished (the riding set's included).
     noise_models : sequence of NoiseModel, optional
         One model per run (length ``scenario.runs``): run r's sensor noise is synthesized from
         ``noise_models[r]`` instead of the scenario's noise (``scenario.noise.include_model_bias``
@@ -410,6 +468,13 @@ def simulate_alignment(
     run_seeds : sequence of numpy.random.SeedSequence, optional
         Run r's stream (instead of ``SeedSequence(seed).spawn(runs)[r]``): several Monte Carlo
         sets that share seeds run as one vectorised simulation (``lot.predict``'s attribution).
+    ride_along : RunSet, optional
+        Another Monte Carlo set of the same scenario walked with these runs (the walk's cost is
+        mostly per time step); its result is the returned result's ``ride_along``, and neither
+        set's numbers change (:class:`RunSet`).
+    progress_runs : int, optional
+        Count the scenario's runs as this many in ``progress`` (the optimistic runs of
+        :func:`~inertia_cli.ins.unseen.simulate_with_range` ride uncounted); default all.
 
     Returns
     -------
@@ -417,75 +482,122 @@ def simulate_alignment(
     """
     sc = scenario
     seed = resolve_seed(sc, seed, rng)
-    check_alignment_size(sc)
-    site = sc.site
-    n = sc.n_steps
-    dt = sc.dt_s
-    time_s = np.arange(n + 1) * dt
-    stride = max(1, int(round(HISTORY_STEP_S / dt)))
+    check_alignment_size(sc, ride_along_runs=0 if ride_along is None else ride_along.runs)
     if run_seeds is not None:
         run_ss = list(run_seeds)
         if len(run_ss) != sc.runs:
             raise UsageError(f"run_seeds: expected one SeedSequence per run ({sc.runs}), got {len(run_ss)}")
     else:
         run_ss = np.random.SeedSequence(seed).spawn(sc.runs)
-    if noise_models is not None:
-        noise_models = list(noise_models)
-        if len(noise_models) != sc.runs:
-            raise UsageError(f"noise_models: expected one model per run ({sc.runs}), got {len(noise_models)}")
-        if not all(hasattr(m, "channels") for m in noise_models):
-            raise UsageError("noise_models: expected a sequence of NoiseModel")
-    noisy = sc.noise.kind != "none" or noise_models is not None
-    bytes_per_run = (n + 1) * (48 + 48 + (48 + 48 if noisy else 0))
-    batch = max(1, min(sc.runs, int(_BATCH_BYTES // bytes_per_run)))
+    models = _check_models(noise_models, sc.runs)
+    sets = [_Set(run_ss, models, 1.0 if progress_runs is None else progress_runs / max(sc.runs, 1))]
+    if ride_along is not None:
+        sets.append(_Set(list(ride_along.run_seeds), _check_models(ride_along.noise_models, ride_along.runs)))
+    out, history_time_s, bound = _walk(sc, sets, progress)
+    result = AlignmentResult(scenario=sc, seed=int(seed), aligners=out[0], history_time_s=history_time_s,
+                             white_gyro_n_rad_rt_s=white_gyro_n(sc, models), _bound=bound)
+    if ride_along is not None:
+        object.__setattr__(result, "ride_along", ride_along_result(sc, ride_along, out[1], history_time_s))
+    return result
+
+
+def ride_along_result(sc: Scenario, ride: RunSet, aligners: dict[str, AlignerResult],
+                      history_time_s: Array) -> AlignmentResult:
+    """The :class:`AlignmentResult` of a riding set (its bound computed on first use)."""
+    from dataclasses import replace
+
+    sc_r = replace(sc, runs=ride.runs)
+    return AlignmentResult(scenario=sc_r, seed=int(ride.seed), aligners=aligners, history_time_s=history_time_s,
+                           white_gyro_n_rad_rt_s=white_gyro_n(sc_r, list(ride.noise_models)))
+
+
+def _walk(sc: Scenario, sets: Sequence[_Set], progress: _Advance | None
+          ) -> tuple[list[dict[str, AlignerResult]], Array, AlignmentBound | None]:
+    """Walk the aligners over the runs of every set: each set is cut into the batches a
+    simulation of its own would use (:data:`_BATCH_BYTES`), and consecutive batches share one
+    vectorised walk while it stays within :data:`_WALK_BYTES` (one set: its batches, as
+    always). Returns per set its aligners' results, the history time axis and the bound (when
+    the Kalman aligner needed it)."""
+    site = sc.site
+    n = sc.n_steps
+    dt = sc.dt_s
+    time_s = np.arange(n + 1) * dt
+    stride = max(1, int(round(HISTORY_STEP_S / dt)))
+    noisy = [sc.noise.kind != "none" or st.models is not None for st in sets]
+    # (set, first run, runs) of every batch, in order: a set's batches are those of its own call
+    batches = []
+    for j, st in enumerate(sets):
+        size = max(1, min(len(st.run_ss), int(_BATCH_BYTES // _bytes_per_run(sc, noisy[j]))))
+        batches += [(j, b0, min(size, len(st.run_ss) - b0)) for b0 in range(0, len(st.run_ss), size)]
+    walks: list[list[tuple[int, int, int]]] = []
+    cap = _walk_runs(sc, noisy[0]) if len(sets) > 1 and len(set(noisy)) == 1 else 0  # noisy and noiseless never share
+    for b in batches:
+        if walks and sum(x[2] for x in walks[-1]) + b[2] <= cap:
+            walks[-1].append(b)
+        else:
+            walks.append([b])
     n_cyc = max_cycles(sc.optimization, sc.t_max_s)
     err_model, cov, bound = scenario_bound(sc) if "kalman" in sc.aligners else (None, None, None)
-    parts: dict[str, list[tuple[Array, ...]]] = {a: [] for a in sc.aligners}
-    extras: dict[str, dict[str, list[Array]]] = {"two-stage": {"stage2_start_s": []},
-                                                 "optimization": {"declared_s": [], "heading_phase_s": []},
-                                                 "kalman": {"nees": []}}
-    for b0 in range(0, sc.runs, batch):
-        ss = run_ss[b0 : b0 + batch]
+    parts: list[dict[str, list[tuple[Array, ...]]]] = [{a: [] for a in sc.aligners} for _ in sets]
+    extras: list[dict[str, dict[str, list[Array]]]] = [
+        {"two-stage": {"stage2_start_s": []}, "optimization": {"declared_s": [], "heading_phase_s": []},
+         "kalman": {"nees": []}} for _ in sets]
+    for walk in walks:
+        ss: list[np.random.SeedSequence] = []
+        mods: list[Any] = []
+        for j, b0, rb in walk:
+            ss += sets[j].run_ss[b0 : b0 + rb]
+            models = sets[j].models
+            mods += models[b0 : b0 + rb] if models is not None else [None] * rb
+        # each batch is a group of the two-stage aligner's stage test (as in a walk of its own)
+        groups = np.repeat(np.arange(len(walk)), [rb for _, _, rb in walk]) if len(walk) > 1 else None
         r = len(ss)
         streams = [s.spawn(2) for s in ss]
         gyro_n = accel_n = None
-        if noisy:
+        if noisy[walk[0][0]]:
             gyro_n = np.empty((n, r, 3))
             accel_n = np.empty((n, r, 3))
             for i, (noise_ss, _) in enumerate(streams):
-                model = noise_models[b0 + i] if noise_models is not None else None
-                gyro_n[:, i], accel_n[:, i] = _run_noise(sc, np.random.default_rng(noise_ss), n, model)
+                gyro_n[:, i], accel_n[:, i] = _run_noise(sc, np.random.default_rng(noise_ss), n, mods[i])
         c0 = np.broadcast_to(dcm_from_angles(np.asarray(sc.initial_rad)), (r, 3, 3)).copy()
-        if "two-stage" in parts:
+        got: dict[str, tuple[tuple[Array, ...], dict[str, Array]]] = {}
+        if "two-stage" in sc.aligners:
             tr = run_two_stage(c0, site, sc.sensors, sc.two_stage, dt_s=dt, n_steps=n,
-                               gyro_noise_rad_s=gyro_n, accel_noise_m_s2=accel_n)
-            parts["two-stage"].append(_metrics(time_s, tr.angles_rad, sc, stride))
-            extras["two-stage"]["stage2_start_s"].append(tr.handover_s)
+                               gyro_noise_rad_s=gyro_n, accel_noise_m_s2=accel_n, groups=groups)
+            got["two-stage"] = (_metrics(time_s, tr.angles_rad, sc, stride), {"stage2_start_s": tr.handover_s})
             del tr
-        if "optimization" in parts:
+        if "optimization" in sc.aligners:
             ue = np.stack([np.random.default_rng(a_ss).standard_normal((n_cyc, 3)) for _, a_ss in streams])
             to = run_optimization(c0, site, sc.sensors, sc.optimization, dt_s=dt, n_steps=n,
                                   gyro_noise_rad_s=gyro_n, accel_noise_m_s2=accel_n, actuator_unit_errors=ue)
-            parts["optimization"].append(_metrics(time_s, to.angles_rad, sc, stride))
-            extras["optimization"]["declared_s"].append(to.declared_s)
-            extras["optimization"]["heading_phase_s"].append(to.heading_phase_s)
+            got["optimization"] = (_metrics(time_s, to.angles_rad, sc, stride),
+                                   {"declared_s": to.declared_s, "heading_phase_s": to.heading_phase_s})
             del to
-        if "kalman" in parts:
+        if "kalman" in sc.aligners:
             assert err_model is not None and cov is not None
             tk = run_kalman(c0, site, sc.sensors, sc.kalman, err_model, cov, dt_s=dt, n_steps=n,
                             gyro_noise_rad_s=gyro_n, accel_noise_m_s2=accel_n)
-            parts["kalman"].append(_metrics(time_s, tk.angles_rad, sc, stride))
-            extras["kalman"]["nees"].append(tk.nees)
+            got["kalman"] = (_metrics(time_s, tk.angles_rad, sc, stride), {"nees": tk.nees})
             del tk
-        if progress is not None:
-            progress.advance(r)
-    aligners: dict[str, AlignerResult] = {}
-    for name, lst in parts.items():
-        cols = [np.concatenate([p[k] for p in lst]) for k in range(7)]
-        aligners[name] = AlignerResult(
-            name=name, t_align_s=cols[0], censored=cols[1], final_error_rad=cols[2], window_mean_rad=cols[3],
-            window_std_rad=cols[4], history_rad=cols[5],
-            extra={k: np.concatenate(v) for k, v in extras[name].items()}, stuck=cols[6],
-        )
-    return AlignmentResult(scenario=sc, seed=int(seed), aligners=aligners, history_time_s=time_s[::stride],
-                           white_gyro_n_rad_rt_s=white_gyro_n(sc, noise_models), _bound=bound)
+        at = 0
+        for j, _, rb in walk:  # hand every batch's rows back to its set
+            sl = slice(at, at + rb)
+            at += rb
+            for name, (cols, ext) in got.items():
+                parts[j][name].append(tuple(c[sl] for c in cols))
+                for key, arr in ext.items():
+                    extras[j][name][key].append(arr[sl])
+            if progress is not None:
+                progress.advance(rb * sets[j].weight)
+    results = []
+    for j in range(len(sets)):
+        aligners: dict[str, AlignerResult] = {}
+        for name, lst in parts[j].items():
+            cols = [np.concatenate([p[k] for p in lst]) for k in range(7)]
+            aligners[name] = AlignerResult(
+                name=name, t_align_s=cols[0], censored=cols[1], final_error_rad=cols[2], window_mean_rad=cols[3],
+                window_std_rad=cols[4], history_rad=cols[5],
+                extra={k: np.concatenate(v) for k, v in extras[j][name].items()}, stuck=cols[6],
+            )
+        results.append(aligners)
+    return results, time_s[::stride], bound

@@ -167,6 +167,7 @@ def run_two_stage(
     n_steps: int,
     gyro_noise_rad_s: Array | None = None,
     accel_noise_m_s2: Array | None = None,
+    groups: NDArray[np.intp] | None = None,
 ) -> TwoStageTrajectory:
     """Simulate the two-stage aligner for all runs at once.
 
@@ -180,6 +181,12 @@ def run_two_stage(
     gyro_noise_rad_s, accel_noise_m_s2 : (>= n_steps, runs, 3) or None
         Additive sensor noise per sample, time-major (the same arrays drive the optimization
         aligner: common random numbers).
+    groups : (runs,) int or None
+        Runs that are separate simulations walked together (``simulate_alignment``'s run sets):
+        run r belongs to group ``groups[r]`` (0, 1, ...). While some runs are in stage 2 and
+        others not, a group whose runs are all in stage 2 keeps the scalar-gain update of a walk
+        of that group alone, so every group's numbers are those of its own walk, bit for bit.
+        ``None``: one group.
     """
     c = np.array(c0, dtype=float, copy=True)
     runs = c.shape[0]
@@ -257,7 +264,15 @@ def run_two_stage(
             v[:, 1] += (f[:, 1] - k1y * v[:, 1]) * dt_s
             integ[:, 0] += np.where(stage2, lg2.k3, lg1.k3) * v[:, 0] * dt_s
             integ[:, 1] = np.where(stage2, 0.0, integ[:, 1] + lg1.k3 * v[:, 1] * dt_s)
-            zeta = np.where(stage2, (zeta + v[:, 1] * az.kz3 * dt_s / om_n) / (1.0 + az.kz4 * dt_s), 0.0)
+            z_mixed = (zeta + v[:, 1] * az.kz3 * dt_s / om_n) / (1.0 + az.kz4 * dt_s)
+            if groups is not None:  # a group all in stage 2 keeps its walk's scalar-gain rounding
+                n_g = np.bincount(groups)
+                in2 = np.bincount(groups, weights=stage2, minlength=n_g.size)
+                uniform = (in2 == n_g)[groups]
+                if uniform.any():
+                    z_mixed = np.where(uniform, (zeta + v[:, 1] * (az.kz3 * dt_s / om_n)) / (1.0 + az.kz4 * dt_s),
+                                       z_mixed)
+            zeta = np.where(stage2, z_mixed, 0.0)
             u[:, 0] = np.where(stage2, -az.Kz * v[:, 1], -lg1.K * v[:, 1] - integ[:, 1])
             u[:, 1] = np.where(stage2, lg2.K, lg1.K) * v[:, 0] + integ[:, 0]
             u[:, 2] = zeta

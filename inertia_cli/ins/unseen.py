@@ -99,19 +99,9 @@ def _optimistic_scenario(sc: Any) -> Any:
     return replace(sc, noise=replace(sc.noise, model=drop_unseen(sc.noise.model)[0]))
 
 
-class _Scaled:
-    """A progress sink counting ``factor`` of every advance (the optimistic runs ride along)."""
-
-    def __init__(self, inner: Any, factor: float) -> None:
-        self.inner, self.factor = inner, factor
-
-    def advance(self, k: int = 1) -> None:
-        self.inner.advance(k * self.factor)
-
-
 def simulate_with_range(sc: Any, *, seed: int | None = None, rng: Any = None, progress: Any = None,
                         noise_models: Sequence[Any] | None = None,
-                        zero_models: Callable[[int], Sequence[Any]] | None = None) -> Any:
+                        zero_models: Callable[[int], Sequence[Any]] | None = None, ride_along: Any = None) -> Any:
     """:func:`~inertia_cli.ins.simulate.simulate_alignment` of ``sc`` and, when its noise model
     has terms the record could not see, the optimistic end of the range (module docstring), as
     the result's ``unseen`` (:meth:`~inertia_cli.ins.simulate.AlignmentResult.annotated`).
@@ -125,13 +115,16 @@ def simulate_with_range(sc: Any, *, seed: int | None = None, rng: Any = None, pr
     from its noise model, so its optimistic runs are a Kalman-only simulation of the optimistic
     model (its filter designed without the unseen terms, as ``--unseen zero`` would); every
     optimistic run is then run r of a plain simulation of the optimistic model (tested).
+    ``ride_along`` (a :class:`~inertia_cli.ins.simulate.RunSet`, ``predict``'s attribution)
+    joins the same walk as a simulation of its own; its result is the result's ``ride_along``.
     """
     from .simulate import AlignmentResult, resolve_seed, simulate_alignment, white_gyro_n
 
     model = sc.noise.model if sc.noise.kind == "model" else None
     codes = unseen_codes(model) if model is not None else []
     if not codes:
-        return simulate_alignment(sc, seed=seed, rng=rng, progress=progress, noise_models=noise_models)
+        return simulate_alignment(sc, seed=seed, rng=rng, progress=progress, noise_models=noise_models,
+                                  ride_along=ride_along)
     seed = resolve_seed(sc, seed, rng)
     runs = sc.runs
     n = unseen_zero_runs(runs)
@@ -140,11 +133,11 @@ def simulate_with_range(sc: Any, *, seed: int | None = None, rng: Any = None, pr
     zero = list(zero_models(n)) if zero_models is not None else [opt_sc.noise.model] * n
     seeds = list(np.random.SeedSequence(seed).spawn(runs)) + list(np.random.SeedSequence(seed).spawn(n))
     both = simulate_alignment(replace(sc, runs=runs + n), seed=seed, noise_models=main_models + zero[:n],
-                              run_seeds=seeds, progress=None if progress is None else _Scaled(progress, runs / (runs + n)))
+                              run_seeds=seeds, progress=progress, progress_runs=runs, ride_along=ride_along)
     main_sl, opt_sl = slice(0, runs), slice(runs, runs + n)
     main = AlignmentResult(scenario=sc, seed=seed, aligners={k: a.subset(main_sl) for k, a in both.aligners.items()},
                            history_time_s=both.history_time_s, white_gyro_n_rad_rt_s=white_gyro_n(sc, noise_models),
-                           _bound=both._bound)
+                           _bound=both._bound, ride_along=both.ride_along)
     opt_aligners = {k: a.subset(opt_sl) for k, a in both.aligners.items()}
     if "kalman" in opt_aligners:  # the optimal aligner is designed from its model: the optimistic one, as --unseen zero
         kal = simulate_alignment(replace(opt_sc, aligner="kalman"), seed=seed, noise_models=zero[:n])

@@ -328,6 +328,12 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     runs = int(runs)
     sim_seed = int(sim_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
     sc = _with_model(sc0, full, runs)
+    ride: dict[str, Any] = {}
+    if attribute:  # the attribution re-runs ride in the main Monte Carlo's walk (same numbers, one walk)
+        attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+        attr_runs = min(int(runs), ATTRIBUTION_RUNS)
+        attr_labels, attr_set = attribution_runs(full, sc0, runs=attr_runs, seed=attr_seed)
+        ride["ride_along"] = attr_set
     # unseen = "bound": the optimistic runs (unseen terms at zero) ride in the same walk (ins.unseen)
     simulate = simulate_with_range if unseen == "bound" else simulate_alignment
     if propagate_uncertainty:
@@ -350,15 +356,13 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         kw: dict[str, Any] = {"noise_models": per_run}
         if unseen == "bound":
             kw["zero_models"] = zero_models
-        result = simulate(sc, seed=sim_seed, progress=progress, **kw)
+        result = simulate(sc, seed=sim_seed, progress=progress, **kw, **ride)
     else:
         n_draws, sizes = 1, [runs]
-        result = simulate(sc, seed=sim_seed, progress=progress)
+        result = simulate(sc, seed=sim_seed, progress=progress, **ride)
     contributions = None
     if attribute:
-        attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
-        contributions = heading_contributions(full, sc0, runs=min(int(runs), ATTRIBUTION_RUNS), seed=attr_seed,
-                                              progress=progress)
+        contributions = attribution_from(full, attr_labels, result.ride_along, runs=attr_runs, seed=attr_seed)
     alignment = result.annotated(contributions=contributions).to_dict()
     if unseen == "zero" and dropped:
         alignment["unseen"] = {"policy": "zero", "terms": dropped,
@@ -398,14 +402,15 @@ def _term_name(model: Any, label: str) -> tuple[str, str | None]:
     return noise_term_name(kind, term), status
 
 
-def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, progress: Any = None) -> dict[str, Any]:
-    """Final heading error std with the model reduced to each noise term in turn (module notes).
-
-    Also a run with no sensor noise at all (the remaining randomness is the gimbal execution
-    error of the optimization aligner). ``share`` is each row's variance over the sum of all
-    rows' variances.
-    """
-    from ..ins.simulate import CHANNELS, simulate_alignment
+def attribution_runs(model: Any, scenario: Any, *, runs: int, seed: int) -> tuple[list[str], Any]:
+    """The heading attribution's re-runs (:func:`heading_contributions`) as one
+    :class:`~inertia_cli.ins.simulate.RunSet`: a group of ``runs`` runs per noise term of the
+    model (that term only, all channels of its kind), then the noiseless group; group g's run
+    r gets the model of row g and the stream ``SeedSequence(seed).spawn(runs)[r]``, exactly what
+    a separate simulation of that row with this seed would give it (the noiseless row gets a
+    model whose every term is absent: zero noise, the same numbers as no noise). Returns the
+    row labels and the set; :func:`attribution_from` reads the simulated set."""
+    from ..ins.simulate import RunSet
 
     rows: list[tuple[str, Any]] = []
     for kind in ("gyro", "accel"):
@@ -413,25 +418,25 @@ def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, pr
             chans = [c for c in model.channels.values() if c.kind == kind]
             if any(c.terms.get(term) is not None and c.terms[term].effective > 0 for c in chans):
                 rows.append((f"{kind} {term}", single_term_model(model, kind, term)))
-    i_head = CHANNELS.index("heading")
-    # All the re-runs (one per term, then the noiseless one) are one vectorised simulation:
-    # group g's run r gets the model of row g and the stream SeedSequence(seed).spawn(runs)[r],
-    # exactly what a separate simulation of that row with this seed would give it (the noiseless
-    # row gets a model whose every term is absent: zero noise, the same numbers as no noise).
     runs = int(runs)
-    quiet_model = _silent_model(model)
-    groups = [m for _, m in rows] + [quiet_model]
+    groups = [m for _, m in rows] + [_silent_model(model)]
     per_run = [m for m in groups for _ in range(runs)]
-    res = simulate_alignment(_with_model(scenario, model, len(per_run)), seed=seed, progress=progress,
-                             noise_models=per_run,
-                             # fresh SeedSequences per group: spawning from one is stateful
-                             run_seeds=[s for _ in groups for s in np.random.SeedSequence(int(seed)).spawn(runs)])
-    labels = [label for label, _ in rows] + ["no sensor noise"]
+    # fresh SeedSequences per group: spawning from one is stateful
+    seeds = [s for _ in groups for s in np.random.SeedSequence(int(seed)).spawn(runs)]
+    return [label for label, _ in rows] + ["no sensor noise"], RunSet(int(seed), per_run, seeds)
+
+
+def attribution_from(model: Any, labels: list[str], result: Any, *, runs: int, seed: int) -> dict[str, Any]:
+    """The attribution dict of :func:`heading_contributions` from the simulated
+    :func:`attribution_runs` set (``result``: its AlignmentResult, groups in label order)."""
+    from ..ins.simulate import CHANNELS
+
+    i_head = CHANNELS.index("heading")
+    runs = int(runs)
     std: dict[str, dict[str, float]] = {}
     for g, label in enumerate(labels):
         std[label] = {a: float(np.std(r.final_error_rad[g * runs : (g + 1) * runs, i_head], ddof=1)) * u.RAD_TO_DEG
-                      if runs > 1 else 0.0 for a, r in res.aligners.items()}
-    quiet = res
+                      if runs > 1 else 0.0 for a, r in result.aligners.items()}
     out: dict[str, Any] = {
         "method": "final heading error std of the Monte Carlo re-run with the fitted model reduced to one noise "
                   "term (all channels of that sensor kind), same seeds; share = variance / sum of variances; "
@@ -439,7 +444,7 @@ def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, pr
         "runs": int(runs), "seed": int(seed), "aligners": {},
     }
     names = {label: _term_name(model, label) for label in std}
-    for aligner in quiet.aligners:
+    for aligner in result.aligners:
         var = {label: std[label][aligner] ** 2 for label in std}
         total = sum(var.values())
         terms = [{"term": label, "name": names[label][0], "status": names[label][1], "heading_std_deg": std[label][aligner],
@@ -447,3 +452,20 @@ def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, pr
         dominant = max(var, key=lambda k: var[k]) if total > 0 else None
         out["aligners"][aligner] = {"dominant": dominant, "terms": terms}
     return out
+
+
+def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, progress: Any = None) -> dict[str, Any]:
+    """Final heading error std with the model reduced to each noise term in turn (module notes).
+
+    Also a run with no sensor noise at all (the remaining randomness is the gimbal execution
+    error of the optimization aligner). ``share`` is each row's variance over the sum of all
+    rows' variances. All the re-runs are one vectorised simulation (:func:`attribution_runs`);
+    :func:`predict_alignment` lets them ride in the main Monte Carlo's walk instead, with the
+    same numbers.
+    """
+    from ..ins.simulate import simulate_alignment
+
+    labels, rs = attribution_runs(model, scenario, runs=runs, seed=seed)
+    res = simulate_alignment(_with_model(scenario, model, rs.runs), seed=seed, progress=progress,
+                             noise_models=rs.noise_models, run_seeds=rs.run_seeds)
+    return attribution_from(model, labels, res, runs=runs, seed=seed)
