@@ -601,6 +601,7 @@ def predict(
     command: str | None = None,
     progress: Any = None,
     outliers: str = "keep",
+    helper: bool = True,
 ) -> dict[str, Any]:
     """Predict the alignment budget of the sensor recorded in ``recording``; write ``outdir``.
 
@@ -612,7 +613,9 @@ def predict(
     :func:`~inertia_cli.lot.predict.predict_alignment`; ``read_options`` are passed to
     :func:`~inertia_cli.io.read_recording`; ``progress`` (``advance(k)``) counts simulated runs.
     The recording health screen runs before the fit, as in :func:`fit` (``outliers``); its
-    result is the sensor's ``health``. Returns the ``inertia.predict/1`` document.
+    result is the sensor's ``health``. The two figures and the bounds are computed in a helper
+    process while the Monte Carlo runs (:class:`~inertia_cli.helper.Helper`; the same values;
+    ``helper=False`` computes them in-process). Returns the ``inertia.predict/1`` document.
     """
     import numpy as np
 
@@ -622,7 +625,9 @@ def predict(
     from .io.textfile import utf8_safe
     from .lot.predict import analyse_recording, check_prediction_size, job_streams, predict_alignment
     from .lot.qualify import file_sha256, recording_summary
-    from .report.html import allan_png, render_html, transients_figure
+    from .helper import Helper
+    from .ins.bound import clear_prefetch
+    from .report.html import allan_png, remember_png, render_html, transients_figure
     from .report.json import dumps_json
 
     inputs = [x for x in (recording, scenario) if isinstance(x, (str, os.PathLike))]
@@ -630,37 +635,48 @@ def predict(
     check_output_dir(outdir, force=force, inputs=inputs)
     check_prediction_size(scenario, runs, draws)  # a Monte Carlo too large for memory: refused now
     seed = int(np.random.SeedSequence().entropy) if seed is None else int(seed)
-    rec = read_recording(recording, quiet=True, **(read_options or {}))
-    rec_fit, health, outlier_records = screen_for_fit(rec, outliers, source=os.fspath(recording))
-    fit_rng, align_seed = job_streams(seed)
-    allan, model = analyse_recording(rec_fit, rng=fit_rng)
-    for name, ch in model.channels.items():
-        if ch.fit is not None:
-            ch.fit["outliers"] = outlier_records.get(name)
-    pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
-                             unseen=unseen, progress=progress, **({} if draws is None else {"draws": draws}))
+    # the figures and the bounds are computed in a helper process beside the Monte Carlo (same values)
+    with Helper(enabled=helper) as side:
+        rec = read_recording(recording, quiet=True, **(read_options or {}))
+        rec_fit, health, outlier_records = screen_for_fit(rec, outliers, source=os.fspath(recording))
+        fit_rng, align_seed = job_streams(seed)
+        allan, model = analyse_recording(rec_fit, rng=fit_rng)
+        for name, ch in model.channels.items():
+            if ch.fit is not None:
+                ch.fit["outliers"] = outlier_records.get(name)
+        allan_dict, model_dict = allan.to_dict(), model.to_dict()
+        allan_fig = side.submit(allan_png, allan_dict, model_dict)
+        try:
+            pred = predict_alignment(model, scenario=scenario, runs=runs, seed=align_seed, attribute=attribute,
+                                     unseen=unseen, progress=progress, helper=side,
+                                     **({} if draws is None else {"draws": draws}))
+        finally:
+            clear_prefetch()
+        transients_fig = side.submit(transients_figure, pred.transients)
 
-    sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
-              "sha256": file_sha256(recording), "seed": seed, "status": None, "checks": [],
-              "recording": recording_summary(rec), "health": health_dict(health), "model": model.to_dict(),
-              "allan": allan.to_dict(), "alignment": pred.alignment, "transients": pred.transients,
-              "notes": pred.notes}
-    doc = {"schema": "inertia.predict/1", "tool": {"name": "inertia", "version": _version()},
-           "command": command, "seed": seed, "runs": runs, "unseen": unseen,
-           "scenario": os.fspath(scenario) if scenario is not None else None,
-           "sensor": sensor, "contributions": pred.contributions}
-    with atomic_output_dir(outdir, force=force, inputs=inputs) as tmp:
-        (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
-        (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
-        (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
-        png = allan_png(sensor["allan"], sensor["model"])
-        if png is not None:
-            (tmp / "allan.png").write_bytes(png)
-        png = transients_figure(sensor["transients"])
-        if png is not None:
-            (tmp / "transients.png").write_bytes(png)
-        (tmp / "report.html").write_text(utf8_safe(render_html([doc], title=f"inertia predict: {sensor['id']}",
-                                                               command=command)), encoding="utf-8")
+        sensor = {"id": rec.meta.sensor_id or Path(recording).name, "file": os.fspath(recording),
+                  "sha256": file_sha256(recording), "seed": seed, "status": None, "checks": [],
+                  "recording": recording_summary(rec), "health": health_dict(health), "model": model_dict,
+                  "allan": allan_dict, "alignment": pred.alignment, "transients": pred.transients,
+                  "notes": pred.notes}
+        doc = {"schema": "inertia.predict/1", "tool": {"name": "inertia", "version": _version()},
+               "command": command, "seed": seed, "runs": runs, "unseen": unseen,
+               "scenario": os.fspath(scenario) if scenario is not None else None,
+               "sensor": sensor, "contributions": pred.contributions}
+        with atomic_output_dir(outdir, force=force, inputs=inputs) as tmp:
+            (tmp / "model.json").write_text(dumps_json(sensor["model"]), encoding="utf-8")
+            (tmp / "alignment.json").write_text(dumps_json(pred.alignment), encoding="utf-8")
+            (tmp / "predict.json").write_text(dumps_json(doc), encoding="utf-8")
+            png = side.result(allan_fig)
+            remember_png(allan_png, (allan_dict, model_dict), png)  # report.html embeds the same bytes
+            if png is not None:
+                (tmp / "allan.png").write_bytes(png)
+            png = side.result(transients_fig)
+            remember_png(transients_figure, (pred.transients,), png)
+            if png is not None:
+                (tmp / "transients.png").write_bytes(png)
+            (tmp / "report.html").write_text(utf8_safe(render_html([doc], title=f"inertia predict: {sensor['id']}",
+                                                                   command=command)), encoding="utf-8")
     return doc
 
 

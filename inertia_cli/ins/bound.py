@@ -476,27 +476,100 @@ INFORMATION_SETS: dict[str, str] = {
 ALIGNER_INFORMATION: dict[str, str] = {"two-stage": "torqued", "kalman": "torqued", "optimization": "geo-held"}
 
 
+def _bound_key(sc: Any, information: str) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+    from .error_model import scenario_channels
+
+    channels = scenario_channels(sc)
+    return _key(sc, *channels[:4]) + (information,), channels
+
+
+def _bound_entry(sc: Any, information: str, channels: tuple[Any, ...]) -> list[Any]:
+    from .error_model import build_error_model
+
+    gyro, accel, gb, ab, _ = channels
+    model = build_error_model(sc.site, dt_s=sc.dt_s, n_steps=sc.n_steps, gyro=gyro, accel=accel,
+                              gyro_bias_sigma_rad_s=gb, accel_bias_sigma_m_s2=ab, prior_rad=sc.prior_rad,
+                              poles_per_decade=sc.kalman.poles_per_decade, information=information)
+    return [model, covariance_recursion(model, sc.n_steps), None]
+
+
+def _remember(key: tuple[Any, ...], entry: list[Any]) -> list[Any]:
+    if len(_CACHE) >= _CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = entry
+    return entry
+
+
+#: Bound entries being computed elsewhere (``predict``'s helper process): calls returning
+#: ``[(key, [model, covariance run, budget]), ...]``, drained on the first cache miss.
+_PENDING: list[Any] = []
+
+
+def bound_entries(requests: list[tuple[Any, str]]) -> list[tuple[tuple[Any, ...], list[Any]]]:
+    """The cache entries (error model, covariance recursion, error budget) of the
+    ``(scenario, information)`` requests, for :func:`prefetch` (computed in ``predict``'s helper
+    process: the same code, so the same arrays bit for bit)."""
+    out = []
+    for sc, information in requests:
+        key, channels = _bound_key(sc, information)
+        entry = _bound_entry(sc, information, channels)
+        entry[2] = error_budget(entry[0], entry[1])
+        out.append((key, entry))
+    return out
+
+
+def prefetch(fetch: Any) -> None:
+    """Register ``fetch()`` (-> :func:`bound_entries`' value) as the source of bounds being
+    computed elsewhere: the next cache miss of :func:`scenario_bound` waits for it and keeps its
+    entries (a failing fetch is ignored: the bound is then computed here)."""
+    _PENDING.append(fetch)
+
+
+def clear_prefetch() -> None:
+    """Forget fetches never drained (the helper that computes them is gone)."""
+    _PENDING.clear()
+
+
+def _drain() -> None:
+    while _PENDING:
+        fetch = _PENDING.pop(0)
+        try:
+            entries = fetch()
+        except Exception:  # the helper failed: the bounds are computed here
+            continue
+        for key, entry in entries:
+            if key not in _CACHE:
+                _remember(key, entry)
+
+
+def warm_kernels() -> None:
+    """Load the compiled kernels (numba's cache) on a tiny model, so a later call pays nothing."""
+    if not _use_kernels():  # pragma: no cover
+        return
+    from .bound_kernels import budget_loop, covariance_loop
+
+    phi, h = _csr(np.eye(3)), _csr(np.array([[1.0, 0.0, 0.0]]))
+    gains = np.empty((1, 1, 3))
+    covariance_loop(*phi, *h, np.zeros((3, 3)), np.ones(1), np.eye(3), np.empty((2, 3)), gains)
+    budget_loop(*phi, *h, gains, np.eye(3), np.zeros((3, 3, 3)), np.zeros((1, 3)))
+
+
 def scenario_bound(sc: Any, information: str = "torqued") -> tuple[LinearErrorModel, CovarianceRun, AlignmentBound]:
     """Error model, covariance recursion and :class:`AlignmentBound` of a scenario for one
     information set (:data:`INFORMATION_SETS`).
 
     The recursion depends only on the noise model, the site, the step, the length and the
-    prior, so it is cached (the last few scenarios) across calls.
+    prior, so it is cached (the last few scenarios) across calls; entries may come from a
+    :func:`prefetch`.
     """
-    from .error_model import build_error_model, scenario_channels
-
-    gyro, accel, gb, ab, notes = scenario_channels(sc)
-    key = _key(sc, gyro, accel, gb, ab) + (information,)
+    key, channels = _bound_key(sc, information)
+    gyro, accel, gb, ab, notes = channels
     hit = _CACHE.get(key)
+    if hit is None and _PENDING:
+        _drain()
+        hit = _CACHE.get(key)
     if hit is None:
-        model = build_error_model(sc.site, dt_s=sc.dt_s, n_steps=sc.n_steps, gyro=gyro, accel=accel,
-                                  gyro_bias_sigma_rad_s=gb, accel_bias_sigma_m_s2=ab, prior_rad=sc.prior_rad,
-                                  poles_per_decade=sc.kalman.poles_per_decade, information=information)
-        cov = covariance_recursion(model, sc.n_steps)
-        hit = [model, cov, None]
-        if len(_CACHE) >= _CACHE_SIZE:
-            _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[key] = hit
+        hit = _remember(key, _bound_entry(sc, information, channels))
     model, cov, _ = hit
 
     def budget(entry: list[Any] = hit) -> Array:  # the budget, once per cached recursion

@@ -262,7 +262,7 @@ def transients_summary(result: Any, step_s: float = 5.0) -> dict[str, Any]:
 def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, runs: int = 100, seed: int,
                       propagate_uncertainty: bool = True, attribute: bool = False,
                       draws: int | None = UNCERTAINTY_DRAWS, unseen: str = "bound", progress: Any = None,
-                      aligner: str | None = None) -> Prediction:
+                      aligner: str | None = None, helper: Any = None) -> Prediction:
     """Monte Carlo prediction of both aligners driven by noise from a fitted ``model``.
 
     Parameters
@@ -293,6 +293,10 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     aligner : str, optional
         Replaces the scenario's ``run.aligner`` (e.g. ``"all"`` when a spec judges the Kalman
         aligner).
+    helper : inertia_cli.helper.Helper, optional
+        Computes the bounds (both information sets, the model and its unseen terms at zero)
+        in a helper process during the Monte Carlo (the same numbers; not with the Kalman
+        aligner, which needs its bound before the walk).
     """
     from ..ins.simulate import simulate_alignment
     from ..ins.unseen import simulate_with_range
@@ -328,6 +332,17 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     runs = int(runs)
     sim_seed = int(sim_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
     sc = _with_model(sc0, full, runs)
+    if helper is not None and "kalman" not in sc.aligners:  # the bounds are computed beside the walk
+        from ..ins import bound as bound_mod
+        from ..ins.bound import ALIGNER_INFORMATION
+        from ..ins.unseen import _optimistic_scenario, unseen_codes
+
+        infos = sorted({ALIGNER_INFORMATION.get(a, "torqued") for a in sc.aligners} | {"torqued"})
+        requests = [(sc, i) for i in infos]
+        if unseen == "bound" and unseen_codes(full):
+            requests += [(_optimistic_scenario(sc), i) for i in infos]
+        ticket = helper.submit(bound_mod.bound_entries, requests)
+        bound_mod.prefetch(lambda: helper.result(ticket))
     ride: dict[str, Any] = {}
     if attribute:  # the attribution re-runs ride in the main Monte Carlo's walk (same numbers, one walk)
         attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))

@@ -24,7 +24,7 @@ from ..lot.stats import MIN_LOT_SENSORS
 from ..units import RAD_TO_DEG
 from .align_report import verdict_summary
 
-__all__ = ["allan_png", "png_bytes", "render_html", "transients_figure"]
+__all__ = ["allan_png", "png_bytes", "remember_png", "render_html", "transients_figure"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:1em auto;max-width:1240px;
@@ -114,6 +114,20 @@ def _figure(width: float = 7.0, height: float = 4.0) -> tuple[Any, Any]:
 _PNG_MEMO: dict[str, bytes | None] = {}
 
 
+def _memo_key(name: str, args: tuple[Any, ...]) -> str:
+    import json
+
+    return name + json.dumps(args, sort_keys=True, default=repr)
+
+
+def remember_png(fn: Any, args: tuple[Any, ...], png: bytes | None) -> None:
+    """Seed the figure memo with ``fn(*args)`` rendered elsewhere (``predict``'s helper process,
+    :mod:`.figure_worker`), so that report.html embeds the same bytes without drawing again."""
+    if len(_PNG_MEMO) >= 8:
+        _PNG_MEMO.clear()
+    _PNG_MEMO[_memo_key(fn.__name__, args)] = png
+
+
 def _memo_png(fn: Any) -> Any:
     """Render each figure once per content: ``inertia predict`` writes allan.png and
     transients.png and embeds the same figures in report.html (about 1.5 s each)."""
@@ -121,9 +135,7 @@ def _memo_png(fn: Any) -> Any:
 
     @functools.wraps(fn)
     def wrapper(*args: Any) -> bytes | None:
-        import json
-
-        key = fn.__name__ + json.dumps(args, sort_keys=True, default=repr)
+        key = _memo_key(fn.__name__, args)
         if key not in _PNG_MEMO:
             if len(_PNG_MEMO) >= 8:
                 _PNG_MEMO.clear()
