@@ -13,7 +13,10 @@ and the largest relative difference (the bound's compiled recursion differs from
 loop in rounding only, about 1e-15; the Monte Carlo must be identical). The load average
 is printed with every timing.
 
-Measured (issue 13; docs/lot.md, "Performance"): see the docs.
+Measured (issue 13, docs/lot.md "Performance"), 2-core machine at load 4.1-4.6: main 14.65 s wall
+/ 14.28 s CPU, this branch 11.62 s / 11.74 s (1.26x / 1.22x); predict.json: the Monte Carlo,
+contributions and fit identical, 1125 bound-derived values differ by rounding (the largest
+relative difference 8.9e-9, on a budget source with a share of 1e-17).
 """
 
 from __future__ import annotations
