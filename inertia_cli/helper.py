@@ -111,16 +111,19 @@ class Helper:
             return
         try:
             r, w = os.pipe()
-            try:
-                self._proc = subprocess.Popen(
-                    [sys.executable, "-c", _BOOT, pickle.dumps(list(sys.path)).hex(), str(w)],
-                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, pass_fds=(w,), close_fds=True)
-            finally:
-                os.close(w)
-            self._results = os.fdopen(r, "rb")
-        except OSError:  # pragma: no cover - no processes here: everything runs in-process
-            self._proc = None
+        except OSError:  # pragma: no cover - no pipes here: everything runs in-process
             return
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", _BOOT, pickle.dumps(list(sys.path)).hex(), str(w)],
+                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, pass_fds=(w,), close_fds=True)
+        except (OSError, ValueError):  # pragma: no cover - no processes (or no pass_fds, Windows): in-process
+            self._proc = None
+            os.close(r)
+            return
+        finally:
+            os.close(w)
+        self._results = os.fdopen(r, "rb")
         self._alive = True
         self._reader = threading.Thread(target=self._read, name="inertia-helper-reader", daemon=True)
         self._reader.start()

@@ -12,6 +12,11 @@ on run r's own noise stream, exactly as the single-model path synthesizes it (wh
 synthesizes run by run), so run r of a per-run call equals run r of a single-model call with
 model r and the same seed, bit for bit, and the aligners stay one vectorised walk over all runs.
 
+Other Monte Carlo sets of the same scenario can ride in the same walk (``ride_along``, a
+:class:`RunSet`: ``lot.predict``'s attribution re-runs): every set is cut into the batches a
+simulation of its own would use, and consecutive batches share one vectorised walk up to
+:data:`_WALK_BYTES` (the walk's cost is mostly per time step), so no set's numbers change.
+
 The bound (:func:`inertia_cli.ins.bound.scenario_bound`) is computed from the scenario's own
 noise model (with per-run models: the nominal model of the scenario, which is also the one the
 Kalman aligner is designed with); every aligner's channels get a verdict against it

@@ -347,7 +347,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     if attribute:  # the attribution re-runs ride in the main Monte Carlo's walk (same numbers, one walk)
         attr_seed = int(attr_ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
         attr_runs = min(int(runs), ATTRIBUTION_RUNS)
-        attr_labels, attr_set = attribution_runs(full, sc0, runs=attr_runs, seed=attr_seed)
+        attr_labels, attr_set = attribution_runs(full, runs=attr_runs, seed=attr_seed)
         ride["ride_along"] = attr_set
     # unseen = "bound": the optimistic runs (unseen terms at zero) ride in the same walk (ins.unseen)
     simulate = simulate_with_range if unseen == "bound" else simulate_alignment
@@ -417,7 +417,7 @@ def _term_name(model: Any, label: str) -> tuple[str, str | None]:
     return noise_term_name(kind, term), status
 
 
-def attribution_runs(model: Any, scenario: Any, *, runs: int, seed: int) -> tuple[list[str], Any]:
+def attribution_runs(model: Any, *, runs: int, seed: int) -> tuple[list[str], Any]:
     """The heading attribution's re-runs (:func:`heading_contributions`) as one
     :class:`~inertia_cli.ins.simulate.RunSet`: a group of ``runs`` runs per noise term of the
     model (that term only, all channels of its kind), then the noiseless group; group g's run
@@ -480,7 +480,7 @@ def heading_contributions(model: Any, scenario: Any, *, runs: int, seed: int, pr
     """
     from ..ins.simulate import simulate_alignment
 
-    labels, rs = attribution_runs(model, scenario, runs=runs, seed=seed)
+    labels, rs = attribution_runs(model, runs=runs, seed=seed)
     res = simulate_alignment(_with_model(scenario, model, rs.runs), seed=seed, progress=progress,
                              noise_models=rs.noise_models, run_seeds=rs.run_seeds)
     return attribution_from(model, labels, res, runs=runs, seed=seed)
