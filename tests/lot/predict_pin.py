@@ -3,7 +3,7 @@
 scenario) reduced to its numbers, pinned by ``test_predict_pin.py``.
 
 Regenerate (a reviewed diff) with ``python tests/lot/predict_pin.py``. The pin was written by the
-code before issue 13's predict speed-up (commit 765b0c6), so the test checks the faster code
+code before issue 13's predict speed-up (commit 8ba3b11: main with the joint upper bounds, before the speed-up; first written at 765b0c6), so the test checks the faster code
 against the slower one: the Monte Carlo numbers exactly, the bound's (a different summation
 order of the covariance recursion) to a relative 1e-12.
 """
