@@ -550,7 +550,7 @@ def predict_cmd(
     scenario: Annotated[Optional[Path], typer.Option("--scenario", help="Alignment scenario (TOML, docs/alignment.md).")] = None,
     runs: Annotated[int, typer.Option("--runs", min=1, help="Monte Carlo runs.")] = 100,
     seed: Annotated[Optional[int], typer.Option("--seed", min=0, help="Seed (default: fresh, printed).")] = None,
-    unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their 95 % upper bound) or 'zero'.")] = "bound",
+    unseen: Annotated[str, typer.Option("--unseen", help="Terms the record cannot see: 'bound' (at their joint 95 % upper bound) or 'zero'.")] = "bound",
     draws: Annotated[Optional[int], typer.Option("--draws", min=1, help="Coefficient draws from the fit's CIs (default: one per run; K: K models, each shared by a group of runs).")] = None,
     read: ReadOptions = _NO_READ,
     outliers: OutliersOpt = "keep",

@@ -49,7 +49,7 @@ CONTRIBUTORS_MAX = 3
 #: The bound is numerically zero when the error model's numerical floor holds this share.
 DEGENERATE_SHARE = 0.5
 #: Said after a term the record could not see (used at its 95 % upper bound).
-UNSEEN_WORDS = " (unseen: at its 95 % upper bound)"
+UNSEEN_WORDS = " (unseen: at its joint 95 % upper bound)"
 
 
 def share_text(share: float) -> str:

@@ -19,7 +19,7 @@ to zero (``unseen = "zero"``, optimistic).
 A failing verdict is **driven by unseen terms** when it changes with them at zero (also from
 ``not achievable`` to ``not aligned``: the sensor limit came from them); the text names the
 unseen terms of the bound's budget in that channel ("driven by unseen east gyro rate random
-walk (gyro_x K) at its 95 % bound"). A failing verdict that stays with them at zero says so.
+walk (gyro_x K) at its joint 95 % bound"). A failing verdict that stays with them at zero says so.
 """
 
 from __future__ import annotations
@@ -157,9 +157,9 @@ def _names(bound_ch: dict[str, Any]) -> list[str]:
 
 def _driven_text(names: list[str], codes: tuple[str, ...]) -> str:
     if names:
-        return "driven by unseen " + " and ".join(names) + (" at its 95 % bound" if len(names) == 1
-                                                           else " at their 95 % bounds")
-    return f"driven by unseen terms ({', '.join(codes)}) at their 95 % bounds"
+        return "driven by unseen " + " and ".join(names) + (" at its joint 95 % bound" if len(names) == 1
+                                                           else " at their joint 95 % bounds")
+    return f"driven by unseen terms ({', '.join(codes)}) at their joint 95 % bounds"
 
 
 def apply_unseen(alignment: dict[str, Any], rng: UnseenRange) -> None:

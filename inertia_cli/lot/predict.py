@@ -13,7 +13,7 @@ into a Monte Carlo prediction of both aligners (team
 2. **Uncertainty propagation** (:func:`draw_models`): every Monte Carlo run gets its own model,
    each ``fitted`` coefficient drawn from its 68 % CI (log-normal when the CI's lower end is
    positive, with ``sigma_ln = (ln hi - ln lo) / 2``; otherwise normal with ``sigma = (hi -
-   lo) / 2``, folded at 0). ``upper-bound`` terms are kept at their 95 % bound (conservative);
+   lo) / 2``, folded at 0). ``upper-bound`` terms are kept at their joint 95 % bound (conservative);
    ``given`` terms and terms without a CI are fixed. Coefficients of different channels and
    terms are drawn independently (the fit's covariance between terms is not used).
 3. **Attribution** (:func:`heading_contributions`): which noise term dominates the heading
@@ -286,7 +286,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         models, each shared by a contiguous group of runs (sizes differ by at most one); one
         simulation either way.
     unseen : "bound" or "zero"
-        Terms the record cannot see (``upper-bound``): kept at their 95 % upper bound
+        Terms the record cannot see (``upper-bound``): kept at their joint 95 % upper bound
         (conservative, default) or ignored (optimistic). Either way a note says which.
     progress : object with ``advance(k)``, optional
         Advanced by the number of simulated runs (attribution re-runs included).
@@ -325,7 +325,7 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         bounded = sorted({f"{c.kind} {t}" for c in full.channels.values() for t, x in c.terms.items()
                           if x.status == "upper-bound" and x.value > 0})
         if bounded:
-            notes.append(f"terms the record cannot see ({', '.join(bounded)}) are taken at their 95 % upper "
+            notes.append(f"terms the record cannot see ({', '.join(bounded)}) are taken at their joint 95 % upper "
                          "bounds (unseen = bound, conservative); record longer to resolve them, or use "
                          "--unseen zero for the optimistic case")
     draw_ss, sim_ss, attr_ss = np.random.SeedSequence(int(seed)).spawn(3)

@@ -175,7 +175,7 @@ def verdict_header(d: dict[str, Any]) -> list[str]:
         out.append(f"NOTE: terms the record could not see ({', '.join(un['terms'])}) are ignored (--unseen zero): "
                    "these verdicts are the optimistic end of the range")
     elif un.get("policy") == "bound" and un.get("terms"):
-        out.append(f"NOTE: terms the record could not see ({', '.join(un['terms'])}) are at their 95 % upper bounds "
+        out.append(f"NOTE: terms the record could not see ({', '.join(un['terms'])}) are at their joint 95 % upper bounds "
                    "(conservative); 'unseen = 0': the verdict with them at zero (optimistic); *: a verdict they drive")
     return out
 

@@ -149,7 +149,7 @@ def _memo_png(fn: Any) -> Any:
 def allan_png(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) -> bytes | None:
     """PNG of :func:`inertia_cli.report.allan_plot.allan_figure`: the measured Allan deviation
     with its CI per sensor kind, the fitted model (fitted and given terms, solid) and, where
-    terms are only bounded, the model with them at their 95 % upper bounds (dotted).
+    terms are only bounded, the model with them at their joint 95 % upper bounds (dotted).
 
     ``allan`` is an ``inertia.allan/1`` dict, ``model`` an ``inertia.noise-model/1`` dict (the
     curves are the model's closed-form AVAR, :meth:`~inertia_cli.noise.model.ChannelNoise.avar`).
@@ -159,7 +159,7 @@ def allan_png(allan: Mapping[str, Any] | None, model: Mapping[str, Any] | None) 
         return None
     from .allan_plot import allan_figure
 
-    title = ("measured (dots, CI bars); fitted terms (solid); unseen terms at their 95 % upper bounds (dotted)"
+    title = ("measured (dots, CI bars); fitted terms (solid); unseen terms at their joint 95 % upper bounds (dotted)"
              if model else None)
     return png_bytes(allan_figure(allan, model or None, title=title))
 
@@ -326,7 +326,7 @@ def _bound_budget_table(alignment: Mapping[str, Any]) -> str:
                     continue
                 unseen = e.get("status") == "upper-bound"
                 rows.append([_e(b.get("label", "")), _e(ch), _e(e.get("description") or e["source"]), _e(e["source"]),
-                             "unseen (95 % upper bound)" if unseen else _e(e.get("status") or ""),
+                             "unseen (joint 95 % upper bound)" if unseen else _e(e.get("status") or ""),
                              _num(e.get("std_deg")), _e(share_text(e["share"]))])
                 classes.append("marginal" if unseen else "")
     if not rows:
@@ -345,7 +345,7 @@ def _contributions_table(contrib: Mapping[str, Any] | None) -> str:
     for aligner, c in contrib.get("aligners", {}).items():
         for item in c.get("terms", []):
             rows.append([_e(aligner), _e(item.get("name") or item["term"]), _e(item["term"]),
-                         "unseen (95 % upper bound)" if item.get("status") == "upper-bound" else _e(item.get("status") or ""),
+                         "unseen (joint 95 % upper bound)" if item.get("status") == "upper-bound" else _e(item.get("status") or ""),
                          _num(item.get("heading_std_deg")),
                          _num(100 * item["share"], ".1f") if item.get("share") is not None else "&ndash;",
                          "dominant" if item["term"] == c.get("dominant") else ""])

@@ -88,7 +88,7 @@ def dominant_lines(alignment: Mapping[str, Any], contributions: Mapping[str, Any
         for key, label in (("dominant_term", "bound budget"), ("dominant_term_mc", "Monte Carlo re-runs")):
             dom = h.get(key)
             if dom:
-                unseen = " (unseen: at its 95 % upper bound)" if dom.get("status") == "upper-bound" else ""
+                unseen = " (unseen: at its joint 95 % upper bound)" if dom.get("status") == "upper-bound" else ""
                 share = "" if dom.get("share") is None else f" {share_text(dom['share'])}"
                 parts.append(f"{label}: {dom.get('name') or dom.get('description')} ({dom['source']}){unseen}{share}")
         if parts:

@@ -166,8 +166,8 @@ def test_an_unseen_term_that_drives_a_verdict_is_named_with_the_verdict_at_zero(
     assert d["unseen"]["policy"] == "bound" and d["unseen"]["terms"] == ["gyro K"]
     bh = d["bound"]["channels"]["heading"]
     assert bh["verdict"] == "not achievable" and bh["unseen_zero"]["verdict"] == "achievable"
-    assert bh["driven_by_unseen"] == "driven by unseen east gyro rate random walk (gyro_x K) at its 95 % bound"
-    assert "(unseen: at its 95 % upper bound)" in bh["reason"] and "--unseen zero" in bh["reason"]
+    assert bh["driven_by_unseen"] == "driven by unseen east gyro rate random walk (gyro_x K) at its joint 95 % bound"
+    assert "(unseen: at its joint 95 % upper bound)" in bh["reason"] and "--unseen zero" in bh["reason"]
     kh = d["aligners"]["kalman"]["channels"]["heading"]
     assert kh["unseen_zero"]["runs"] == 2 and kh["unseen_zero"]["final_rms_deg"] > 0
     # the text's first lines say it, and mark the row
@@ -194,7 +194,7 @@ def test_the_spec_check_says_who_is_the_limit() -> None:
 
     ch = {"alignment_time_s": {"median": 1.0}, "final_error_deg": {"mean": 0, "std": 0.1, "rms": 0.1},
           "verdict": "not aligned", "limited_by": "aligner", "reason": "r",
-          "driven_by_unseen": "driven by unseen east gyro rate random walk (gyro_x K) at its 95 % bound"}
+          "driven_by_unseen": "driven by unseen east gyro rate random walk (gyro_x K) at its joint 95 % bound"}
     res = {"runs": 5, "aligners": {"two-stage": {"runs": 5, "channels": {"heading": ch}}}}
     c = judge_alignment(res, AlignmentLimit("two-stage", "heading", "aligned", 1.0, "heading_aligned"))
     assert c.status == "fail"

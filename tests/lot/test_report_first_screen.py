@@ -62,7 +62,7 @@ def crowded_report(report: Path, tmp_path_factory) -> Path:
                      "channels.<ch>.adequacy says why): every verdict below inherits that misfit"]
     for name in ("two-stage", "optimization", "kalman"):
         c = a["aligners"][name]["channels"]["heading"]
-        c["driven_by_unseen"] = "driven by unseen east gyro rate random walk (gyro_x K) at its 95 % bound"
+        c["driven_by_unseen"] = "driven by unseen east gyro rate random walk (gyro_x K) at its joint 95 % bound"
         c["unseen_zero"] = {"verdict": "aligned", "final_rms_deg": 0.0123, "runs": 3}
     out = tmp_path_factory.mktemp("crowded") / "report.html"
     out.write_text(render_html([doc], title="crowded"), encoding="utf-8")
