@@ -411,13 +411,14 @@ class MultiscalePsd:
 # -----------------------------------------------------------------------------------------
 
 
-@lru_cache(maxsize=8)
-def _flicker_structure(L: int) -> NDArray[np.float64]:
+def integrate_flicker_structure(L: int) -> NDArray[np.float64]:
     """D(l) / B^2 for l = 0..L-1 of sample-averaged flicker (per-sample units; scale-free).
 
     D(l) = 2 int_{-1/2}^{1/2} (1 - cos 2 pi u l) S_d(u) du with S_d/B^2 the aliased averaged
     flicker spectrum (:func:`~inertia_cli.noise.spectra.averaged_flicker_discrete_psd`):
     midpoint rule on G = 2^22 points, the cosine sum as one DCT-II; relative error < 1e-6.
+    The values do not depend on L (it only cuts the lags); ~200 MB of temporaries, 0.8 s:
+    :func:`flicker_structure` reads them from :mod:`.flicker_table` where it can.
     """
     from scipy.fft import dct
 
@@ -434,12 +435,26 @@ def _flicker_structure(L: int) -> NDArray[np.float64]:
 
 
 @lru_cache(maxsize=8)
+def flicker_structure(L: int) -> NDArray[np.float64]:
+    """:func:`integrate_flicker_structure`, from the table of :mod:`.flicker_table` for
+    L <= 256 (the same bits; no 200 MB of temporaries in a bounded-memory fit)."""
+    from .flicker_table import FLICKER_STRUCTURE_HEX
+
+    if L <= len(FLICKER_STRUCTURE_HEX):
+        D = np.array([float.fromhex(v) for v in FLICKER_STRUCTURE_HEX[:L]])
+    else:
+        D = integrate_flicker_structure(L)
+    D.setflags(write=False)
+    return D
+
+
+@lru_cache(maxsize=8)
 def _unit_ordinates(L: int) -> dict[str, NDArray[np.float64]]:
     """-sum_l A_w(l) D_term(l) cos(2 pi k l / L) / sum w^2, k = 0..L/2, per unit structure.
 
     Structure functions per unit coefficient, at a unit sample interval (the level scaling is
     applied by :func:`term_ordinates`): N white (D = 2), Q (D(1) = 6, D(l >= 2) = 4), K the
-    sample-averaged random walk (D = l - 1/3), B from :func:`_flicker_structure`.
+    sample-averaged random walk (D = l - 1/3), B from :func:`flicker_structure`.
     """
     w = hann(L)
     s2 = float(np.dot(w, w))
@@ -449,7 +464,7 @@ def _unit_ordinates(L: int) -> dict[str, NDArray[np.float64]]:
         "N": np.where(lag >= 1, 2.0, 0.0),
         "Q": np.where(lag == 1, 6.0, np.where(lag >= 2, 4.0, 0.0)),
         "K": np.where(lag >= 1, lag - 1.0 / 3.0, 0.0),
-        "B": _flicker_structure(L),
+        "B": flicker_structure(L),
     }
     out = {}
     for name, d in D.items():
