@@ -718,7 +718,11 @@ class AllanAccumulator:
         while pos < y.shape[1]:
             if self.fill == self.cap:  # keep the history the near taus still need
                 k = min(keep, self.fill)
-                buf[:, :k] = buf[:, self.fill - k : self.fill]
+                # row by row: numpy copies a 2-D source whose memory extent overlaps the
+                # destination's (here always, the rows interleave) to a temporary of the whole
+                # history first; a row's source and destination overlap only when k > fill / 2
+                for row in buf:
+                    row[:k] = row[self.fill - k : self.fill]
                 self.p0 += self.fill - k
                 self.fill = k
             step = min(y.shape[1] - pos, self.cap - self.fill)
