@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import UsageError
 from ..model import SI_UNIT, channel_kind
 
-__all__ = ["fit_streamed", "ScreenAccumulator", "SpectraAccumulator"]
+__all__ = ["fit_streamed", "ScreenAccumulator", "SpectraAccumulator", "FIT_STREAM_MEMORY_BYTES"]
 
 
 class SpectraAccumulator:
@@ -82,6 +82,12 @@ class ScreenAccumulator:
         return self.result
 
 
+#: The streamed fit's Allan budget [bytes]: half the ``inertia allan`` budget
+#: (:data:`~inertia_cli.noise.allan.STREAM_MEMORY_BYTES`), since the same pass also carries the
+#: spectral pass and the health screen. A smaller history only moves the longest in-pass tau
+#: to the far pass, which reads the file once more for all far taus anyway (docs/streaming.md).
+FIT_STREAM_MEMORY_BYTES = 64 * 2**20
+
 #: Longest diagnostic PSD segment of a streamed fit (8 MB per channel): the in-memory rule's
 #: segment for records up to 6.7e7 samples, capped beyond (bounded memory).
 FIT_PSD_MAX_SEGMENT = 1 << 20
@@ -111,12 +117,12 @@ def fit_streamed(
     """:func:`~inertia_cli.noise.fit.fit_recording` of a stream of known length (HDF5 or in memory).
 
     Parameters are those of ``fit_recording``; ``memory_bytes`` is the Allan accumulators'
-    budget (default :data:`~inertia_cli.noise.allan.STREAM_MEMORY_BYTES`); ``extra`` are more
+    budget (default :data:`FIT_STREAM_MEMORY_BYTES`); ``extra`` are more
     accumulators fed by the same pass (e.g. :class:`ScreenAccumulator`), finished before the
     fit. Returns a ``FitRun``.
     """
     from ..io.stream import run_pass
-    from .allan import STREAM_MEMORY_BYTES, AllanAccumulator, _model_alphas, assemble_result
+    from .allan import AllanAccumulator, _model_alphas, assemble_result
     from .fit import FitRun, check_fit_options, fit_noise_model
     from .psd import WelchAccumulator
 
@@ -125,7 +131,7 @@ def fit_streamed(
     names = [c for c in stream.channels if channels is None or c in channels]
     if channels is not None and set(channels) - set(names):
         raise UsageError(f"channels: {sorted(set(channels) - set(names))} not in the recording")
-    budget = STREAM_MEMORY_BYTES if memory_bytes is None else int(memory_bytes)
+    budget = FIT_STREAM_MEMORY_BYTES if memory_bytes is None else int(memory_bytes)
     main_taus = "octave" if method == "weighted" else "log:10"
     need_octave = diagnostics and method != "weighted"
     share = budget // 2 if need_octave else budget
