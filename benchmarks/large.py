@@ -33,14 +33,16 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-# runs a command as its child and prints the child's peak RSS (kB) and wall time
+# runs a command as its child and prints the child's peak RSS (kB), wall time and CPU time
+# (user + sys, which the other jobs on a shared machine distort less than the wall time)
 _WRAP = (
     "import resource, subprocess, sys, time\n"
     "t = time.perf_counter()\n"
     "p = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)\n"
     "w = time.perf_counter() - t\n"
     "sys.stderr.write(p.stderr[-2000:])\n"
-    "print(p.returncode, w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n"
+    "u = resource.getrusage(resource.RUSAGE_CHILDREN)\n"
+    "print(p.returncode, w, u.ru_maxrss, u.ru_utime + u.ru_stime)\n"
 )
 
 # the same API calls as the commands, on the recording read whole into memory (what
@@ -81,13 +83,14 @@ def write_file(path: Path, hours: float, fs: float, seed: int = 13) -> int:
     return n
 
 
-def measure(cmd: list[str]) -> tuple[float, float]:
+def measure(cmd: list[str]) -> tuple[float, float, float]:
+    """(wall [s], peak RSS [MB], CPU user + sys [s]) of ``cmd`` run as a child process."""
     out = subprocess.run([sys.executable, "-c", _WRAP, *cmd], cwd=ROOT, capture_output=True, text=True)
-    rc, wall, kb = out.stdout.split()
+    rc, wall, kb, cpu = out.stdout.split()
     if int(rc) != 0:
         print(out.stderr, file=sys.stderr)
         raise SystemExit(f"{' '.join(cmd[:4])} ... failed with exit code {rc}")
-    return float(wall), int(kb) / 1024.0
+    return float(wall), int(kb) / 1024.0, float(cpu)
 
 
 def main() -> None:
@@ -97,6 +100,8 @@ def main() -> None:
     ap.add_argument("--dir", type=Path, default=Path("/work/tmp"))
     ap.add_argument("--keep", action="store_true", help="keep (and reuse) the file")
     ap.add_argument("--no-memory-path", action="store_true", help="skip the in-memory runs (they need ~4 GB)")
+    ap.add_argument("--only", choices=["allan", "fit"], help="time one command only")
+    ap.add_argument("--repeat", type=int, default=1, help="run each command this many times (the rows show each run)")
     args = ap.parse_args()
     args.dir.mkdir(parents=True, exist_ok=True)
     path = args.dir / f"large_{args.hours:g}h_{args.rate:g}hz.h5"
@@ -105,19 +110,24 @@ def main() -> None:
         n = write_file(path, args.hours, args.rate)
         print(f"wrote {n:,} samples x 6 channels, {path.stat().st_size / 1e9:.2f} GB in {time.perf_counter() - t0:.0f} s")
     inertia = [sys.executable, "-m", "inertia_cli"]
-    rows = ["| run | wall [s] | peak RSS [MB] | load |", "|---|---|---|---|"]
-    results: dict[str, tuple[float, float]] = {}
+    rows = ["| run | wall [s] | CPU [s] | peak RSS [MB] | load |", "|---|---|---|---|---|"]
+    results: dict[str, tuple[float, float, float]] = {}
     runs = [("allan", "streamed", [*inertia, "allan", str(path), "--json", "--quiet"]),
             ("fit", "streamed", [*inertia, "fit", str(path), "--json", "--quiet"])]
     if not args.no_memory_path:
         runs += [("allan", "in memory", [sys.executable, "-c", _IN_MEMORY, "allan", str(path)]),
                  ("fit", "in memory", [sys.executable, "-c", _IN_MEMORY, "fit", str(path)])]
+    runs = [r for r in runs if args.only in (None, r[0])]
     try:
-        for verb, how, cmd in runs:
-            wall, mb = measure(cmd)
-            results[f"{verb} {how}"] = (wall, mb)
-            rows.append(f"| {verb} {how} | {wall:.1f} | {mb:.0f} | {os.getloadavg()[0]:.2f} |")
-            print(rows[-1], flush=True)
+        for _ in range(args.repeat):
+            for verb, how, cmd in runs:
+                wall, mb, cpu = measure(cmd)
+                old = results.get(f"{verb} {how}")
+                # several runs: the least wall and CPU time (the least disturbed), the largest peak
+                results[f"{verb} {how}"] = (wall, mb, cpu) if old is None else (min(wall, old[0]), max(mb, old[1]),
+                                                                                   min(cpu, old[2]))
+                rows.append(f"| {verb} {how} | {wall:.1f} | {cpu:.1f} | {mb:.0f} | {os.getloadavg()[0]:.2f} |")
+                print(rows[-1], flush=True)
     finally:
         if not args.keep:
             path.unlink(missing_ok=True)
@@ -126,7 +136,7 @@ def main() -> None:
         s, m = results.get(f"{verb} streamed"), results.get(f"{verb} in memory")
         if s and m:
             print(f"{verb}: streamed peak {s[1]:.0f} MB (target < 450), time ratio streamed / in memory "
-                  f"{s[0] / m[0]:.2f} (target <= 1.5)")
+                  f"{s[0] / m[0]:.2f} (target <= 1.5), CPU time ratio {s[2] / m[2]:.2f}")
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
 
