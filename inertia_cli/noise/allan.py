@@ -707,7 +707,7 @@ class AllanAccumulator:
             if not np.all(np.isfinite(mean0)):
                 raise InputDataError("rate channel contains NaN or Inf values")
             self.integ = PhaseIntegrator(len(self.names), self.tau0, mean0, self.n + 1,
-                                         read_rates=lambda s, e: self.stream.read_rates(s, e, self.names))
+                                         read_rates=self._read_rates)
             self.buf = np.empty((len(self.names), self.cap))
             self.buf[:, 0] = 0.0
             self.fill = 1
@@ -731,6 +731,10 @@ class AllanAccumulator:
             pos += step
             self.engine.update(buf, self.p0, self.p0 + self.fill)
 
+    def _read_rates(self, s: int, e: int, rows: Sequence[int] | None = None) -> NDArray[np.float64]:
+        names = self.names if rows is None else [self.names[r] for r in rows]
+        return self.stream.read_rates(s, e, names)  # type: ignore[no-any-return]
+
     def finish(self, stream: Any = None) -> AllanResult:
         """Far passes (random access to the stream), EDFs and intervals: the :class:`AllanResult`."""
         if self.integ is None or self.p0 + self.fill != self.n + 1:
@@ -744,7 +748,7 @@ class AllanAccumulator:
                 stacklevel=2,
             )
         self.buf = None  # the history is not needed by the far passes
-        self.engine.far_pass(self.integ.window, self.memory_bytes // 8)
+        self.engine.far_pass(self.integ.window, self.memory_bytes // 8, self.integ.channel_window)
         sums, ids = self.engine.finish()
         terms = _n_terms(self.n + 1, self.m, self.estimator)
         dev = dev_from_sums(sums, self.m, terms, self.tau0, self.estimator)

@@ -11,7 +11,9 @@ after the pass from random-access windows of the phase (:meth:`AllanEngine.far_p
 * overlapping Allan / Hadamard: taus that are multiples of a common g share one *strip* pass:
   the record is cut into rows of g points and, for columns r0 .. r0 + w of every row at once,
   x[p g + r] - 2 x[(p + a) g + r] + x[(p + 2a) g + r] is summed for every tau m = a g of the
-  group (memory: rows x w points);
+  group (memory: rows x w points). The strips are taken one channel at a time: the whole
+  budget goes to one channel's rows, so the groups are six times wider (fewer groups, each
+  a read of the record) and each pass reads that channel's samples only;
 * modified Allan: four sequential cursors (j, j + m, j + 2m, j + 3m) slide the window sum;
 * non-overlapping Allan / Hadamard and the noise identification use the phase at multiples of
   m only, collected during the pass (:class:`Decimation`).
@@ -55,6 +57,8 @@ KIND: dict[str, tuple[str, int]] = {
 }
 
 PhaseWindow = Callable[[int, int], NDArray[np.float64]]
+#: ``window(s, e, c) -> (1, e - s)``: the phase of channel row ``c`` alone.
+ChannelWindow = Callable[[int, int, int], NDArray[np.float64]]
 
 
 def n_terms(n_phase: int, m: NDArray[np.int64], estimator: str) -> NDArray[np.int64]:
@@ -158,20 +162,29 @@ class PhaseIntegrator:
                 self.ck[:, q, 1] = self.comp
         self.n_rates += k
 
-    def window(self, s: int, e: int) -> NDArray[np.float64]:
-        """x[s:e] of every channel, rebuilt from the nearest checkpoint (needs ``read_rates``)."""
+    def window(self, s: int, e: int, rows: list[int] | None = None) -> NDArray[np.float64]:
+        """x[s:e] of every channel (or of the channel ``rows``), rebuilt from the nearest
+        checkpoint (needs ``read_rates(s, e)``, and ``read_rates(s, e, rows)`` for ``rows``)."""
         from .allan_kernels import phase_continue
 
         assert self.read_rates is not None
         q = s // CHECKPOINT_POINTS
         jc = q * CHECKPOINT_POINTS
-        out = np.empty((self.c_count, e - jc))
-        y = self.read_rates(jc, e - 1) if e - 1 > jc else np.empty((self.c_count, 0))
-        for c in range(self.c_count):
+        sel = list(range(self.c_count)) if rows is None else list(rows)
+        out = np.empty((len(sel), e - jc))
+        if e - 1 <= jc:
+            y = np.empty((len(sel), 0))
+        else:
+            y = self.read_rates(jc, e - 1) if rows is None else self.read_rates(jc, e - 1, sel)  # type: ignore[call-arg]
+        for i, c in enumerate(sel):
             s0, c0 = self.ck[c, q]
-            out[c, 0] = s0 * self.tau0
-            phase_continue(np.ascontiguousarray(y[c]), self.mean0[c], self.tau0, s0, c0, out[c, 1:])
+            out[i, 0] = s0 * self.tau0
+            phase_continue(np.ascontiguousarray(y[i]), self.mean0[c], self.tau0, s0, c0, out[i, 1:])
         return out[:, s - jc :]
+
+    def channel_window(self, s: int, e: int, c: int) -> NDArray[np.float64]:
+        """x[s:e] of channel row ``c`` alone, shape (1, e - s) (a :data:`ChannelWindow`)."""
+        return self.window(s, e, [c])
 
 
 class AllanEngine:
@@ -314,27 +327,34 @@ class AllanEngine:
         """Indices of the taus still to be finished by :meth:`far_pass`."""
         return np.flatnonzero(~self.near & (self.kind != "strided"))
 
-    def far_pass(self, window: PhaseWindow, budget_points: int) -> None:
+    def far_pass(self, window: PhaseWindow, budget_points: int, channel_window: ChannelWindow | None = None) -> None:
         """Finish the far taus from random-access phase windows ``window(s, e) -> (C, e - s)``,
-        holding at most about ``budget_points`` phase values at a time."""
+        holding at most about ``budget_points`` phase values at a time. The strip passes read
+        one channel at a time, through ``channel_window(s, e, c) -> (1, e - s)`` (default: a
+        row of ``window``)."""
         far = self.far
         if far.size == 0:
             return
         if self.kind == "overlap":
-            for g, group in _strip_groups(self.m[far], self.n_phase, self.c_count, budget_points):
-                self._strip_pass(window, far[group], g, budget_points)
+            cw = channel_window if channel_window is not None else (lambda s, e, c: window(s, e)[c:c + 1])
+            groups = _strip_groups(self.m[far], self.n_phase, 1, budget_points)
+            for c in range(self.c_count):
+                for g, group in groups:
+                    self._strip_pass(lambda s, e, c=c: cw(s, e, c), far[group], g, budget_points, c)
         else:
             for k in far:
                 self._modified_far(window, int(k), budget_points)
 
-    def _strip_pass(self, window: PhaseWindow, sel: NDArray[np.intp], g: int, budget_points: int) -> None:
+    def _strip_pass(self, window: PhaseWindow, sel: NDArray[np.intp], g: int, budget_points: int, c: int) -> None:
+        """The sums of taus ``sel`` (multiples of ``g``) of channel row ``c``, from ``window(s, e)
+        -> (1, e - s)``, that channel's phase."""
         from . import allan_kernels as ak
 
         n = self.n_phase
         a = np.ascontiguousarray(self.m[sel] // g, dtype=np.int64)
         t = np.ascontiguousarray(self.terms[sel], dtype=np.int64)
         rows_max = -(-n // g)
-        w = max(1, min(g, budget_points // (self.c_count * rows_max)))
+        w = max(1, min(g, budget_points // rows_max))
         # whole storage chunks per window where possible (each decoded once per strip)
         if w >= STRIP_ALIGN:
             w = w // STRIP_ALIGN * STRIP_ALIGN
@@ -343,13 +363,14 @@ class AllanEngine:
         for r0 in range(0, g, w):
             ww = min(w, g - r0)
             rows = -(-(n - r0) // g)
-            xs = np.zeros((self.c_count, rows, ww))
+            xs = np.zeros((1, rows, ww))
             for p in range(rows):
                 s = p * g + r0
                 e = min(s + ww, n)
                 xs[:, p, : e - s] = window(s, e)
-            self.sums[sel] += ak.strip_sums(xs, a, self.d, g, r0, t)
-        self.done[sel] = self.target[sel]
+            self.sums[sel, c] += ak.strip_sums(xs, a, self.d, g, r0, t)[:, 0]
+        if c == self.c_count - 1:
+            self.done[sel] = self.target[sel]
 
     def _modified_far(self, window: PhaseWindow, k: int, budget_points: int) -> None:
         from . import allan_kernels as ak
