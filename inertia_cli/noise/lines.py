@@ -228,7 +228,7 @@ class LineDetector:
 
     # --------------------------------------------------------------------------------------
     def _channel(self, c: int, P: NDArray[np.float64]) -> list[SpectralLine]:
-        from scipy.stats import chi2
+        from .chi2 import chi2_logsf, chi2_median  # scipy.stats' values, without importing it
 
         L, fs = self.L, self.fs
         S = sum(self._counts)
@@ -245,10 +245,10 @@ class LineDetector:
             # background from the ordinates outside the lines found so far: a hump's skirts
             # otherwise lift the running median and hide part of the hump
             bg, m_window = _running_median(P, ks, mask)
-            bg = bg / (chi2.median(nu) / nu)
+            bg = bg / (chi2_median(nu) / nu)
             z = P[ks] / bg
             nu_eff = nu / (1.0 + math.pi / (2.0 * m_window / 1.94))
-            logp = chi2.logsf(nu_eff * z, nu_eff)
+            logp = chi2_logsf(nu_eff * z, nu_eff)
             hits = np.flatnonzero(logp < math.log(self.alpha / M))
             if hits.size == 0:
                 break

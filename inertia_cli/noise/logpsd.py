@@ -257,13 +257,32 @@ class LogPsd:
 DECIMATION_TAPS = 23
 
 
-@lru_cache(maxsize=1)
-def decimation_filter() -> NDArray[np.float64]:
-    """Taps of the half-band decimation filter (:data:`DECIMATION_TAPS`, Kaiser beta = 8)."""
+#: The taps of :func:`design_decimation_filter` as ``float.hex`` (bit for bit; designing them
+#: imports scipy.signal, and with it scipy.stats: ~25 MB in every fit).
+#: ``tests/noise/test_flicker_table.py`` designs them afresh and compares the bits.
+DECIMATION_TAPS_HEX: tuple[str, ...] = (
+    "-0x1.1bdabc4eb5decp-14", "0x1.593a70ecee144p-62", "0x1.9ddf9277b0789p-10", "-0x1.1cd30957a7c8fp-59",
+    "-0x1.11f2ecc2a4346p-7", "0x1.afd6b763156efp-58", "0x1.ce150bd74d249p-6", "-0x1.af6905385cd2ap-57",
+    "-0x1.476371a929629p-4", "0x1.3d65ce8046930p-56", "0x1.3bfe15b4a213ap-2", "0x1.fff9d6ef2b9edp-2",
+    "0x1.3bfe15b4a213ap-2", "0x1.3d65ce8046930p-56", "-0x1.476371a929629p-4", "-0x1.af6905385cd2ap-57",
+    "0x1.ce150bd74d249p-6", "0x1.afd6b763156efp-58", "-0x1.11f2ecc2a4346p-7", "-0x1.1cd30957a7c8fp-59",
+    "0x1.9ddf9277b0789p-10", "0x1.593a70ecee144p-62", "-0x1.1bdabc4eb5decp-14",
+)
+
+
+def design_decimation_filter() -> NDArray[np.float64]:
+    """The half-band filter designed: ``firwin(23, 0.5, window=("kaiser", 8.0))``, unit DC gain."""
     from scipy.signal import firwin
 
     h = firwin(DECIMATION_TAPS, 0.5, window=("kaiser", 8.0))
-    h = h / h.sum()
+    return np.asarray(h / h.sum())
+
+
+@lru_cache(maxsize=1)
+def decimation_filter() -> NDArray[np.float64]:
+    """Taps of the half-band decimation filter (:data:`DECIMATION_TAPS`, Kaiser beta = 8), read
+    from :data:`DECIMATION_TAPS_HEX` (= :func:`design_decimation_filter`)."""
+    h = np.array([float.fromhex(v) for v in DECIMATION_TAPS_HEX])
     h.setflags(write=False)
     return h
 

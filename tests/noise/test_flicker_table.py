@@ -1,5 +1,6 @@
-"""The tabulated flicker structure function (``noise/flicker_table.py``) against its integration
-and against adaptive quadrature of the defining integral."""
+"""The tabulated constants of the multiscale PSD: the flicker structure function
+(``noise/flicker_table.py``) against its integration and against adaptive quadrature of the
+defining integral; the decimation filter's taps against their design."""
 
 from __future__ import annotations
 
@@ -43,3 +44,12 @@ def test_table_against_quadrature(lag: int) -> None:
     got = float.fromhex(flicker_table.FLICKER_STRUCTURE_HEX[lag])
     assert got == pytest.approx(ref, rel=1e-6)
     assert float.fromhex(flicker_table.FLICKER_STRUCTURE_HEX[0]) == 0.0
+
+
+def test_decimation_taps_are_the_design_bit_for_bit() -> None:
+    # the tabulated taps (no scipy.signal import in a fit) equal the Kaiser half-band design
+    h = logpsd.decimation_filter()
+    assert h.shape == (logpsd.DECIMATION_TAPS,)
+    assert np.array_equal(h, logpsd.design_decimation_filter())
+    assert h.sum() == pytest.approx(1.0, abs=1e-15)  # unit DC gain
+    assert np.array_equal(h, h[::-1])  # linear phase

@@ -29,9 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import polygamma, psi
-from scipy.stats import chi2 as chi2_dist
-from scipy.stats import norm
 
+from ..chi2 import chi2_ppf, chi2_sf, norm_isf  # scipy.stats' values, without importing it
 from ..model import ChannelNoise
 from .common import default_edf, slope_alpha
 
@@ -62,7 +61,7 @@ def concave_taus(tau: NDArray[np.float64], y: NDArray[np.float64], cov: NDArray[
     if k < 3:
         return []
     lt = np.log(tau)
-    z = float(norm.isf(_ALPHA_CURV / max(k - 2, 1)))
+    z = float(norm_isf(_ALPHA_CURV / max(k - 2, 1)))
     out = []
     for j in range(1, k - 1):
         h1, h2 = lt[j] - lt[j - 1], lt[j + 1] - lt[j]
@@ -109,8 +108,8 @@ def assess(fit: Any, channel: ChannelNoise, data: Any, *, delta_tol: float = DEL
     ratio = np.sqrt(np.where(ok, model, np.nan) / meas)
     ratio_used = np.sqrt(np.maximum(used, 1e-300) / meas)
     # 95 % chi-square interval of the measured AVAR: meas * nu / chi2_{0.975}, meas * nu / chi2_{0.025}
-    lo = meas * nu / chi2_dist.ppf(0.975, nu)
-    hi = meas * nu / chi2_dist.ppf(0.025, nu)
+    lo = meas * nu / chi2_ppf(0.975, nu)
+    hi = meas * nu / chi2_ppf(0.025, nu)
     inside = (model >= lo) & (model <= hi)
     r = np.log(np.where(ok, model, np.nan)) - (np.log(meas) - bias)
     sigma = getattr(fit, "sigma", None)
@@ -118,7 +117,7 @@ def assess(fit: Any, channel: ChannelNoise, data: Any, *, delta_tol: float = DEL
     # innovations: one-step prediction errors of the residual in increasing tau (Cholesky of the
     # covariance widened by the tolerance), iid N(0, 1) if the model explains the curve
     k = tau.size
-    z_point = float(norm.isf(_ALPHA_POINT / (2 * max(k, 1))))
+    z_point = float(norm_isf(_ALPHA_POINT / (2 * max(k, 1))))
     L = np.linalg.cholesky(cov + delta_tol**2 * np.eye(k))
     e = np.linalg.solve(L, np.where(ok, r, 0.0))
     miss = ~ok | (np.abs(e) > z_point)
@@ -158,5 +157,5 @@ def assess(fit: Any, channel: ChannelNoise, data: Any, *, delta_tol: float = DEL
     if chi2 is not None and dof is not None and dof > 0 and math.isfinite(chi2):
         out["chi2"] = float(chi2)
         out["dof"] = int(dof)
-        out["p_value"] = float(chi2_dist.sf(chi2, dof))
+        out["p_value"] = float(chi2_sf(chi2, dof))
     return out

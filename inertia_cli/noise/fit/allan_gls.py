@@ -50,9 +50,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq, minimize
-from scipy.stats import chi2 as chi2_dist
 
 from ...errors import FitError, InsufficientDataError, UsageError
+from ..chi2 import chi2_sf  # scipy.stats.chi2.sf, without importing scipy.stats
 from .common import (FIT_TERMS, TERM_ALPHA, EdfFunc, avar_basis, check_gauss_markov, default_edf, gauss_markov_avar,
                      slope_alpha)
 from .observability import why_unseen
@@ -284,7 +284,7 @@ def _paule_mandel(ch: _Channel, full: _Fit) -> tuple[float, _Fit]:
     needs no floor, and a floor there would drown the precise short-tau points)."""
     assert ch.gls is not None
     dof = _dof(ch, full)
-    if dof <= 0 or chi2_dist.sf(full.chi2, dof) >= CHI2_REJECT:
+    if dof <= 0 or chi2_sf(full.chi2, dof) >= CHI2_REJECT:
         return 0.0, full
     eye = np.eye(ch.tau.size)
     state = {"fit": full}
