@@ -3,13 +3,16 @@
 Run from the repository root (needs ~2 GB of disk where the file goes; check ``df -h``)::
 
     python benchmarks/large.py [--hours 24] [--rate 400] [--dir /work/tmp] [--keep]
+                               [--only allan|fit|info|ingest] [--repeat K] [--no-memory-path]
 
 Writes a 24 h x 400 Hz x 6-channel canonical HDF5 in chunks (white noise plus a random walk on
 every channel, 1 g on accel_z, Earth rate on the gyros; 3.5e7 samples per channel, ~1.9 GB),
-then times, each as a separate process, and reports wall time and peak resident memory
-(``ru_maxrss`` of the process and its children):
+then times, each as a separate process, and reports wall time, CPU time (user + sys) and peak
+resident memory (``ru_maxrss`` of the process and its children):
 
-* ``inertia allan FILE --json`` and ``inertia fit FILE --json`` (the streamed path), and
+* ``inertia allan FILE --json`` and ``inertia fit FILE --json`` (the streamed path),
+* ``inertia info FILE --json`` and ``inertia ingest FILE -o COPY.h5 --json`` (streamed; the copy
+  is deleted), and
 * the in-memory path of the same numbers: ``read_recording``, then ``api.allan`` / ``api.fit``
   on the recording (what the commands did before), in one process.
 
@@ -100,7 +103,7 @@ def main() -> None:
     ap.add_argument("--dir", type=Path, default=Path("/work/tmp"))
     ap.add_argument("--keep", action="store_true", help="keep (and reuse) the file")
     ap.add_argument("--no-memory-path", action="store_true", help="skip the in-memory runs (they need ~4 GB)")
-    ap.add_argument("--only", choices=["allan", "fit"], help="time one command only")
+    ap.add_argument("--only", choices=["allan", "fit", "info", "ingest"], help="time one command only")
     ap.add_argument("--repeat", type=int, default=1, help="run each command this many times (the rows show each run)")
     args = ap.parse_args()
     args.dir.mkdir(parents=True, exist_ok=True)
@@ -114,6 +117,10 @@ def main() -> None:
     results: dict[str, tuple[float, float, float]] = {}
     runs = [("allan", "streamed", [*inertia, "allan", str(path), "--json", "--quiet"]),
             ("fit", "streamed", [*inertia, "fit", str(path), "--json", "--quiet"])]
+    # info and ingest (HDF5 -> canonical HDF5) stream too: their peak must not grow with the record
+    ingested = args.dir / (path.stem + "_ingested.h5")
+    runs += [("info", "streamed", [*inertia, "info", str(path), "--json"]),
+             ("ingest", "streamed", [*inertia, "ingest", str(path), "-o", str(ingested), "--force", "--json"])]
     if not args.no_memory_path:
         runs += [("allan", "in memory", [sys.executable, "-c", _IN_MEMORY, "allan", str(path)]),
                  ("fit", "in memory", [sys.executable, "-c", _IN_MEMORY, "fit", str(path)])]
@@ -129,6 +136,7 @@ def main() -> None:
                 rows.append(f"| {verb} {how} | {wall:.1f} | {cpu:.1f} | {mb:.0f} | {os.getloadavg()[0]:.2f} |")
                 print(rows[-1], flush=True)
     finally:
+        ingested.unlink(missing_ok=True)
         if not args.keep:
             path.unlink(missing_ok=True)
     print("\n".join(rows))
