@@ -257,13 +257,32 @@ class LogPsd:
 DECIMATION_TAPS = 23
 
 
-@lru_cache(maxsize=1)
-def decimation_filter() -> NDArray[np.float64]:
-    """Taps of the half-band decimation filter (:data:`DECIMATION_TAPS`, Kaiser beta = 8)."""
+#: The taps of :func:`design_decimation_filter` as ``float.hex`` (bit for bit; designing them
+#: imports scipy.signal, and with it scipy.stats: ~25 MB in every fit).
+#: ``tests/noise/test_flicker_table.py`` designs them afresh and compares the bits.
+DECIMATION_TAPS_HEX: tuple[str, ...] = (
+    "-0x1.1bdabc4eb5decp-14", "0x1.593a70ecee144p-62", "0x1.9ddf9277b0789p-10", "-0x1.1cd30957a7c8fp-59",
+    "-0x1.11f2ecc2a4346p-7", "0x1.afd6b763156efp-58", "0x1.ce150bd74d249p-6", "-0x1.af6905385cd2ap-57",
+    "-0x1.476371a929629p-4", "0x1.3d65ce8046930p-56", "0x1.3bfe15b4a213ap-2", "0x1.fff9d6ef2b9edp-2",
+    "0x1.3bfe15b4a213ap-2", "0x1.3d65ce8046930p-56", "-0x1.476371a929629p-4", "-0x1.af6905385cd2ap-57",
+    "0x1.ce150bd74d249p-6", "0x1.afd6b763156efp-58", "-0x1.11f2ecc2a4346p-7", "-0x1.1cd30957a7c8fp-59",
+    "0x1.9ddf9277b0789p-10", "0x1.593a70ecee144p-62", "-0x1.1bdabc4eb5decp-14",
+)
+
+
+def design_decimation_filter() -> NDArray[np.float64]:
+    """The half-band filter designed: ``firwin(23, 0.5, window=("kaiser", 8.0))``, unit DC gain."""
     from scipy.signal import firwin
 
     h = firwin(DECIMATION_TAPS, 0.5, window=("kaiser", 8.0))
-    h = h / h.sum()
+    return np.asarray(h / h.sum())
+
+
+@lru_cache(maxsize=1)
+def decimation_filter() -> NDArray[np.float64]:
+    """Taps of the half-band decimation filter (:data:`DECIMATION_TAPS`, Kaiser beta = 8), read
+    from :data:`DECIMATION_TAPS_HEX` (= :func:`design_decimation_filter`)."""
+    h = np.array([float.fromhex(v) for v in DECIMATION_TAPS_HEX])
     h.setflags(write=False)
     return h
 
@@ -411,13 +430,14 @@ class MultiscalePsd:
 # -----------------------------------------------------------------------------------------
 
 
-@lru_cache(maxsize=8)
-def _flicker_structure(L: int) -> NDArray[np.float64]:
+def integrate_flicker_structure(L: int) -> NDArray[np.float64]:
     """D(l) / B^2 for l = 0..L-1 of sample-averaged flicker (per-sample units; scale-free).
 
     D(l) = 2 int_{-1/2}^{1/2} (1 - cos 2 pi u l) S_d(u) du with S_d/B^2 the aliased averaged
     flicker spectrum (:func:`~inertia_cli.noise.spectra.averaged_flicker_discrete_psd`):
     midpoint rule on G = 2^22 points, the cosine sum as one DCT-II; relative error < 1e-6.
+    The values do not depend on L (it only cuts the lags); ~200 MB of temporaries, 0.8 s:
+    :func:`flicker_structure` reads them from :mod:`.flicker_table` where it can.
     """
     from scipy.fft import dct
 
@@ -434,12 +454,26 @@ def _flicker_structure(L: int) -> NDArray[np.float64]:
 
 
 @lru_cache(maxsize=8)
+def flicker_structure(L: int) -> NDArray[np.float64]:
+    """:func:`integrate_flicker_structure`, from the table of :mod:`.flicker_table` for
+    L <= 256 (the same bits; no 200 MB of temporaries in a bounded-memory fit)."""
+    from .flicker_table import FLICKER_STRUCTURE_HEX
+
+    if L <= len(FLICKER_STRUCTURE_HEX):
+        D = np.array([float.fromhex(v) for v in FLICKER_STRUCTURE_HEX[:L]])
+    else:
+        D = integrate_flicker_structure(L)
+    D.setflags(write=False)
+    return D
+
+
+@lru_cache(maxsize=8)
 def _unit_ordinates(L: int) -> dict[str, NDArray[np.float64]]:
     """-sum_l A_w(l) D_term(l) cos(2 pi k l / L) / sum w^2, k = 0..L/2, per unit structure.
 
     Structure functions per unit coefficient, at a unit sample interval (the level scaling is
     applied by :func:`term_ordinates`): N white (D = 2), Q (D(1) = 6, D(l >= 2) = 4), K the
-    sample-averaged random walk (D = l - 1/3), B from :func:`_flicker_structure`.
+    sample-averaged random walk (D = l - 1/3), B from :func:`flicker_structure`.
     """
     w = hann(L)
     s2 = float(np.dot(w, w))
@@ -449,7 +483,7 @@ def _unit_ordinates(L: int) -> dict[str, NDArray[np.float64]]:
         "N": np.where(lag >= 1, 2.0, 0.0),
         "Q": np.where(lag == 1, 6.0, np.where(lag >= 2, 4.0, 0.0)),
         "K": np.where(lag >= 1, lag - 1.0 / 3.0, 0.0),
-        "B": _flicker_structure(L),
+        "B": flicker_structure(L),
     }
     out = {}
     for name, d in D.items():
