@@ -130,8 +130,8 @@ def used_model_check(tau: NDArray[np.float64], meas: NDArray[np.float64], nu: ND
     k = max(n_band if n_band is not None else tau.size, 1)
     out: dict[str, Any] = {"level": level, "delta_tol": delta_tol}
     for key, a in (("band", (1.0 - level) / (2 * k)), ("ci95", 0.025)):
-        lo = nu / chi2_dist.ppf(1.0 - a, nu) / (1.0 + delta_tol)
-        hi = nu / chi2_dist.ppf(a, nu) * (1.0 + delta_tol)
+        lo = nu / chi2_ppf(1.0 - a, nu) / (1.0 + delta_tol)
+        hi = nu / chi2_ppf(a, nu) * (1.0 + delta_tol)
         r = used / meas
         bad = np.flatnonzero((r < lo) | (r > hi))
         out[f"taus_outside_{key}"] = [float(tau[i]) for i in bad]
