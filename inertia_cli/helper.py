@@ -196,8 +196,10 @@ class Helper:
         with self._cond:
             self._queue.append(b"")  # the writer closes the helper's stdin: it ends after its call
             self._cond.notify_all()
-        if abort or self._jobs:  # an interrupt, an error or unread results: do not wait for it
-            proc.kill()
+        # Every result that was asked for has been read (or is abandoned: an interrupt, an error or
+        # unread results), and the helper computes nothing else: it is ended at once rather than
+        # waited for through its interpreter's shutdown (about 0.5 s of matplotlib and numba).
+        proc.kill()
         try:
             proc.wait(timeout=30)
         except subprocess.TimeoutExpired:  # pragma: no cover
