@@ -61,3 +61,38 @@ def test_a_script_without_a_main_guard_is_not_run_again(tmp_path: Path) -> None:
     subprocess.run([sys.executable, str(script)], check=True, timeout=120,
                    cwd=Path(__file__).resolve().parents[1])
     assert marks.read_text(encoding="utf-8") == "run\n"
+
+
+def test_a_walk_split_with_the_helper_equals_the_joint_walk_bit_for_bit() -> None:
+    """side_walks: the optimization aligner walks in the helper, the two-stage aligner here; every
+    array of both aligners equals the joint walk's (same streams, batches and per-run models),
+    including a riding set and per-run models, and the aligners keep their order."""
+    from inertia_cli.ins.scenario import Scenario
+    from inertia_cli.ins.simulate import RunSet, side_walks, simulate_alignment
+    from inertia_cli.lot.predict import _with_model, complete_model
+    from inertia_cli.noise.model import NoiseModel
+
+    model = complete_model(NoiseModel.from_coefficients("gyro", N=3e-5, B=1e-6))[0]
+    other = complete_model(NoiseModel.from_coefficients("gyro", N=6e-5, B=2e-6))[0]
+    sc = _with_model(Scenario(t_max_s=120.0), model, 6)
+
+    def kw() -> dict:  # a fresh RunSet each time: spawning a run's streams advances its SeedSequence
+        ride = RunSet(seed=5, noise_models=[other] * 4, run_seeds=np.random.SeedSequence(5).spawn(4))
+        return dict(seed=11, noise_models=[model, other] * 3, ride_along=ride)
+
+    joint = simulate_alignment(sc, **kw())
+    with Helper() as helper, side_walks(helper):
+        split = simulate_alignment(sc, **kw())
+        assert helper._proc is not None  # the walk really went to the helper process
+    with Helper(enabled=False) as off, side_walks(off):  # no helper: the same call in-process, after the walk
+        fallback = simulate_alignment(sc, **kw())
+    pairs = [(joint, split), (joint.ride_along, split.ride_along), (joint, fallback), (joint.ride_along, fallback.ride_along)]
+    for a_res, b_res in pairs:
+        assert list(a_res.aligners) == list(b_res.aligners) == ["two-stage", "optimization"]
+        for name in a_res.aligners:
+            x, y = a_res.aligners[name], b_res.aligners[name]
+            for f in ("t_align_s", "censored", "final_error_rad", "window_mean_rad", "window_std_rad",
+                      "history_rad", "stuck"):
+                assert np.array_equal(getattr(x, f), getattr(y, f), equal_nan=True), (name, f)
+            for k in x.extra:
+                assert np.array_equal(x.extra[k], y.extra[k], equal_nan=True), (name, k)

@@ -25,8 +25,10 @@ Kalman aligner is designed with); every aligner's channels get a verdict against
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from collections.abc import Sequence
+import copy
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
+from collections.abc import Iterator, Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -516,6 +518,31 @@ def ride_along_result(sc: Scenario, ride: RunSet, aligners: dict[str, AlignerRes
                            white_gyro_n_rad_rt_s=white_gyro_n(sc_r, list(ride.noise_models)))
 
 
+#: A :class:`~inertia_cli.helper.Helper` while :func:`side_walks` is active (``predict``).
+_SIDE: Any = None
+
+
+@contextmanager
+def side_walks(helper: Any) -> Iterator[None]:
+    """While active, a walk of the paper's two aligners (``aligner = "both"``) hands the
+    optimization aligner's walk to ``helper`` (a second core) and walks the two-stage aligner
+    itself. Both aligners read the same per-run streams (noise from the first child of each run's
+    stream, the optimization actuator errors from the second) and the same batches, so every
+    number is the one of the joint walk, bit for bit (``tests/lot/test_predict_pin.py``); the
+    helper regenerates the noise from the streams instead of receiving it."""
+    global _SIDE
+    prev, _SIDE = _SIDE, helper
+    try:
+        yield
+    finally:
+        _SIDE = prev
+
+
+def _walk_side(sc: Scenario, sets: Sequence[_Set]) -> list[dict[str, AlignerResult]]:
+    """The aligner results of :func:`_walk` (no progress): the helper's half of a split walk."""
+    return _walk(sc, sets, None)[0]
+
+
 def _walk(sc: Scenario, sets: Sequence[_Set], progress: _Advance | None
           ) -> tuple[list[dict[str, AlignerResult]], Array, AlignmentBound | None]:
     """Walk the aligners over the runs of every set: each set is cut into the batches a
@@ -523,6 +550,13 @@ def _walk(sc: Scenario, sets: Sequence[_Set], progress: _Advance | None
     vectorised walk while it stays within :data:`_WALK_BYTES` (one set: its batches, as
     always). Returns per set its aligners' results, the history time axis and the bound (when
     the Kalman aligner needed it)."""
+    side, order = None, sc.aligners
+    if _SIDE is not None and sc.aligner == "both":  # the optimization aligner walks on the helper
+        # the runs' streams as they are now: spawning their children below advances them, and the
+        # helper's half (or its in-process fallback, run after this walk) must spawn the same ones
+        pristine = [replace(st, run_ss=copy.deepcopy(st.run_ss)) for st in sets]
+        side = _SIDE.submit(_walk_side, replace(sc, aligner="optimization"), pristine)
+        sc = replace(sc, aligner="two-stage")
     site = sc.site
     n = sc.n_steps
     dt = sc.dt_s
@@ -605,4 +639,7 @@ def _walk(sc: Scenario, sets: Sequence[_Set], progress: _Advance | None
                 extra={k: np.concatenate(v) for k, v in extras[j][name].items()}, stuck=cols[6],
             )
         results.append(aligners)
+    if side is not None:  # the helper's half (or, where it failed, the same call in-process)
+        other = _SIDE.result(side)
+        results = [{a: (mine[a] if a in mine else theirs[a]) for a in order} for mine, theirs in zip(results, other)]
     return results, time_s[::stride], bound

@@ -351,6 +351,8 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
         ride["ride_along"] = attr_set
     # unseen = "bound": the optimistic runs (unseen terms at zero) ride in the same walk (ins.unseen)
     simulate = simulate_with_range if unseen == "bound" else simulate_alignment
+    if helper is not None and "kalman" not in sc.aligners:  # the optimization aligner walks on the helper
+        simulate = _walking_beside(simulate, helper)
     if propagate_uncertainty:
         n_draws = runs if draws is None else max(1, min(int(draws), runs))
         check_prediction_size(sc, runs, draws)  # before drawing the models
@@ -391,6 +393,17 @@ def predict_alignment(model: Any, *, scenario: str | Path | Any | None = None, r
     pred.transients = transients_summary(result)
     pred.contributions = contributions
     return pred
+
+
+def _walking_beside(simulate: Any, helper: Any) -> Any:
+    """``simulate`` with :func:`~inertia_cli.ins.simulate.side_walks` active (same numbers)."""
+    from ..ins.simulate import side_walks
+
+    def run(*args: Any, **kwargs: Any) -> Any:
+        with side_walks(helper):
+            return simulate(*args, **kwargs)
+
+    return run
 
 
 def apply_attribution(alignment: dict[str, Any], contributions: Mapping[str, Any]) -> None:
