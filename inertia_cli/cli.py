@@ -13,6 +13,7 @@ import functools
 import inspect
 import math
 import signal
+import os
 import sys
 import threading
 import traceback
@@ -659,6 +660,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     warnings.showwarning = _show_warning
     received: list[int] = []
     old_handlers = _catch_signals(received)
+    old_unraisable = sys.unraisablehook
+    if old_handlers:
+        sys.unraisablehook = _redeliver_interrupts(received, old_unraisable)
     try:
         rv = app(args=args, prog_name="inertia", standalone_mode=False)
         if received:  # typer turns KeyboardInterrupt (and so Terminated) into Exit(130)
@@ -691,6 +695,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         return int(ExitCode.INTERNAL)
     finally:
         warnings.showwarning = old_show
+        sys.unraisablehook = old_unraisable
         for signum, handler in old_handlers.items():
             signal.signal(signum, handler)
 
@@ -714,6 +719,30 @@ def _catch_signals(received: list[int]) -> dict[int, Any]:
             continue
         old[signum] = signal.signal(signum, on_signal)
     return old
+
+
+def _redeliver_interrupts(received: list[int], previous: Any) -> Any:
+    """A ``sys.unraisablehook`` for the signal handler's exception raised where Python cannot
+    propagate it (a weakref callback, a finaliser, a thread pool's clean-up): Python would print
+    "Exception ignored ... Traceback" and carry on with the work. The signal is sent again
+    again instead (from a short-lived thread, 10 ms later), so that it is raised at a statement
+    of the main thread; anything else goes to the previous hook."""
+    from .errors import Terminated
+
+    def hook(unraisable: Any) -> None:
+        exc_type = getattr(unraisable, "exc_type", None)
+        if (exc_type is not None and issubclass(exc_type, (KeyboardInterrupt, Terminated)) and received
+                and threading.current_thread() is threading.main_thread()):
+            signum = received.pop()  # not yet unwinding: the handler raises again
+            # sent from another thread a moment later: a signal sent here would be handled at once,
+            # inside this hook, where its exception is unraisable again
+            timer = threading.Timer(0.01, os.kill, (os.getpid(), signum))
+            timer.daemon = True
+            timer.start()
+            return
+        previous(unraisable)
+
+    return hook
 
 
 def _interrupted(signum: int) -> int:

@@ -145,3 +145,58 @@ def test_signal_stops_qualify_workers_at_once(tmp_path, signum, code) -> None:
     time.sleep(0.5)
     assert _marked_processes(mark) == []  # no worker left behind
     assert sorted(p.name for p in tmp_path.iterdir()) == ["lot", "spec.toml"]  # no q.json, no temporary
+
+
+def test_an_interrupt_swallowed_by_a_finaliser_is_delivered_again(monkeypatch) -> None:
+    """The handler's KeyboardInterrupt raised inside a weakref callback or finaliser reaches
+    ``sys.unraisablehook`` instead of the command (CI saw "Exception ignored ... Traceback" from
+    weakref.py, and the ingest carried on). The hook sends the signal again (so it is raised at
+    the next statement) and prints nothing; other unraisable errors go to the previous hook."""
+    import types
+
+    from inertia_cli import cli
+    from inertia_cli.errors import Terminated
+
+    sent: list[tuple[int, int]] = []
+    passed: list[object] = []
+    monkeypatch.setattr(cli.os, "kill", lambda pid, sig: sent.append((pid, sig)))
+    received = [signal.SIGINT]
+    hook = cli._redeliver_interrupts(received, passed.append)
+    hook(types.SimpleNamespace(exc_type=KeyboardInterrupt, exc_value=KeyboardInterrupt()))
+    assert received == [] and passed == []
+    time.sleep(0.5)  # sent from a timer thread
+    assert sent == [(os.getpid(), signal.SIGINT)]
+    received.append(signal.SIGTERM)
+    hook(types.SimpleNamespace(exc_type=Terminated, exc_value=Terminated()))
+    time.sleep(0.5)
+    assert sent[-1] == (os.getpid(), signal.SIGTERM) and received == []
+    other = types.SimpleNamespace(exc_type=ValueError, exc_value=ValueError("x"))
+    hook(other)
+    assert passed == [other]
+    hook(types.SimpleNamespace(exc_type=KeyboardInterrupt, exc_value=KeyboardInterrupt()))  # no signal recorded
+    time.sleep(0.2)
+    assert len(sent) == 2 and len(passed) == 2
+
+
+def test_main_redelivers_a_signal_raised_inside_a_weakref_callback(tmp_path) -> None:
+    """End to end: SIGINT arrives while a weakref callback runs in the command: the command
+    still stops with exit 130, without a traceback."""
+    code = (
+        "import os, signal, sys, time, weakref\n"
+        "from inertia_cli import cli\n"
+        "class T: pass\n"
+        "def cb(_):\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    for _ in range(1000): pass\n"  # the handler runs here, inside the callback
+        "def run(*a, **k):\n"
+        "    t = T(); r = weakref.ref(t, cb); del t\n"
+        "    time.sleep(5)\n"
+        "    print('carried on')\n"
+        "cli.app = run\n"
+        "sys.exit(cli.main(['info']))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=60,
+                          preexec_fn=_default_signals)
+    assert proc.returncode == 130, proc.stderr
+    assert "Traceback" not in proc.stderr and "carried on" not in proc.stdout
+    assert "interrupted" in proc.stderr
