@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -139,16 +140,21 @@ def whole_process(n: int, repeat: int, folder: Path) -> list[str]:
     theirs = [sys.executable, "-c", _AT_CHILD, str(path), taus]
     subprocess.run(ours, cwd=ROOT, check=True, capture_output=True)  # numba cache, page cache
     t_ours, t_at = [], []
+    cpu_ours, cpu_at = [], []
     for _ in range(repeat):
-        for cmd, acc in ((ours, t_ours), (theirs, t_at)):
+        for cmd, acc, cpu in ((ours, t_ours, cpu_ours), (theirs, t_at, cpu_at)):
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
             acc.append(time.perf_counter() - t0)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
     row = (f"| {n:.0e} | {m.size} | {min(t_ours):.2f} | {min(t_at):.2f} | {min(t_at) / min(t_ours):.1f}x "
-           f"| {os.getloadavg()[0]:.2f} |")
+           f"| {min(cpu_ours):.2f} | {min(cpu_at):.2f} | {os.getloadavg()[0]:.2f} |")
     print(row, flush=True)
-    return ["| N | #tau | inertia allan, whole process [s] | allantools, whole process [s] | ratio | load |",
-            "|---|---|---|---|---|---|", row]
+    return ["| N | #tau | inertia allan, whole process [s] | allantools, whole process [s] | ratio "
+            "| inertia CPU user+sys [s] | allantools CPU user+sys [s] | load |",
+            "|---|---|---|---|---|---|---|---|", row]
 
 
 def main() -> None:
