@@ -77,7 +77,7 @@ def n_terms(n_phase: int, m: NDArray[np.int64], estimator: str) -> NDArray[np.in
 class Decimation:
     """The phase at j m for j < count of some channels, collected from a growing buffer."""
 
-    __slots__ = ("m", "count", "rows", "data", "filled")
+    __slots__ = ("m", "count", "rows", "data", "filled", "_sel")
 
     def __init__(self, m: int, count: int, rows: list[int]) -> None:
         self.m = int(m)
@@ -85,13 +85,17 @@ class Decimation:
         self.rows = rows
         self.data = np.empty((len(rows), self.count))
         self.filled = 0
+        # the rows as a slice when consecutive (a strided view, no index arrays per chunk)
+        consecutive = len(rows) > 0 and list(rows) == list(range(rows[0], rows[0] + len(rows)))
+        self._sel: slice | NDArray[np.intp] = (slice(rows[0], rows[0] + len(rows)) if consecutive
+                                               else np.asarray(rows, dtype=np.intp))
 
     def take(self, xb: NDArray[np.float64], p0: int, e1: int) -> bool:
         """Collect the points that arrived in the buffer (global indices < e1); True when complete."""
         j1 = min(self.count, (e1 - 1) // self.m + 1)
         if j1 > self.filled:
-            idx = np.arange(self.filled, j1, dtype=np.int64) * self.m - p0
-            self.data[:, self.filled : j1] = xb[np.ix_(self.rows, idx)]
+            a = self.filled * self.m - p0  # buffer position of the first new point; then every m-th
+            self.data[:, self.filled : j1] = xb[self._sel, a : a + (j1 - self.filled - 1) * self.m + 1 : self.m]
             self.filled = j1
         return self.filled >= self.count
 
