@@ -45,15 +45,23 @@ def decode_pool() -> ThreadPoolExecutor:
     return _POOL
 
 
-#: Datasets of at least this many samples are un-shuffled by the compiled loop (importing and
-#: starting numba costs ~0.7 s once; numpy's byte transpose is ~40x slower per chunk).
-COMPILED_MIN_SAMPLES = 1 << 22
+#: Datasets of at least this many samples are un-shuffled by the compiled loop. Numpy's eight
+#: strided byte copies take ~0.18 ms per 64 Ki-sample chunk, the compiled loop ~0.04 ms, but
+#: loading it costs ~0.08 s once even with numba already started (measured): the loop pays
+#: off from ~560 chunks, 3.7e7 samples.
+COMPILED_MIN_SAMPLES = 1 << 25
 
 
 def _unshuffle(raw: bytes, n: int, compiled: bool) -> NDArray[np.float64]:
     src = np.frombuffer(raw, dtype=np.uint8)
     if not compiled:
-        return np.ascontiguousarray(src.reshape(8, n).T).view("<f8").ravel()
+        # byte b of element i is src[b n + i]: one strided copy per byte plane (2x faster than
+        # a transposed copy of the whole (8, n) block)
+        planes = src.reshape(8, n)
+        out8 = np.empty((n, 8), dtype=np.uint8)
+        for b in range(8):
+            out8[:, b] = planes[b]
+        return out8.view("<f8").ravel()
     from .hdf5_kernels import unshuffle8
 
     out = np.empty(n, dtype="<f8")
