@@ -226,39 +226,56 @@ class StreamChecker:
         self.time_stats.update(time_s, row0, extremes=False)
         for name, a in channels.items():
             self.stats[name].update(a, row0)
+        # dt[i] = prev[i + 1] - prev[i], where prev is the chunk after the previous chunk's last
+        # time (built only for messages: the common path makes no concatenated copy)
         if self.n == 0:
             self.t0 = float(time_s[0])
-            prev = time_s
             dt = np.diff(time_s)
             first = 1
         else:
-            prev = np.concatenate(([self.t_last], time_s))
-            dt = np.diff(prev)
+            dt = np.empty(k)
+            dt[0] = time_s[0] - self.t_last
+            np.subtract(time_s[1:], time_s[:-1], out=dt[1:])
             first = 0
+        t_before = self.t_last
+
+        def prev() -> NDArray[np.float64]:
+            return time_s if first else np.concatenate(([t_before], time_s))
+
         self.n += k
         self.t_last = float(time_s[-1])
         if dt.size == 0:
             return
-        bad = dt <= 0
-        if bad.any():
+        # fmin / fmax skip NaN as the comparisons below do: any(dt <= 0) <=> fmin(dt) <= 0
+        if float(np.fmin.reduce(dt)) <= 0:
+            bad = dt <= 0
             i = int(np.argmax(bad))
             j = row0 + i + first  # index of the offending sample
-            t_prev, t_here = float(prev[i]), float(prev[i + 1])
+            pv = prev()
+            t_prev, t_here = float(pv[i]), float(pv[i + 1])
             what = "a duplicate timestamp" if t_here == t_prev else "a timestamp earlier than the previous one"
             raise InputDataError(
                 f"{self.source}: {self.row_name(j)}: time_s={t_here!r} is {what} "
                 f"(previous sample at {t_prev!r}); expected strictly increasing time"
             )
-        gap = dt > GAP_FACTOR * self.dt_nominal
-        if gap.any():
+        gap_dt = GAP_FACTOR * self.dt_nominal
+        if float(np.fmax.reduce(dt)) > gap_dt:
+            gap = dt > gap_dt
+            pv = prev()
             for i in np.flatnonzero(gap):
-                self.gaps.append(Gap(int(row0 + i + first), float(prev[i]), float(dt[i])))
+                self.gaps.append(Gap(int(row0 + i + first), float(pv[i]), float(dt[i])))
             dt = dt[~gap]
-        dev = dt[np.isfinite(dt)] - self.dt_nominal
-        if dev.size and self.time_measured:
+        if not self.time_measured:
+            return
+        dev = dt - self.dt_nominal
+        s2 = float(np.einsum("i,i->", dev, dev))
+        if not math.isfinite(s2):  # NaN or Inf among the intervals (or an overflow): drop them
+            dev = dt[np.isfinite(dt)] - self.dt_nominal
+            s2 = float(np.einsum("i,i->", dev, dev))
+        if dev.size:
             self._jit_n += int(dev.size)
-            self._jit_s2 += float(np.einsum("i,i->", dev, dev))
-            self._jit_max = max(self._jit_max, float(np.abs(dev).max()))
+            self._jit_s2 += s2
+            self._jit_max = max(self._jit_max, float(dev.max()), -float(dev.min()))  # = max |dev|
 
     # --- whole-record checks ------------------------------------------------------------
     def finish(self) -> CheckResult:
