@@ -179,6 +179,18 @@ def allan(
         from .io.stream import ChunkStream
         from .noise.allan import compute_allan_streamed
 
+        from . import pass_worker
+
+        worker = pass_worker.claim()  # forked by the command line for ``inertia allan`` (else None)
+        if worker is not None:
+            worker.leave_a_core()
+            try:
+                with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+                    return worker.allan(st, opts, reading)  # type: ignore[no-any-return]
+            except pass_worker.WorkerUnavailable:
+                pass  # the worker died or met a bug: the pass runs here (with its own result or error)
+            finally:
+                worker.close()
         with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
             return compute_allan_streamed(st, **opts)
     from .noise.allan import compute_allan

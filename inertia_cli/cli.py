@@ -656,6 +656,13 @@ def main(argv: Optional[list[str]] = None) -> int:
     """Run the ``inertia`` command with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
     args = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in args
+    if argv is None and _wants_worker(args):  # a process of its own, not a call from a program
+        # this command makes no BLAS call that threads would speed up, and OpenBLAS's thread
+        # pool, started when numpy is imported, spins ~0.07 s of CPU on the core the worker needs
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        from . import pass_worker
+
+        pass_worker.prefork()
     old_show = warnings.showwarning
     warnings.showwarning = _show_warning
     received: list[int] = []
@@ -694,10 +701,20 @@ def main(argv: Optional[list[str]] = None) -> int:
             )
         return int(ExitCode.INTERNAL)
     finally:
+        if "inertia_cli.pass_worker" in sys.modules:
+            sys.modules["inertia_cli.pass_worker"].shutdown()
         warnings.showwarning = old_show
         sys.unraisablehook = old_unraisable
         for signum, handler in old_handlers.items():
             signal.signal(signum, handler)
+
+
+def _wants_worker(args: list[str]) -> bool:
+    """``inertia allan`` on an HDF5 file: numba's start-up can run in a worker process while the
+    options are parsed and the file is read (:mod:`inertia_cli.pass_worker`)."""
+    if not args or args[0] != "allan" or any(a in ("-h", "--help") for a in args):
+        return False
+    return any(a.lower().endswith((".h5", ".hdf5")) for a in args[1:])
 
 
 def _catch_signals(received: list[int]) -> dict[int, Any]:

@@ -737,6 +737,12 @@ class AllanAccumulator:
 
     def finish(self, stream: Any = None) -> AllanResult:
         """Far passes (random access to the stream), EDFs and intervals: the :class:`AllanResult`."""
+        return self.assemble(*self.finish_sums())
+
+    def finish_sums(self) -> tuple[NDArray[np.float64], dict[int, tuple[NDArray[np.int64], tuple[str, ...]]]]:
+        """The far passes: the sums of squares (K, C) and the identified noise exponents
+        (what :meth:`assemble` turns into the result; :mod:`inertia_cli.pass_worker` computes
+        them in its worker process)."""
         if self.integ is None or self.p0 + self.fill != self.n + 1:
             raise InsufficientDataError(f"the stream ended after {self.p0 + max(self.fill - 1, 0)} of {self.n} samples")
         gaps = self.stream.gaps
@@ -749,7 +755,11 @@ class AllanAccumulator:
             )
         self.buf = None  # the history is not needed by the far passes
         self.engine.far_pass(self.integ.window, self.memory_bytes // 8, self.integ.channel_window)
-        sums, ids = self.engine.finish()
+        return self.engine.finish()
+
+    def assemble(self, sums: NDArray[np.float64],
+                 ids: dict[int, tuple[NDArray[np.int64], tuple[str, ...]]]) -> AllanResult:
+        """Deviations, EDFs and intervals of the sums of :meth:`finish_sums`."""
         terms = _n_terms(self.n + 1, self.m, self.estimator)
         dev = dev_from_sums(sums, self.m, terms, self.tau0, self.estimator)
         units = {nm: SI_UNIT[channel_kind(nm)] for nm in self.names}

@@ -221,6 +221,8 @@ class AllanEngine:
         self.tau0 = float(tau0_s)
         self.terms = n_terms(self.n_phase, self.m, estimator)
         span = self.d * self.m + (1 if self.kind == "modified" else 0)
+        #: phase points a term spans, per tau
+        self.span = span
         self.near = span <= history_points
         #: the caller's buffer holds the whole record (in-memory path)
         self.whole = history_points >= self.n_phase
@@ -284,8 +286,12 @@ class AllanEngine:
         block = np.maximum(65536, 8 * ms) if self.kind == "modified" else np.full(ms.size, ak.TILE_POINTS)
         if e >= self.n_phase:
             hi_all = self.target[sel]
-        elif self.whole:  # stop on a tile (block) boundary: exactly the sums of one whole-record call
-            hi_all = np.minimum((e - self.history) // block * block, self.target[sel])
+        elif self.whole:
+            # each tau as far as its own span allows, stopping on a tile (block) boundary: the
+            # tiles of a tau are added in order whatever the pieces, so these are exactly the
+            # sums of one whole-record call, and most of the work is done while the record is
+            # still arriving (a pass worker sums while the command reads)
+            hi_all = np.minimum((e - self.span[sel]) // block * block, self.target[sel])
         else:  # a stream keeps only the history: add everything it allows
             hi_all = np.minimum(e - self.history, self.target[sel])
         hi_all = np.maximum(hi_all, lo)

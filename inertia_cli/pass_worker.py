@@ -1,0 +1,517 @@
+"""A forked worker that runs the Allan engine while ``inertia allan`` reads the file.
+
+``inertia allan FILE.h5`` is one chain on one core: the interpreter and the command line
+(~0.35 s), reading, inflating and checking the HDF5 chunks (~0.2 s per 1e7 samples), numba's
+start-up (importing it, its target and the kernels' cache: ~0.55 s, all of it Python and the
+GIL), then the phase and the kernels. Start-up and reading do not depend on each other, but a
+thread cannot overlap them (both hold the GIL). So :func:`prefork`, called by the command line
+before it parses anything, forks a process that imports numba and loads the engine's kernels
+while the command parses its options and reads the file; :meth:`PassWorker.allan` then hands it
+the checked chunks through shared memory and receives the sums of squares. The command keeps
+everything else: reading and checking (with their errors), the noise identification and
+confidence intervals, the output.
+
+Same numbers: the worker runs the same code (:class:`~inertia_cli.noise.allan.AllanAccumulator`)
+on the same machine with bit-identical inputs, so the result is the in-process one bit for bit
+(tested). Same errors: the command validates the parameters itself before reading; an error
+the worker raises while summing is raised by the command; where both the reading and the
+summing fail, the earlier chunk's error wins, as in one process. Warnings raised in the worker
+are raised again by the command, in order. Where the worker cannot be used (no ``fork``, numba
+already imported in this process, ``INERTIA_WORKER=0``, the worker died or failed on a bug)
+the pass runs in-process, with its own values or errors.
+
+Memory: a record of at most :data:`WHOLE_RING_BYTES` of samples is copied into the shared ring
+whole, so that reading does not wait for the worker's start-up; a longer one goes through a
+ring of :data:`PIPE_RING_BYTES` (reading and summing then overlap as a pipeline): the pass
+keeps its bounded memory, plus that ring. The worker keeps the Allan budget of the in-process
+pass, so that its sums are those of one process, bit for bit, at every length.
+
+The worker ignores SIGINT (Ctrl-C reaches the whole process group; the command handles it)
+and is killed when the command ends, whatever way it ends; if the command dies, the worker
+sees its pipe close and exits.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import pickle
+import select
+import signal
+import struct
+import sys
+import warnings
+from typing import Any
+
+__all__ = ["PassWorker", "WorkerUnavailable", "available", "prefork", "claim", "shutdown", "WHOLE_RING_BYTES",
+           "PIPE_RING_BYTES"]
+
+#: A record with at most this many bytes of samples (all channels) is put in the ring whole.
+WHOLE_RING_BYTES = 96 * 2**20
+#: The ring of a longer record (a pipeline of chunks between the two processes).
+PIPE_RING_BYTES = 16 * 2**20
+
+_PREFORKED: PassWorker | None = None
+
+
+def _send(fd: int, obj: Any) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    data = struct.pack("<Q", len(data)) + data
+    view = memoryview(data)
+    while view:
+        n = os.write(fd, view)
+        view = view[n:]
+
+
+def _read_exact(fd: int, n: int) -> bytes:
+    parts = []
+    while n:
+        b = os.read(fd, n)
+        if not b:
+            raise EOFError
+        parts.append(b)
+        n -= len(b)
+    return b"".join(parts)
+
+
+def _recv(fd: int) -> Any:
+    (n,) = struct.unpack("<Q", _read_exact(fd, 8))
+    return pickle.loads(_read_exact(fd, n))
+
+
+# =========================================================================================
+# the worker process
+# =========================================================================================
+
+
+class _Rates:
+    """What :meth:`AllanAccumulator.update` reads of a chunk: its new samples as (C, k)."""
+
+    __slots__ = ("start", "new", "_y", "_names")
+
+    def __init__(self, start: int, y: Any, names: list[str]) -> None:
+        self.start, self.new, self._y, self._names = start, 0, y, names
+
+    def rates(self, names: Any) -> Any:
+        assert list(names) == self._names
+        return self._y
+
+
+class _StreamView:
+    """The worker's stand-in for the command's :class:`~inertia_cli.io.stream.ChunkStream`:
+    its header, the gaps found by the command's checks, and random access to the file (the
+    far passes of long records) through a stream of its own opened with the same options."""
+
+    def __init__(self, header: dict[str, Any]) -> None:
+        self.channels = list(header["channels"])
+        self.sample_rate_hz = header["sample_rate_hz"]
+        self.n_samples = header["n_samples"]
+        self.chunk_rows = header["chunk_rows"]
+        self.path = header["path"]
+        self.random_access = header["random_access"]
+        self._read_options = header["read_options"]
+        self._own: Any = None
+        self.gaps: tuple[Any, ...] = ()
+
+    def read_rates(self, start: int, stop: int, names: Any) -> Any:
+        if self._own is None:
+            from .io.stream import ChunkStream
+
+            self._own = ChunkStream(self.path, chunk_rows=self.chunk_rows, **self._read_options)
+        return self._own.read_rates(start, stop, names)
+
+    def close(self) -> None:
+        if self._own is not None:
+            self._own.close()
+
+
+class _NoScipyLinalg:
+    """A meta-path finder that makes ``import scipy.linalg`` fail (see :func:`_warm`)."""
+
+    @staticmethod
+    def find_spec(name: str, path: Any = None, target: Any = None) -> None:
+        if name == "scipy.linalg" or name.startswith("scipy.linalg."):
+            raise ImportError(f"{name}: not imported by the Allan worker")
+        return None
+
+
+def _warm() -> None:  # pragma: no cover - runs in the worker
+    """Import numba and load the kernels every estimator's first chunk calls.
+
+    numba's start-up imports ``scipy.linalg`` (0.15 s, most of it scipy's array-API layer) only
+    to learn whether BLAS is there for ``np.dot`` and ``np.linalg`` in compiled code; the
+    engine's kernels make no such call, so the worker lets that import fail while numba starts
+    (numba then reports no BLAS, in this process only). A kernel that needed BLAS would fail
+    to compile here, and the command would run the pass itself.
+    """
+    sys.meta_path.insert(0, _NoScipyLinalg)  # type: ignore[arg-type]
+    try:
+        _load_kernels()
+    finally:
+        sys.meta_path.remove(_NoScipyLinalg)  # type: ignore[arg-type]
+
+
+def _load_kernels() -> None:  # pragma: no cover - runs in the worker
+    import numpy as np
+
+    from .noise import allan, allan_engine  # noqa: F401
+    from .noise import allan_kernels as ak
+
+    y = np.zeros(8)
+    ak.phase_continue(y, 0.0, 1.0, 0.0, 0.0, np.empty(8))
+    x = np.zeros((1, 16))
+    m = np.ones(1, dtype=np.int64)
+    ak.range_sums(x, 0, m, 2, np.zeros(1, dtype=np.int64), np.full(1, 4, dtype=np.int64), ak.TILE_POINTS,
+                  np.zeros((1, 1)))
+
+
+def _allan_job(cmd_fd: int, out_fd: int, ring: mmap.mmap, start: dict[str, Any],
+               early: list[Any]) -> None:  # pragma: no cover - runs in the worker
+    import numpy as np
+
+    from .errors import InertiaError
+    from .noise.allan import AllanAccumulator
+
+    view = _StreamView(start["header"])
+    names = start["names"]
+    index = -1
+    with warnings.catch_warnings(record=True) as caught:
+        try:
+            acc = AllanAccumulator(view, **start["options"])
+            while True:
+                msg = _recv(cmd_fd)
+                if msg[0] == "chunk":
+                    _, index, slot, offset, first, rows = msg
+                    y = np.frombuffer(ring, dtype=np.float64, count=len(names) * rows, offset=offset)
+                    acc.update(_Rates(first, y.reshape(len(names), rows), names))
+                    _send(out_fd, ("free", slot))
+                elif msg[0] == "sync":
+                    _send(out_fd, ("synced",))
+                elif msg[0] == "end":
+                    view.gaps = msg[1]
+                    index = 1 << 62  # after every chunk
+                    sums, ids = acc.finish_sums()
+                    _send(out_fd, ("done", (sums, ids), _warning_list(early + list(caught))))
+                    return
+        except InertiaError as exc:
+            reply: Any = ("error", index, exc, _warning_list(early + list(caught)))
+        except EOFError:
+            return
+        except Exception as exc:  # a bug: the command runs the pass itself and meets it there
+            reply = ("failed", repr(exc))
+        finally:
+            view.close()
+    _send(out_fd, reply)
+    _discard(cmd_fd, out_fd)
+
+
+def _discard(cmd_fd: int, out_fd: int) -> None:  # pragma: no cover - runs in the worker
+    """After an error: free the chunks the command still sends until it ends the job (the
+    command sees the error at its next chunk; it never writes to a closed pipe)."""
+    while True:
+        try:
+            msg = _recv(cmd_fd)
+        except EOFError:
+            return
+        if msg[0] == "chunk":
+            _send(out_fd, ("free", msg[2]))
+        elif msg[0] == "sync":
+            _send(out_fd, ("synced",))
+        elif msg[0] == "end":
+            return
+
+
+def _warning_list(caught: list[Any]) -> list[tuple[Any, str]]:
+    out = []
+    for w in caught:
+        try:
+            pickle.dumps(w.category)
+            out.append((w.category, str(w.message)))
+        except Exception:  # an unpicklable category: say it as a plain warning
+            out.append((UserWarning, str(w.message)))
+    return out
+
+
+def _serve(cmd_fd: int, out_fd: int, ring: mmap.mmap) -> None:  # pragma: no cover - runs in the worker
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command handles Ctrl-C and ends us
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        devnull = os.open(os.devnull, os.O_RDWR)
+        os.dup2(devnull, 0)
+        os.dup2(devnull, 1)
+    except OSError:
+        pass
+    with warnings.catch_warnings(record=True) as early:
+        try:
+            _warm()
+        except Exception:  # the job will meet the same problem and report it
+            pass
+    try:
+        msg = _recv(cmd_fd)
+    except EOFError:
+        return
+    if msg[0] == "allan":
+        _allan_job(cmd_fd, out_fd, ring, msg[1], list(early))
+
+
+# =========================================================================================
+# the command's side
+# =========================================================================================
+
+
+def available() -> bool:
+    """Whether :meth:`PassWorker.fork` can start a worker here: Linux (``fork`` without the
+    Objective-C and Accelerate hazards of macOS), numba not yet imported by this process (a
+    fork would inherit its OpenMP threads, which do not survive it), ``INERTIA_WORKER`` not 0."""
+    return (sys.platform.startswith("linux") and hasattr(os, "fork") and "numba" not in sys.modules
+            and os.environ.get("INERTIA_WORKER", "1") != "0")
+
+
+class WorkerUnavailable(Exception):
+    """The worker died or failed on a bug: run the pass in this process instead."""
+
+
+class PassWorker:
+    """The forked worker (module docstring). Use :func:`prefork` / :func:`claim`."""
+
+    def __init__(self, pid: int, cmd_fd: int, out_fd: int, ring: mmap.mmap) -> None:
+        self.pid, self._cmd, self._out, self.ring = pid, cmd_fd, out_fd, ring
+        self._closed = False
+
+    @classmethod
+    def fork(cls) -> PassWorker | None:
+        """Start the worker; None where this process cannot fork one."""
+        if not available():
+            return None
+        import numpy  # noqa: F401 - both processes need it: imported once, before the fork
+
+        try:
+            ring = mmap.mmap(-1, WHOLE_RING_BYTES)  # shared and anonymous: pages exist once written
+            cmd_r, cmd_w = os.pipe()
+            out_r, out_w = os.pipe()
+        except (OSError, ValueError):  # pragma: no cover
+            return None
+        _keep_freed_memory()  # in both processes
+        try:
+            pid = os.fork()
+        except OSError:  # pragma: no cover - no processes left
+            for fd in (cmd_r, cmd_w, out_r, out_w):
+                os.close(fd)
+            return None
+        if pid == 0:  # pragma: no cover - the worker
+            code = 0
+            try:
+                os.close(cmd_w)
+                os.close(out_r)
+                _serve(cmd_r, out_w, ring)
+            except BaseException:
+                code = 1
+            finally:
+                os._exit(code)
+        os.close(cmd_r)
+        os.close(out_w)
+        return cls(pid, cmd_w, out_r, ring)
+
+    # --- messages ---------------------------------------------------------------------------
+    def _get(self, timeout: float | None = None) -> Any:
+        if timeout is not None and not select.select([self._out], [], [], timeout)[0]:
+            return None
+        try:
+            return _recv(self._out)
+        except (EOFError, OSError, pickle.UnpicklingError, struct.error) as exc:
+            raise WorkerUnavailable(f"the worker ended ({exc!r})") from None
+
+    def _put(self, obj: Any) -> None:
+        try:
+            _send(self._cmd, obj)
+        except OSError as exc:  # the worker ended: its message (an error?) may still be waiting
+            raise WorkerUnavailable(f"the worker ended ({exc!r})") from None
+
+    @staticmethod
+    def leave_a_core() -> None:
+        """Before the file is opened: the worker is busy on one core, so the HDF5 chunks are
+        decoded on the others (one thread on a two-core machine instead of two)."""
+        from .io import hdf5_chunks
+
+        hdf5_chunks.set_decode_threads(min(2, (os.cpu_count() or 2) - 1))
+
+    # --- the Allan pass ---------------------------------------------------------------------------
+    def allan(self, stream: Any, options: dict[str, Any], read_options: dict[str, Any]) -> Any:
+        """:func:`~inertia_cli.noise.allan.compute_allan_streamed` of ``stream`` with the
+        summing in the worker; raises :class:`WorkerUnavailable` where the command must do it."""
+        from .errors import InertiaError
+        from .noise.allan import AllanAccumulator
+
+        acc = AllanAccumulator(stream, **options)  # the parameters' errors, here and now
+        names = list(acc.names)
+        c_count = len(names)
+        slot_bytes = 8 * c_count * stream.chunk_rows
+        total = 8 * c_count * int(stream.n_samples)
+        ring_bytes = WHOLE_RING_BYTES if total <= WHOLE_RING_BYTES else PIPE_RING_BYTES
+        n_slots = max(1, ring_bytes // slot_bytes)
+        if slot_bytes > WHOLE_RING_BYTES:
+            raise WorkerUnavailable("a chunk larger than the ring")
+        header = dict(channels=list(stream.channels), sample_rate_hz=stream.sample_rate_hz,
+                      n_samples=stream.n_samples, chunk_rows=stream.chunk_rows, path=stream.path,
+                      random_access=stream.random_access, read_options={**read_options, "quiet": True})
+        self._put(("allan", dict(header=header, names=names, options=options)))
+        free = list(range(n_slots))
+        worker_error: list[Any] = []
+
+        def handle(msg: Any) -> None:
+            if msg[0] == "free":
+                free.append(msg[1])
+            elif msg[0] == "error":
+                worker_error.append(msg)
+            elif msg[0] == "failed":
+                raise WorkerUnavailable(f"the worker failed: {msg[1]}")
+
+        def drain() -> None:
+            while True:
+                msg = self._get(timeout=0.0)
+                if msg is None:
+                    return
+                handle(msg)
+
+        def sync_then_raise(exc: BaseException) -> None:
+            # the command's own error at chunk i; an error the worker met at an earlier chunk wins
+            if not worker_error:
+                self._put(("sync",))
+                while not worker_error:
+                    msg = self._get()
+                    if msg[0] == "synced":
+                        break
+                    handle(msg)
+            if worker_error:
+                self._raise(worker_error[0])
+            raise exc
+
+        own_error: InertiaError | None = None
+        try:
+            for index, chunk in enumerate(stream):  # the reading and its checks raise here
+                drain()
+                while not free and not worker_error:
+                    handle(self._get())
+                if worker_error:
+                    break
+                slot = free.pop()
+                rows = int(chunk.stop - chunk.start - chunk.new)
+                offset = slot * slot_bytes
+                y = _ndarray(self.ring, offset, c_count, rows)
+                for i, nm in enumerate(names):
+                    y[i] = chunk.channels[nm][chunk.new :]
+                self._put(("chunk", index, slot, offset, chunk.start + chunk.new, rows))
+            else:
+                gaps = stream.gaps  # the whole-record checks
+        except InertiaError as exc:
+            own_error = exc
+        if own_error is not None:
+            sync_then_raise(own_error)
+        if worker_error:
+            self._raise(worker_error[0])
+        self._put(("end", gaps))
+        _prepare_assemble()  # while the worker finishes the sums
+        while True:
+            msg = self._get()
+            if msg[0] == "done":
+                _rewarn(msg[2])
+                sums, ids = msg[1]
+                return acc.assemble(sums, ids)
+            if msg[0] == "error":
+                self._raise(msg)
+            handle(msg)
+
+    def _raise(self, msg: Any) -> None:
+        _, _index, exc, caught = msg
+        _rewarn(caught)
+        raise exc
+
+    def close(self) -> None:
+        """End the worker at once (it holds nothing that needs a clean exit)."""
+        if self._closed:
+            return
+        self._closed = True
+        for fd in (self._cmd, self._out):
+            try:
+                os.close(fd)
+            except OSError:  # pragma: no cover
+                pass
+        try:
+            os.kill(self.pid, signal.SIGKILL)
+        except OSError:  # pragma: no cover - already gone
+            pass
+        try:
+            os.waitpid(self.pid, 0)
+        except (OSError, ChildProcessError):  # pragma: no cover
+            pass
+        try:
+            self.ring.close()
+        except (BufferError, ValueError):  # pragma: no cover - a view still exported
+            pass
+
+
+def _ndarray(ring: mmap.mmap, offset: int, c_count: int, rows: int) -> Any:
+    import numpy as np
+
+    return np.frombuffer(ring, dtype=np.float64, count=c_count * rows, offset=offset).reshape(c_count, rows)
+
+
+def _prepare_assemble() -> None:
+    """Import what :meth:`AllanAccumulator.assemble` needs (scipy.special for the chi-square
+    bounds, ~0.2 s) while the command would otherwise only wait for the worker."""
+    try:
+        import scipy.special  # noqa: F401
+    except ImportError:  # pragma: no cover - assemble raises it
+        pass
+
+
+def _rewarn(caught: list[tuple[Any, str]]) -> None:
+    for category, message in caught:
+        warnings.warn(message, category, stacklevel=3)
+
+
+# =========================================================================================
+# the command line's use: one worker per process, for the command that asked for it
+# =========================================================================================
+
+
+def _keep_freed_memory() -> None:
+    """Ask glibc's malloc to keep freed blocks below 32 MiB for reuse (``M_MMAP_THRESHOLD``) and
+    return memory to the kernel only beyond 128 MiB free (``M_TRIM_THRESHOLD``).
+
+    The read allocates and frees a few MiB of temporaries per chunk; by default many of them
+    are fresh mappings, zeroed by the kernel page by page: about 50,000 page faults and 0.15 s
+    of system time per 1e7 samples, half of it with this setting (measured). Elsewhere (no
+    glibc) nothing happens.
+    """
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):  # pragma: no cover - not glibc
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    mallopt(m_mmap_threshold, 32 * 2**20)
+    mallopt(m_trim_threshold, 128 * 2**20)
+
+
+def prefork() -> None:
+    """Fork the worker now (the command line calls this before parsing ``inertia allan``)."""
+    global _PREFORKED
+    if _PREFORKED is None:
+        _PREFORKED = PassWorker.fork()
+
+
+def claim() -> PassWorker | None:
+    """The preforked worker, if any (once: a second call gets None)."""
+    global _PREFORKED
+    worker, _PREFORKED = _PREFORKED, None
+    return worker
+
+
+def shutdown() -> None:
+    """End a worker nobody claimed (the command line calls this when it ends)."""
+    worker = claim()
+    if worker is not None:
+        worker.close()
