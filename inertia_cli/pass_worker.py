@@ -261,10 +261,13 @@ def _serve(cmd_fd: int, out_fd: int, ring: mmap.mmap) -> None:  # pragma: no cov
 
 def available() -> bool:
     """Whether :meth:`PassWorker.fork` can start a worker here: Linux (``fork`` without the
-    Objective-C and Accelerate hazards of macOS), numba not yet imported by this process (a
-    fork would inherit its OpenMP threads, which do not survive it), ``INERTIA_WORKER`` not 0."""
-    return (sys.platform.startswith("linux") and hasattr(os, "fork") and "numba" not in sys.modules
-            and os.environ.get("INERTIA_WORKER", "1") != "0")
+    Objective-C and Accelerate hazards of macOS), one thread (a lock another thread holds at
+    the fork stays held in the child), numba not yet imported by this process (its OpenMP
+    threads do not survive a fork), ``INERTIA_WORKER`` not 0."""
+    import threading
+
+    return (sys.platform.startswith("linux") and hasattr(os, "fork") and threading.active_count() == 1
+            and "numba" not in sys.modules and os.environ.get("INERTIA_WORKER", "1") != "0")
 
 
 class WorkerUnavailable(Exception):
