@@ -126,9 +126,17 @@ print(len(t))
 def whole_process(n: int, repeat: int, folder: Path) -> list[str]:
     """``inertia allan FILE.h5 --taus <100 taus> --json`` against a python process that reads the
     same HDF5 with h5py and runs ``allantools.oadev``: both whole processes (interpreter start,
-    imports, read, compute), alternated in one run, best of ``repeat``."""
+    imports, read, compute), alternated in one run, best of ``repeat``. Ours runs twice: as the
+    command runs (the pass worker of ``inertia_cli/pass_worker.py`` sums while the command reads)
+    and with ``INERTIA_WORKER=0`` (everything in one process, what it did before).
+
+    Our modules are byte-compiled first, as an installed package's are (pip writes the ``.pyc``
+    files; allantools has them): where ``PYTHONDONTWRITEBYTECODE`` is set, as in this sandbox,
+    a changed module would otherwise be compiled from source on every run (~0.07 s)."""
     from inertia_cli.io.writer import write_hdf5
 
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "inertia_cli")], check=True,
+                   capture_output=True)
     fs = 100.0
     path = folder / f"white_{n:.0e}.h5"
     if not path.exists():
@@ -138,23 +146,32 @@ def whole_process(n: int, repeat: int, folder: Path) -> list[str]:
     taus = ",".join(repr(float(v) / fs) for v in m)
     ours = [sys.executable, "-m", "inertia_cli", "allan", str(path), "--taus", taus, "--json", "--quiet"]
     theirs = [sys.executable, "-c", _AT_CHILD, str(path), taus]
-    subprocess.run(ours, cwd=ROOT, check=True, capture_output=True)  # numba cache, page cache
-    t_ours, t_at = [], []
-    cpu_ours, cpu_at = [], []
+    env_one = {**os.environ, "INERTIA_WORKER": "0"}
+    sides = [("ours", ours, None), ("ours, one process", ours, env_one), ("allantools", theirs, None)]
+    outs = [subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, env=env).stdout for _, cmd, env in sides[:2]]
+    if outs[0] != outs[1]:  # the worker must not change a digit
+        raise SystemExit("the JSON with the pass worker differs from the one-process JSON")
+    wall: dict[str, list[float]] = {k: [] for k, _, _ in sides}
+    cpu: dict[str, list[float]] = {k: [] for k, _, _ in sides}
     for _ in range(repeat):
-        for cmd, acc, cpu in ((ours, t_ours, cpu_ours), (theirs, t_at, cpu_at)):
+        for name, cmd, env in sides:
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
-            subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
-            acc.append(time.perf_counter() - t0)
+            subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, env=env)
+            wall[name].append(time.perf_counter() - t0)
             r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
-    row = (f"| {n:.0e} | {m.size} | {min(t_ours):.2f} | {min(t_at):.2f} | {min(t_at) / min(t_ours):.1f}x "
-           f"| {min(cpu_ours):.2f} | {min(cpu_at):.2f} | {os.getloadavg()[0]:.2f} |")
+            cpu[name].append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+    best = {k: min(v) for k, v in wall.items()}
+    at = best["allantools"]
+    row = (f"| {n:.0e} | {m.size} | {best['ours']:.2f} | {at:.2f} | {at / best['ours']:.1f}x "
+           f"| {best['ours, one process']:.2f} ({at / best['ours, one process']:.1f}x) "
+           f"| {min(cpu['ours']):.2f} | {min(cpu['ours, one process']):.2f} | {min(cpu['allantools']):.2f} "
+           f"| {os.getloadavg()[0]:.2f} |")
     print(row, flush=True)
     return ["| N | #tau | inertia allan, whole process [s] | allantools, whole process [s] | ratio "
-            "| inertia CPU user+sys [s] | allantools CPU user+sys [s] | load |",
-            "|---|---|---|---|---|---|---|---|", row]
+            "| inertia allan, one process (INERTIA_WORKER=0) [s] | inertia CPU user+sys [s] "
+            "| one process CPU [s] | allantools CPU [s] | load |",
+            "|---|---|---|---|---|---|---|---|---|---|", row]
 
 
 def main() -> None:

@@ -8,7 +8,9 @@ Run from the repository root (needs ~2 GB of disk where the file goes; check ``d
 Writes a 24 h x 400 Hz x 6-channel canonical HDF5 in chunks (white noise plus a random walk on
 every channel, 1 g on accel_z, Earth rate on the gyros; 3.5e7 samples per channel, ~1.9 GB),
 then times, each as a separate process, and reports wall time, CPU time (user + sys) and peak
-resident memory (``ru_maxrss`` of the process and its children):
+memory (the larger of ``ru_maxrss`` of its largest process and the peak of the process tree's
+summed proportional set size, sampled every 20 ms: ``inertia allan`` runs a worker beside the
+command):
 
 * ``inertia allan FILE --json`` and ``inertia fit FILE --json`` (the streamed path),
 * ``inertia info FILE --json`` and ``inertia ingest FILE -o COPY.h5 --json`` (streamed; the copy
@@ -36,16 +38,43 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-# runs a command as its child and prints the child's peak RSS (kB), wall time and CPU time
-# (user + sys, which the other jobs on a shared machine distort less than the wall time)
+# runs a command as its child and prints: exit code, wall time, the peak RSS of its largest
+# process (``ru_maxrss``, kB), CPU time (user + sys, which the other jobs on a shared machine
+# distort less than the wall time) and the peak of the whole process tree's memory (kB): the
+# sum of the proportional set sizes (shared pages split between the processes that map them)
+# of the command and its descendants, sampled every 20 ms - ``inertia allan FILE.h5`` runs a
+# worker process beside the command (inertia_cli/pass_worker.py), which ru_maxrss does not add
 _WRAP = (
-    "import resource, subprocess, sys, time\n"
+    "import os, resource, subprocess, sys, time\n"
+    "def tree(pid):\n"
+    "    out, todo = [], [pid]\n"
+    "    while todo:\n"
+    "        p = todo.pop(); out.append(p)\n"
+    "        try:\n"
+    "            for t in os.listdir(f'/proc/{p}/task'):\n"
+    "                todo += [int(c) for c in open(f'/proc/{p}/task/{t}/children').read().split()]\n"
+    "        except OSError:\n"
+    "            pass\n"
+    "    return out\n"
+    "def pss(pid):\n"
+    "    try:\n"
+    "        for line in open(f'/proc/{pid}/smaps_rollup'):\n"
+    "            if line.startswith('Pss:'):\n"
+    "                return int(line.split()[1])\n"
+    "    except OSError:\n"
+    "        pass\n"
+    "    return 0\n"
     "t = time.perf_counter()\n"
-    "p = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)\n"
+    "p = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)\n"
+    "peak = 0\n"
+    "while p.poll() is None:\n"
+    "    peak = max(peak, sum(pss(q) for q in tree(p.pid)))\n"
+    "    time.sleep(0.02)\n"
+    "err = p.stderr.read()\n"
     "w = time.perf_counter() - t\n"
-    "sys.stderr.write(p.stderr[-2000:])\n"
+    "sys.stderr.write(err[-2000:])\n"
     "u = resource.getrusage(resource.RUSAGE_CHILDREN)\n"
-    "print(p.returncode, w, u.ru_maxrss, u.ru_utime + u.ru_stime)\n"
+    "print(p.returncode, w, u.ru_maxrss, u.ru_utime + u.ru_stime, peak)\n"
 )
 
 # the same API calls as the commands, on the recording read whole into memory (what
@@ -87,13 +116,14 @@ def write_file(path: Path, hours: float, fs: float, seed: int = 13) -> int:
 
 
 def measure(cmd: list[str]) -> tuple[float, float, float]:
-    """(wall [s], peak RSS [MB], CPU user + sys [s]) of ``cmd`` run as a child process."""
+    """(wall [s], peak memory [MB], CPU user + sys [s]) of ``cmd`` run as a child process; the
+    peak memory is the larger of the largest process's peak RSS and the process tree's peak PSS."""
     out = subprocess.run([sys.executable, "-c", _WRAP, *cmd], cwd=ROOT, capture_output=True, text=True)
-    rc, wall, kb, cpu = out.stdout.split()
+    rc, wall, kb, cpu, tree_kb = out.stdout.split()
     if int(rc) != 0:
         print(out.stderr, file=sys.stderr)
         raise SystemExit(f"{' '.join(cmd[:4])} ... failed with exit code {rc}")
-    return float(wall), int(kb) / 1024.0, float(cpu)
+    return float(wall), max(int(kb), int(tree_kb)) / 1024.0, float(cpu)
 
 
 def main() -> None:

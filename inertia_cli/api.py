@@ -177,19 +177,23 @@ def allan(
                 noise_model=_noise_model_arg(noise_model))
     if _streams(recording):
         from .io.stream import ChunkStream
+        from . import pass_worker
         from .noise.allan import compute_allan_streamed
 
-        from . import pass_worker
-
         worker = pass_worker.claim()  # forked by the command line for ``inertia allan`` (else None)
-        if worker is not None:
-            worker.leave_a_core()
-            try:
-                with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+        try:
+            with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
+                if worker is not None and not worker.takes(st):  # a long record: bounded memory here
+                    worker.close()
+                    worker = None
+                if worker is None:
+                    return compute_allan_streamed(st, **opts)
+                try:
                     return worker.allan(st, opts, reading)  # type: ignore[no-any-return]
-            except pass_worker.WorkerUnavailable:
-                pass  # the worker died or met a bug: the pass runs here (with its own result or error)
-            finally:
+                except pass_worker.WorkerUnavailable:
+                    pass  # the worker died or met a bug: the pass runs here (with its own result or error)
+        finally:
+            if worker is not None:
                 worker.close()
         with ChunkStream(recording, **reading) as st:  # type: ignore[arg-type]
             return compute_allan_streamed(st, **opts)

@@ -20,11 +20,14 @@ are raised again by the command, in order. Where the worker cannot be used (no `
 already imported in this process, ``INERTIA_WORKER=0``, the worker died or failed on a bug)
 the pass runs in-process, with its own values or errors.
 
-Memory: a record of at most :data:`WHOLE_RING_BYTES` of samples is copied into the shared ring
-whole, so that reading does not wait for the worker's start-up; a longer one goes through a
-ring of :data:`PIPE_RING_BYTES` (reading and summing then overlap as a pipeline): the pass
-keeps its bounded memory, plus that ring. The worker keeps the Allan budget of the in-process
-pass, so that its sums are those of one process, bit for bit, at every length.
+Memory: the command copies the samples into a shared buffer of :data:`SHARED_BYTES` (pages
+exist only once written), so it never waits for the worker; the worker is used for records
+of at most that many bytes of samples (all channels: 1.26e7 samples of one channel, 2.1e6 of
+six), about twice the record's size in all (the shared copy and the worker's phase). A longer
+record runs in-process, in the bounded memory of :mod:`inertia_cli.io.stream`: there the
+start-up the worker hides is a small part of the run, and a worker beside the command would
+add its own ~110 MB (measured on 24 h x 400 Hz x 6 channels: 461 MB instead of 348 MB, for a
+run 8 % faster).
 
 The worker ignores SIGINT (Ctrl-C reaches the whole process group; the command handles it)
 and is killed when the command ends, whatever way it ends; if the command dies, the worker
@@ -43,13 +46,10 @@ import sys
 import warnings
 from typing import Any
 
-__all__ = ["PassWorker", "WorkerUnavailable", "available", "prefork", "claim", "shutdown", "WHOLE_RING_BYTES",
-           "PIPE_RING_BYTES"]
+__all__ = ["PassWorker", "WorkerUnavailable", "available", "prefork", "claim", "shutdown", "SHARED_BYTES"]
 
-#: A record with at most this many bytes of samples (all channels) is put in the ring whole.
-WHOLE_RING_BYTES = 96 * 2**20
-#: The ring of a longer record (a pipeline of chunks between the two processes).
-PIPE_RING_BYTES = 16 * 2**20
+#: The shared buffer: the worker takes records of at most this many bytes of samples.
+SHARED_BYTES = 96 * 2**20
 
 _PREFORKED: PassWorker | None = None
 
@@ -181,10 +181,9 @@ def _allan_job(cmd_fd: int, out_fd: int, ring: mmap.mmap, start: dict[str, Any],
             while True:
                 msg = _recv(cmd_fd)
                 if msg[0] == "chunk":
-                    _, index, slot, offset, first, rows = msg
+                    _, index, offset, first, rows = msg
                     y = np.frombuffer(ring, dtype=np.float64, count=len(names) * rows, offset=offset)
                     acc.update(_Rates(first, y.reshape(len(names), rows), names))
-                    _send(out_fd, ("free", slot))
                 elif msg[0] == "sync":
                     _send(out_fd, ("synced",))
                 elif msg[0] == "end":
@@ -206,16 +205,14 @@ def _allan_job(cmd_fd: int, out_fd: int, ring: mmap.mmap, start: dict[str, Any],
 
 
 def _discard(cmd_fd: int, out_fd: int) -> None:  # pragma: no cover - runs in the worker
-    """After an error: free the chunks the command still sends until it ends the job (the
-    command sees the error at its next chunk; it never writes to a closed pipe)."""
+    """After an error: read what the command still sends until it ends the job (it sees the
+    error at its next chunk; it never writes to a closed pipe)."""
     while True:
         try:
             msg = _recv(cmd_fd)
         except EOFError:
             return
-        if msg[0] == "chunk":
-            _send(out_fd, ("free", msg[2]))
-        elif msg[0] == "sync":
+        if msg[0] == "sync":
             _send(out_fd, ("synced",))
         elif msg[0] == "end":
             return
@@ -289,7 +286,7 @@ class PassWorker:
         import numpy  # noqa: F401 - both processes need it: imported once, before the fork
 
         try:
-            ring = mmap.mmap(-1, WHOLE_RING_BYTES)  # shared and anonymous: pages exist once written
+            ring = mmap.mmap(-1, SHARED_BYTES)  # shared and anonymous: pages exist once written
             cmd_r, cmd_w = os.pipe()
             out_r, out_w = os.pipe()
         except (OSError, ValueError):  # pragma: no cover
@@ -330,13 +327,10 @@ class PassWorker:
         except OSError as exc:  # the worker ended: its message (an error?) may still be waiting
             raise WorkerUnavailable(f"the worker ended ({exc!r})") from None
 
-    @staticmethod
-    def leave_a_core() -> None:
-        """Before the file is opened: the worker is busy on one core, so the HDF5 chunks are
-        decoded on the others (one thread on a two-core machine instead of two)."""
-        from .io import hdf5_chunks
-
-        hdf5_chunks.set_decode_threads(min(2, (os.cpu_count() or 2) - 1))
+    def takes(self, stream: Any) -> bool:
+        """Whether the record fits the shared buffer (a longer one runs in-process, in bounded
+        memory; the module docstring says why)."""
+        return stream.n_samples is not None and 8 * len(stream.channels) * int(stream.n_samples) <= len(self.ring)
 
     # --- the Allan pass ---------------------------------------------------------------------------
     def allan(self, stream: Any, options: dict[str, Any], read_options: dict[str, Any]) -> Any:
@@ -348,23 +342,16 @@ class PassWorker:
         acc = AllanAccumulator(stream, **options)  # the parameters' errors, here and now
         names = list(acc.names)
         c_count = len(names)
-        slot_bytes = 8 * c_count * stream.chunk_rows
-        total = 8 * c_count * int(stream.n_samples)
-        ring_bytes = WHOLE_RING_BYTES if total <= WHOLE_RING_BYTES else PIPE_RING_BYTES
-        n_slots = max(1, ring_bytes // slot_bytes)
-        if slot_bytes > WHOLE_RING_BYTES:
-            raise WorkerUnavailable("a chunk larger than the ring")
+        if 8 * c_count * int(stream.n_samples) > len(self.ring):
+            raise WorkerUnavailable("a record longer than the shared buffer")
         header = dict(channels=list(stream.channels), sample_rate_hz=stream.sample_rate_hz,
                       n_samples=stream.n_samples, chunk_rows=stream.chunk_rows, path=stream.path,
                       random_access=stream.random_access, read_options={**read_options, "quiet": True})
         self._put(("allan", dict(header=header, names=names, options=options)))
-        free = list(range(n_slots))
         worker_error: list[Any] = []
 
         def handle(msg: Any) -> None:
-            if msg[0] == "free":
-                free.append(msg[1])
-            elif msg[0] == "error":
+            if msg[0] == "error":
                 worker_error.append(msg)
             elif msg[0] == "failed":
                 raise WorkerUnavailable(f"the worker failed: {msg[1]}")
@@ -393,17 +380,14 @@ class PassWorker:
         try:
             for index, chunk in enumerate(stream):  # the reading and its checks raise here
                 drain()
-                while not free and not worker_error:
-                    handle(self._get())
                 if worker_error:
                     break
-                slot = free.pop()
                 rows = int(chunk.stop - chunk.start - chunk.new)
-                offset = slot * slot_bytes
+                offset = 8 * c_count * (chunk.start + chunk.new)  # the record, chunk after chunk
                 y = _ndarray(self.ring, offset, c_count, rows)
                 for i, nm in enumerate(names):
                     y[i] = chunk.channels[nm][chunk.new :]
-                self._put(("chunk", index, slot, offset, chunk.start + chunk.new, rows))
+                self._put(("chunk", index, offset, chunk.start + chunk.new, rows))
             else:
                 gaps = stream.gaps  # the whole-record checks
         except InertiaError as exc:

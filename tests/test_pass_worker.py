@@ -74,6 +74,8 @@ from inertia_cli.report.json import dumps_json
 cases = json.loads(sys.argv[1])
 mode = sys.argv[2]  # "worker" or "inproc"
 PARENT = os.getpid()
+if os.environ.get("TEST_SHARED_BYTES"):  # a small shared buffer: the record does not fit it
+    pass_worker.SHARED_BYTES = int(os.environ["TEST_SHARED_BYTES"])
 
 if os.environ.get("TEST_WORKER_BUG"):  # a bug that only the worker meets: the command must fall back
     from inertia_cli.noise import allan as _allan
@@ -100,11 +102,9 @@ def run(case):
                         os.waitpid(pass_worker._PREFORKED.pid, 0)
                 path = case.pop("path")
                 res = api.allan(path, **case)
-            else:  # a stream of small chunks and a small budget: far passes, a ring of few slots
+            else:  # a stream of small chunks and a small budget: far passes
                 path, chunk_rows, budget = case.pop("path"), case.pop("chunk_rows"), case.pop("memory_bytes")
                 if mode == "worker":
-                    pass_worker.WHOLE_RING_BYTES = 1 << 20
-                    pass_worker.PIPE_RING_BYTES = 3 * 8 * 3 * chunk_rows  # three slots
                     w = pass_worker.PassWorker.fork()  # before the stream starts its decoding threads
                     assert w is not None
                     try:
@@ -133,8 +133,12 @@ def one(case):
 
 
 results = [one(dict(c)) for c in cases]
-if mode == "worker" and not os.environ.get("TEST_WORKER_BUG") and not any(c.get("kill") for c in cases):
+in_process = bool(os.environ.get("TEST_WORKER_BUG") or os.environ.get("TEST_SHARED_BYTES")
+                  or any(c.get("kill") for c in cases))
+if mode == "worker" and not in_process:
     assert "numba" not in sys.modules, "the pass ran in the command, not in the worker"
+if mode == "worker" and in_process and any("json" in r for r in results):
+    assert "numba" in sys.modules, "the pass did not run in the command"
 print(json.dumps(results))
 """
 
@@ -164,15 +168,20 @@ def test_every_estimator_and_tau_grid_is_bit_identical(files: dict[str, str]) ->
     assert json.loads(got[0]["json"])["estimator"] == "oadev"
 
 
-def test_far_passes_through_a_ring_of_three_slots_are_bit_identical(files: dict[str, str]) -> None:
+def test_far_passes_are_bit_identical(files: dict[str, str]) -> None:
     # chunks of 4099 rows (boundaries at odd offsets), a 64 KiB budget: a history of 4 chunks,
-    # most taus finished by the far passes that read the file again (in the worker: its own
-    # stream), and a ring that fills, so the command waits for the worker's free slots
+    # most taus finished by the far passes that read the file again (in the worker: its own stream)
     p = files["rec"]
     cases = [dict(kind="stream", path=p, chunk_rows=4099, memory_bytes=1 << 16, estimator=e, taus="log:5")
              for e in ("oadev", "mdev", "hdev")]
     got = _same(cases)
     assert all("json" in r for r in got)
+
+
+def test_a_record_longer_than_the_shared_buffer_runs_in_process(files: dict[str, str]) -> None:
+    got = _run([dict(path=files["rec"], estimator="ohdev")], "worker", TEST_SHARED_BYTES=str(1 << 20))
+    ref = _run([dict(path=files["rec"], estimator="ohdev")], "inproc")
+    assert got == ref
 
 
 def test_errors_are_the_in_process_ones(files: dict[str, str]) -> None:

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FastDataset", "read_block", "decode_pool", "set_decode_threads"]
+__all__ = ["FastDataset", "read_block", "decode_pool"]
 
 try:  # ISA-L's inflate is about twice as fast as zlib's (same streams, same results)
     from isal.isal_zlib import decompress as _inflate
@@ -35,24 +35,14 @@ CACHE_CHUNKS = 4
 _SHUFFLE = 2
 _DEFLATE = 1
 _POOL: ThreadPoolExecutor | None = None
-#: Decoding threads (two: the machines this tool targets have few cores to spare).
-_THREADS = 2
 
 
 def decode_pool() -> ThreadPoolExecutor:
-    """The module's decoding threads (:data:`_THREADS`, see :func:`set_decode_threads`)."""
+    """The module's decoding threads (two: the machines this tool targets have few cores to spare)."""
     global _POOL
     if _POOL is None:
-        _POOL = ThreadPoolExecutor(max_workers=_THREADS, thread_name_prefix="inertia-h5")
+        _POOL = ThreadPoolExecutor(max_workers=2, thread_name_prefix="inertia-h5")
     return _POOL
-
-
-def set_decode_threads(n: int) -> None:
-    """Decode on ``n`` threads from now on (before the pool starts; :mod:`inertia_cli.pass_worker`
-    leaves a core to its worker on a two-core machine). The decoded values do not depend on it."""
-    global _THREADS
-    if _POOL is None:
-        _THREADS = max(1, int(n))
 
 
 #: Datasets of at least this many samples are un-shuffled by the compiled loop. Numpy's eight
