@@ -174,7 +174,9 @@ def _allan_job(cmd_fd: int, out_fd: int, ring: mmap.mmap, start: dict[str, Any],
 
     view = _StreamView(start["header"])
     names = start["names"]
-    index = -1
+    index = 0  # the warnings of numba's start-up belong to the first chunk, as in one process
+    tagged: list[tuple[int, Any]] = [(0, w) for w in early]
+    reply: Any = None
     with warnings.catch_warnings(record=True) as caught:
         try:
             acc = AllanAccumulator(view, **start["options"])
@@ -184,16 +186,21 @@ def _allan_job(cmd_fd: int, out_fd: int, ring: mmap.mmap, start: dict[str, Any],
                     _, index, offset, first, rows = msg
                     y = np.frombuffer(ring, dtype=np.float64, count=len(names) * rows, offset=offset)
                     acc.update(_Rates(first, y.reshape(len(names), rows), names))
+                    del y
+                    tagged += [(index, w) for w in caught]
+                    del caught[:]
                 elif msg[0] == "sync":
-                    _send(out_fd, ("synced",))
+                    _send(out_fd, ("synced", _warning_list(tagged)))
                 elif msg[0] == "end":
                     view.gaps = msg[1]
-                    index = 1 << 62  # after every chunk
+                    index = msg[2]  # after the command's whole-record checks
                     sums, ids = acc.finish_sums()
-                    _send(out_fd, ("done", (sums, ids), _warning_list(early + list(caught))))
+                    tagged += [(index, w) for w in caught]
+                    _send(out_fd, ("done", (sums, ids), _warning_list(tagged)))
                     return
         except InertiaError as exc:
-            reply: Any = ("error", index, exc, _warning_list(early + list(caught)))
+            tagged += [(index, w) for w in caught]
+            reply = ("error", index, exc, _warning_list(tagged))
         except EOFError:
             return
         except Exception as exc:  # a bug: the command runs the pass itself and meets it there
@@ -213,29 +220,58 @@ def _discard(cmd_fd: int, out_fd: int) -> None:  # pragma: no cover - runs in th
         except EOFError:
             return
         if msg[0] == "sync":
-            _send(out_fd, ("synced",))
+            _send(out_fd, ("synced", []))
         elif msg[0] == "end":
             return
 
 
-def _warning_list(caught: list[Any]) -> list[tuple[Any, str]]:
+def _warning_list(tagged: list[tuple[int, Any]]) -> list[tuple[int, Any, str, str, int]]:
+    """(chunk index, category, text, file, line) of recorded warnings, for the command to raise
+    again (:func:`_replay`)."""
     out = []
-    for w in caught:
+    for index, w in tagged:
+        category = w.category
         try:
-            pickle.dumps(w.category)
-            out.append((w.category, str(w.message)))
-        except Exception:  # an unpicklable category: say it as a plain warning
-            out.append((UserWarning, str(w.message)))
+            pickle.loads(pickle.dumps(category))
+        except Exception:  # an unpicklable category: a plain warning with the same text
+            category = UserWarning
+        out.append((index, category, str(w.message), str(w.filename), int(w.lineno or 0)))
     return out
 
 
-def _serve(cmd_fd: int, out_fd: int, ring: mmap.mmap) -> None:  # pragma: no cover - runs in the worker
+def _replay(parent: list[tuple[int, Any, str, str, int]], worker: list[tuple[int, Any, str, str, int]],
+            upto: float) -> None:
+    """Raise the recorded warnings in the order one process raises them: chunk by chunk, the
+    command's (reading and checking chunk i) before the worker's (summing it); only those up
+    to chunk ``upto`` (the chunk of an error: one process stops there)."""
+    merged = sorted([(w[0], 0, k, w) for k, w in enumerate(parent) if w[0] <= upto]
+                    + [(w[0], 1, k, w) for k, w in enumerate(worker) if w[0] <= upto])
+    for _, _, _, (_, category, text, filename, lineno) in merged:
+        warnings.warn_explicit(text, category, filename, lineno)
+
+
+def _die_with(parent: int) -> None:  # pragma: no cover - runs in the worker
+    """Be killed when the command dies (``PR_SET_PDEATHSIG``), not only at its next message."""
+    try:
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None).prctl(pr_set_pdeathsig, signal.SIGKILL)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # it died before the call
+        os._exit(0)
+
+
+def _serve(cmd_fd: int, out_fd: int, ring: mmap.mmap, parent: int) -> None:  # pragma: no cover - runs in the worker
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command handles Ctrl-C and ends us
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    try:
+    _die_with(parent)
+    try:  # everything it has to say goes through the pipe
         devnull = os.open(os.devnull, os.O_RDWR)
-        os.dup2(devnull, 0)
-        os.dup2(devnull, 1)
+        for fd in (0, 1, 2):
+            os.dup2(devnull, fd)
+        os.close(devnull)
     except OSError:
         pass
     with warnings.catch_warnings(record=True) as early:
@@ -291,7 +327,10 @@ class PassWorker:
             out_r, out_w = os.pipe()
         except (OSError, ValueError):  # pragma: no cover
             return None
+        for fd in (cmd_w, out_w):  # room for the largest messages (a long list of taus or gaps)
+            _widen_pipe(fd)
         _keep_freed_memory()  # in both processes
+        parent = os.getpid()
         try:
             pid = os.fork()
         except OSError:  # pragma: no cover - no processes left
@@ -303,7 +342,7 @@ class PassWorker:
             try:
                 os.close(cmd_w)
                 os.close(out_r)
-                _serve(cmd_r, out_w, ring)
+                _serve(cmd_r, out_w, ring, parent)
             except BaseException:
                 code = 1
             finally:
@@ -349,6 +388,7 @@ class PassWorker:
                       random_access=stream.random_access, read_options={**read_options, "quiet": True})
         self._put(("allan", dict(header=header, names=names, options=options)))
         worker_error: list[Any] = []
+        worker_warnings: list[Any] = []
 
         def handle(msg: Any) -> None:
             if msg[0] == "error":
@@ -363,55 +403,59 @@ class PassWorker:
                     return
                 handle(msg)
 
-        def sync_then_raise(exc: BaseException) -> None:
-            # the command's own error at chunk i; an error the worker met at an earlier chunk wins
-            if not worker_error:
-                self._put(("sync",))
-                while not worker_error:
-                    msg = self._get()
-                    if msg[0] == "synced":
-                        break
-                    handle(msg)
-            if worker_error:
-                self._raise(worker_error[0])
-            raise exc
-
+        # The command's warnings (reading and checking chunk i: tagged i; the whole-record
+        # checks: tagged with the number of chunks) are recorded and raised with the worker's
+        # in the order of one process, and only up to the chunk where one process would stop.
+        mine: list[Any] = []
+        at = 0  # the chunk being read
         own_error: InertiaError | None = None
-        try:
-            for index, chunk in enumerate(stream):  # the reading and its checks raise here
-                drain()
-                if worker_error:
+        with warnings.catch_warnings(record=True) as pending:
+            try:
+                for index, chunk in enumerate(stream):  # the reading and its checks raise here
+                    mine += [(index, w) for w in pending]
+                    del pending[:]
+                    drain()
+                    if worker_error:
+                        break
+                    rows = int(chunk.stop - chunk.start - chunk.new)
+                    offset = 8 * c_count * (chunk.start + chunk.new)  # the record, chunk after chunk
+                    _copy_rates(self.ring, offset, chunk, names, rows)
+                    self._put(("chunk", index, offset, chunk.start + chunk.new, rows))
+                    at = index + 1
+                else:
+                    gaps = stream.gaps  # the whole-record checks
+            except InertiaError as exc:
+                own_error = exc
+            mine += [(at, w) for w in pending]
+        mine_list = _warning_list(mine)
+        if own_error is not None and not worker_error:  # did the worker fail at an earlier chunk?
+            self._put(("sync",))
+            while not worker_error:
+                msg = self._get()
+                if msg[0] == "synced":
+                    worker_warnings = msg[1]
                     break
-                rows = int(chunk.stop - chunk.start - chunk.new)
-                offset = 8 * c_count * (chunk.start + chunk.new)  # the record, chunk after chunk
-                y = _ndarray(self.ring, offset, c_count, rows)
-                for i, nm in enumerate(names):
-                    y[i] = chunk.channels[nm][chunk.new :]
-                self._put(("chunk", index, offset, chunk.start + chunk.new, rows))
-            else:
-                gaps = stream.gaps  # the whole-record checks
-        except InertiaError as exc:
-            own_error = exc
-        if own_error is not None:
-            sync_then_raise(own_error)
+                handle(msg)
         if worker_error:
-            self._raise(worker_error[0])
-        self._put(("end", gaps))
+            _, upto, exc, worker_warnings = worker_error[0]
+            _replay(mine_list, worker_warnings, upto)
+            raise exc
+        if own_error is not None:
+            _replay(mine_list, worker_warnings, at)
+            raise own_error
+        self._put(("end", gaps, at))
         _prepare_assemble()  # while the worker finishes the sums
         while True:
             msg = self._get()
             if msg[0] == "done":
-                _rewarn(msg[2])
+                _replay(mine_list, msg[2], float("inf"))
                 sums, ids = msg[1]
                 return acc.assemble(sums, ids)
-            if msg[0] == "error":
-                self._raise(msg)
             handle(msg)
-
-    def _raise(self, msg: Any) -> None:
-        _, _index, exc, caught = msg
-        _rewarn(caught)
-        raise exc
+            if worker_error:
+                _, upto, exc, worker_warnings = worker_error[0]
+                _replay(mine_list, worker_warnings, upto)
+                raise exc
 
     def close(self) -> None:
         """End the worker at once (it holds nothing that needs a clean exit)."""
@@ -452,9 +496,22 @@ def _prepare_assemble() -> None:
         pass
 
 
-def _rewarn(caught: list[tuple[Any, str]]) -> None:
-    for category, message in caught:
-        warnings.warn(message, category, stacklevel=3)
+def _copy_rates(ring: mmap.mmap, offset: int, chunk: Any, names: list[str], rows: int) -> None:
+    """The chunk's new samples of ``names`` into the shared buffer at ``offset``, as (C, rows)
+    (a function, so that no view of the buffer outlives the copy and the buffer can be closed)."""
+    y = _ndarray(ring, offset, len(names), rows)
+    for i, nm in enumerate(names):
+        y[i] = chunk.channels[nm][chunk.new :]
+
+
+def _widen_pipe(fd: int) -> None:
+    """A pipe of 1 MiB (64 KiB by default), where Linux allows it."""
+    try:
+        import fcntl
+
+        fcntl.fcntl(fd, getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
+    except (OSError, ImportError, ValueError):
+        pass
 
 
 # =========================================================================================

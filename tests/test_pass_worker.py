@@ -45,7 +45,7 @@ def _record(n: int = N, seed: int = 13) -> Recording:
 def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     d = tmp_path_factory.mktemp("worker")
     out = {}
-    for name in ("rec", "nan_first", "nan_late", "backwards", "gap"):
+    for name in ("rec", "nan_first", "nan_late", "backwards", "gap", "huge_first"):
         p = d / f"{name}.h5"
         write_hdf5(_record(), p)
         out[name] = str(p)
@@ -55,6 +55,10 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
         f["imu/gyro_y"][250_000] = np.nan  # the command's error (whole-record check), at the end
     with h5py.File(out["backwards"], "r+") as f:
         f["imu/time_s"][200_000] = f["imu/time_s"][199_990]  # the command's error, chunk 1
+    with h5py.File(out["huge_first"], "r+") as f:
+        # finite values whose sum overflows: the worker fails at chunk 0 (the first chunk's mean
+        # is not finite) while the command, reading on, would warn about them at the end
+        f["imu/gyro_y"][:1000] = 1e306
     with h5py.File(out["gap"], "r+") as f:
         t = f["imu/time_s"][:]
         t[150_000:] += 0.5  # a gap of 50 samples: a warning with --allow-gaps
@@ -189,10 +193,11 @@ def test_errors_are_the_in_process_ones(files: dict[str, str]) -> None:
              dict(path=files["nan_late"]),  # the command's whole-record check
              dict(path=files["backwards"]),  # the command's check at chunk 1
              dict(path=files["rec"], channels=["accel_y"]),  # a parameter error, before any reading
-             dict(path=files["rec"], estimator="tdev")]
+             dict(path=files["rec"], estimator="tdev"),
+             dict(path=files["huge_first"])]  # no warning of the command's later checks either
     got = _same(cases)
     assert [r.get("error") for r in got] == ["InputDataError", "InputDataError", "InputDataError", "UsageError",
-                                            "UsageError"]
+                                            "UsageError", "InputDataError"]
     assert "NaN" in got[0]["message"] and "time_s" in got[2]["message"]
 
 

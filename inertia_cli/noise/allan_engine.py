@@ -280,9 +280,9 @@ class AllanEngine:
             return
         ms = self.m[sel]
         lo = self.done[sel]
-        # Terms are added in the order of their first index, the same range for every tau (all
-        # of it available once the longest near span has arrived): the stream x[i] is then read
-        # once for all taus, and the far streams of neighbouring taus share cache lines.
+        # Terms are added in the order of their first index. A record given whole covers the
+        # same range for every tau: the stream x[i] is then read once for all taus, and the far
+        # streams of neighbouring taus share cache lines.
         block = np.maximum(65536, 8 * ms) if self.kind == "modified" else np.full(ms.size, ak.TILE_POINTS)
         if e >= self.n_phase:
             hi_all = self.target[sel]
