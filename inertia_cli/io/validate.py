@@ -12,6 +12,7 @@ import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -102,8 +103,8 @@ class ChannelStats:
         self.s1 += s1
         self.s2 += s2
         if extremes:
-            self.top = _merge_extremes(self.top, _extremes(a, largest=True), largest=True)
-            self.bottom = _merge_extremes(self.bottom, _extremes(a, largest=False), largest=False)
+            self.top = _update_extremes(self.top, a, largest=True)
+            self.bottom = _update_extremes(self.bottom, a, largest=False)
 
     @property
     def mean(self) -> float:
@@ -126,9 +127,23 @@ class ChannelStats:
         return self.top[0][0] if self.top else math.nan
 
 
-def _extremes(a: NDArray[np.float64], *, largest: bool) -> list[tuple[float, int]]:
-    """The two largest (smallest) distinct values of ``a`` and how often each occurs."""
+def _update_extremes(cur: list[tuple[float, int]], a: NDArray[np.float64], *,
+                     largest: bool) -> list[tuple[float, int]]:
+    """``cur`` (the two largest (smallest) distinct values so far, with their counts) merged
+    with the finite values ``a`` of a chunk. A chunk whose extreme does not reach ``cur``'s
+    second value changes nothing: after the first chunks that is most of them, which then cost
+    one pass instead of seven."""
     v1 = a.max() if largest else a.min()
+    if len(cur) == 2 and (v1 < cur[1][0] if largest else v1 > cur[1][0]):
+        return cur
+    return _merge_extremes(cur, _extremes(a, largest=largest, v1=v1), largest=largest)
+
+
+def _extremes(a: NDArray[np.float64], *, largest: bool, v1: Any = None) -> list[tuple[float, int]]:
+    """The two largest (smallest) distinct values of ``a`` and how often each occurs (``v1``:
+    its largest (smallest) value, when known)."""
+    if v1 is None:
+        v1 = a.max() if largest else a.min()
     at1 = a == v1
     c1 = int(np.count_nonzero(at1))
     out = [(float(v1), c1)]
