@@ -653,7 +653,36 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):  #
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    """Run the ``inertia`` command with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
+    """Run the ``inertia`` command with ``argv`` (default ``sys.argv[1:]``); return the exit code.
+
+    Called without ``argv`` - the ``inertia`` program, ``python -m inertia_cli`` - the process
+    ends here, with the exit code, without the interpreter's teardown (:func:`_end_process`).
+    """
+    rc = _main(argv)
+    if argv is None:
+        _end_process(rc)
+    return rc
+
+
+def _end_process(rc: int) -> None:
+    """Flush stdout and stderr and end the process with ``rc`` at once (``os._exit``).
+
+    When a command returns, its outputs are written and renamed into place, its files closed,
+    its helper and worker processes ended: what is left is the interpreter's teardown (module
+    clean-up, freeing every object, joining idle decoding threads), 0.1-0.2 s of nothing for
+    ``inertia allan`` and ``inertia ingest`` (measured). Called only when ``main`` is the
+    program, never from a library call or a test's ``main([...])``.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):  # a closed or full stdout: the command said so already
+            pass
+    os._exit(rc)
+
+
+def _main(argv: Optional[list[str]]) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in args
     if argv is None and _wants_worker(args):  # a process of its own, not a call from a program

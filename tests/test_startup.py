@@ -39,3 +39,33 @@ def test_lazy_re_exports_still_work() -> None:
         assert "NoSuchName" in str(exc)
     else:
         raise AssertionError("unknown attribute must raise AttributeError")
+
+
+def test_the_program_ends_with_its_exit_code_and_whole_output(tmp_path: Path) -> None:
+    """``python -m inertia_cli`` ends through ``os._exit`` after flushing (cli._end_process): the
+    exit code is the command's, stdout (to a pipe and to a file, well beyond a pipe's 64 KiB)
+    is whole, and the error message reaches stderr."""
+    import json
+
+    import numpy as np
+
+    from inertia_cli.io.writer import write_hdf5
+    from inertia_cli.model import Recording
+
+    rec = tmp_path / "r.h5"
+    rng = np.random.default_rng(5)
+    write_hdf5(Recording.from_uniform({c: 1e-5 * rng.normal(size=50_000) for c in ("gyro_x", "gyro_y", "gyro_z")},
+                                      100.0), rec)
+    args = [sys.executable, "-m", "inertia_cli", "allan", str(rec), "--taus", "log:80", "--json", "--quiet"]
+    piped = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert piped.returncode == 0, piped.stderr
+    assert len(piped.stdout) > 1 << 16
+    res = json.loads(piped.stdout)
+    assert set(res["channels"]) == {"gyro_x", "gyro_y", "gyro_z"}
+    out = tmp_path / "out.json"
+    with open(out, "w") as fh:
+        assert subprocess.run(args, cwd=REPO, stdout=fh, timeout=120).returncode == 0
+    assert out.read_text() == piped.stdout
+    bad = subprocess.run([sys.executable, "-m", "inertia_cli", "allan", str(tmp_path / "none.h5"), "--quiet"],
+                         cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 3 and "not found" in bad.stderr
