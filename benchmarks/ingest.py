@@ -6,9 +6,9 @@ Run from the repository root::
 
 The CSV is generated in a temporary folder (bench units: time_s, gyros in deg/h with 6
 decimals, accels in g with 9 decimals; about 270 MB). The ingest then runs as a separate
-process (``inertia ingest big.csv -o big.h5 --quiet --json`` through ``inertia_cli.cli.main``),
-so the figures are end to end (interpreter start-up, parse, validate, write) and the peak memory
-is that process's own peak resident set (``VmHWM``). Targets (issue 2): >= 1.5 million rows/s and < 1 GB peak.
+process (``python -m inertia_cli ingest big.csv -o big.h5 --quiet --json``), so the figures are
+end to end (interpreter start-up, parse, validate, write, exit) and the peak memory is that
+process's own peak resident set (``VmHWM``, sampled from /proc). Targets (issue 2): >= 1.5 million rows/s and < 1 GB peak.
 """
 
 from __future__ import annotations
@@ -34,7 +34,6 @@ _HWM = (
     "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]\n"
     "sys.stderr.write(f'VmHWM_kB={hwm}\\n')\n"
 )
-_CHILD = "import sys\nfrom inertia_cli.cli import main\nrc = main(sys.argv[1:])\n" + _HWM + "sys.exit(rc)\n"
 
 
 def _peak_mb(stderr: str) -> float:
@@ -85,15 +84,27 @@ def main() -> None:
         print(f"generated {n:,} rows, {csv.stat().st_size / 1e6:.0f} MB in {time.perf_counter() - t0:.1f} s")
     n = int(round(args.hours * 3600 * 100))
     out.unlink(missing_ok=True)
-    cmd = [sys.executable, "-c", _CHILD, "ingest", str(csv), "-o", str(out), "--quiet", "--json"]
+    # the program as a user runs it (``python -m inertia_cli``: it ends with os._exit once the
+    # output is in place, so it cannot report its own peak afterwards): its VmHWM is sampled
+    # every 10 ms from /proc (it only grows, so the last sample is within 10 ms of the end)
+    cmd = [sys.executable, "-m", "inertia_cli", "ingest", str(csv), "-o", str(out), "--quiet", "--json"]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    child = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    hwm_kb = 0
+    while child.poll() is None:
+        try:
+            with open(f"/proc/{child.pid}/status") as fh:
+                hwm_kb = max([hwm_kb] + [int(ln.split()[1]) for ln in fh if ln.startswith("VmHWM")])
+        except OSError:
+            pass
+        time.sleep(0.01)
     wall = time.perf_counter() - t0
-    if proc.returncode != 0:
-        print(proc.stderr, file=sys.stderr)
-        raise SystemExit(f"ingest failed with exit code {proc.returncode}")
+    err = child.stderr.read() if child.stderr else ""
+    if child.returncode != 0:
+        print(err, file=sys.stderr)
+        raise SystemExit(f"ingest failed with exit code {child.returncode}")
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    peak_mb = _peak_mb(proc.stderr)
+    peak_mb = hwm_kb / 1024
     cpu = ru.ru_utime + ru.ru_stime
     print(f"ingest {n:,} rows: {wall:.2f} s end to end = {n / wall / 1e6:.2f} M rows/s "
           f"(target >= 1.5), peak RSS {peak_mb:.0f} MB (target < 1000)")
