@@ -167,8 +167,6 @@ def _load_kernels() -> None:  # pragma: no cover - runs in the worker
 
 def _allan_job(cmd_fd: int, out_fd: int, ring: mmap.mmap, start: dict[str, Any],
                early: list[Any]) -> None:  # pragma: no cover - runs in the worker
-    import numpy as np
-
     from .errors import InertiaError
     from .noise.allan import AllanAccumulator
 
@@ -184,8 +182,8 @@ def _allan_job(cmd_fd: int, out_fd: int, ring: mmap.mmap, start: dict[str, Any],
                 msg = _recv(cmd_fd)
                 if msg[0] == "chunk":
                     _, index, offset, first, rows = msg
-                    y = np.frombuffer(ring, dtype=np.float64, count=len(names) * rows, offset=offset)
-                    acc.update(_Rates(first, y.reshape(len(names), rows), names))
+                    y = _ndarray(ring, offset, len(names), rows)
+                    acc.update(_Rates(first, y, names))
                     del y
                     tagged += [(index, w) for w in caught]
                     del caught[:]
@@ -381,7 +379,7 @@ class PassWorker:
         acc = AllanAccumulator(stream, **options)  # the parameters' errors, here and now
         names = list(acc.names)
         c_count = len(names)
-        if 8 * c_count * int(stream.n_samples) > len(self.ring):
+        if not self.takes(stream):
             raise WorkerUnavailable("a record longer than the shared buffer")
         header = dict(channels=list(stream.channels), sample_rate_hz=stream.sample_rate_hz,
                       n_samples=stream.n_samples, chunk_rows=stream.chunk_rows, path=stream.path,
